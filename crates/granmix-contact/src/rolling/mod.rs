@@ -1,0 +1,78 @@
+//! Rolling slot: EPSD2 elastic-plastic spring torque (LIGGGHTS `rolling_model_epsd2.h`,
+//! after Iwashita & Oda 1998). No dashpot.
+//!
+//! * relative rolling rate `ω_r` with its torsional part along `n` removed;
+//! * rolling stiffness `k_r = k_t R*²`;
+//! * `M_r = M_r,old + k_r ω_r,t Δt`, capped at `μ_r R* |F_n|`; the capped value is stored.
+//! * Particle i receives `-M_r`, particle j `+M_r`.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Which rolling-resistance model a [`crate::ContactLaw`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum RollingModel {
+    /// No rolling resistance.
+    Off,
+    /// EPSD2 elastic-plastic spring.
+    #[default]
+    Epsd2,
+}
+
+/// Inputs of the EPSD2 model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollingInput {
+    /// Unit contact normal (from j to i).
+    pub normal: DVec3,
+    /// Relative angular velocity `ω_r` [rad/s].
+    pub relative_omega: DVec3,
+    /// Tangential stiffness `k_t` [N/m] from the normal slot.
+    pub tangential_stiffness: f64,
+    /// Effective rolling radius `R*` [m] (the particle radius for a wall).
+    pub effective_radius: f64,
+    /// Rolling friction coefficient `μ_r` [-].
+    pub rolling_friction: f64,
+    /// Normal force magnitude the limit sees `|F_n|` [N].
+    pub normal_force: f64,
+}
+
+/// Updates the stored rolling torque `torque` [N m] and returns `M_r` [N m].
+#[inline(always)]
+pub fn epsd2(input: &RollingInput, torque: &mut DVec3, dt: f64) -> DVec3 {
+    let n = input.normal;
+    let w = input.relative_omega;
+    let wt = w - n * w.dot(n);
+    let kr = input.tangential_stiffness * input.effective_radius * input.effective_radius;
+    let mut m = *torque + wt * (dt * kr);
+    let mag = m.length();
+    let limit = input.normal_force.abs() * input.effective_radius * input.rolling_friction;
+    if mag > limit {
+        m *= limit / mag;
+    }
+    *torque = m;
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_never_exceeds_the_plastic_limit() {
+        let input = RollingInput {
+            normal: DVec3::Z,
+            relative_omega: DVec3::new(10.0, -3.0, 50.0),
+            tangential_stiffness: 1e4,
+            effective_radius: 1e-3,
+            rolling_friction: 0.2,
+            normal_force: 2.0,
+        };
+        let mut m = DVec3::ZERO;
+        for _ in 0..10_000 {
+            let out = epsd2(&input, &mut m, 1e-5);
+            assert!(out.length() <= 0.2 * 1e-3 * 2.0 * (1.0 + 1e-12));
+            assert_eq!(out.z, 0.0, "torsion is removed");
+        }
+        assert!((m.length() - 4e-4).abs() < 1e-15);
+    }
+}

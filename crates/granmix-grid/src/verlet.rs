@@ -1,0 +1,281 @@
+//! Verlet half neighbour list with a skin.
+
+use crate::{CellGrid, ForceChunks};
+use glam::DVec3;
+use rayon::prelude::*;
+use std::fmt;
+
+/// Particles per parallel build block.
+const BLOCK: usize = 1024;
+
+/// A particle whose position is NaN or infinite, found by [`NeighborList::needs_rebuild`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonFiniteParticle {
+    /// Index of the particle.
+    pub index: usize,
+    /// Its position.
+    pub position: DVec3,
+}
+
+impl fmt::Display for NonFiniteParticle {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "particle {} has a non-finite position {:?}", self.index, self.position)
+    }
+}
+
+impl std::error::Error for NonFiniteParticle {}
+
+/// Verlet half list: for each `i`, the `j > i` with `|x_i - x_j| < R_i + R_j + skin` at build time.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    offsets: Vec<u32>,
+    neighbors: Vec<u32>,
+    skin: f64,
+    reference: Vec<DVec3>,
+    blocks: Vec<(Vec<u32>, Vec<u32>)>,
+    chunks: ForceChunks,
+    builds: u64,
+}
+
+impl NeighborList {
+    /// An empty list.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Rebuilds the list for `positions` [m] and `radii` [m] with the given `skin` [m] using `grid`,
+    /// which must have been binned on the same positions with cells of at least
+    /// `2 max(R) + skin`. Runs in parallel; the result does not depend on the thread count.
+    pub fn build(&mut self, grid: &CellGrid, positions: &[DVec3], radii: &[f64], skin: f64) {
+        let n = positions.len();
+        debug_assert_eq!(radii.len(), n);
+        let max_r = radii.iter().copied().fold(0.0, f64::max);
+        assert!(grid.cell_size() >= 2.0 * max_r + skin - 1e-15 || n == 0, "grid cells smaller than the cutoff");
+        self.skin = skin;
+        let nblocks = n.div_ceil(BLOCK);
+        self.blocks.resize_with(nblocks, Default::default);
+        let dims = grid.dims();
+        self.blocks.par_iter_mut().enumerate().for_each(|(b, (counts, nbrs))| {
+            counts.clear();
+            nbrs.clear();
+            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                let before = nbrs.len();
+                let [cx, cy, cz] = grid.cell_coords(grid.cell_of(i));
+                let xi = positions[i];
+                let ri = radii[i];
+                for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                    for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                        for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
+                            for &j in grid.cell_particles(grid.cell_index(x, y, z)) {
+                                if (j as usize) <= i {
+                                    continue;
+                                }
+                                let cut = ri + radii[j as usize] + skin;
+                                if (xi - positions[j as usize]).length_squared() < cut * cut {
+                                    nbrs.push(j);
+                                }
+                            }
+                        }
+                    }
+                }
+                // Deterministic, cache-friendly order within a particle's list.
+                nbrs[before..].sort_unstable();
+                counts.push((nbrs.len() - before) as u32);
+            }
+        });
+        self.offsets.clear();
+        self.offsets.reserve(n + 1);
+        self.offsets.push(0);
+        self.neighbors.clear();
+        let mut total = 0u32;
+        for (counts, nbrs) in &self.blocks {
+            for &c in counts {
+                total += c;
+                self.offsets.push(total);
+            }
+            self.neighbors.extend_from_slice(nbrs);
+        }
+        self.reference.clear();
+        self.reference.extend_from_slice(positions);
+        self.chunks = ForceChunks::from_half_list(&self.offsets, &self.neighbors, 64);
+        self.builds += 1;
+    }
+
+    /// `true` if some particle moved more than half the skin since the last build (or the
+    /// particle count changed). A non-finite position is an error naming the particle.
+    pub fn needs_rebuild(&self, positions: &[DVec3]) -> Result<bool, NonFiniteParticle> {
+        if positions.len() != self.reference.len() {
+            return Ok(true);
+        }
+        let max_d2 = positions
+            .par_iter()
+            .zip(self.reference.par_iter())
+            .map(|(p, r)| {
+                let d2 = (*p - *r).length_squared();
+                if d2.is_nan() {
+                    f64::INFINITY
+                } else {
+                    d2
+                }
+            })
+            .reduce(|| 0.0, f64::max);
+        if max_d2 == f64::INFINITY {
+            if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
+                return Err(NonFiniteParticle { index, position: positions[index] });
+            }
+        }
+        let half = 0.5 * self.skin;
+        Ok(max_d2 > half * half)
+    }
+
+    /// Positions at the last build [m].
+    pub fn reference_positions(&self) -> &[DVec3] {
+        &self.reference
+    }
+
+    /// CSR offsets, length `N + 1`.
+    pub fn offsets(&self) -> &[u32] {
+        &self.offsets
+    }
+
+    /// All neighbours, concatenated.
+    pub fn neighbors(&self) -> &[u32] {
+        &self.neighbors
+    }
+
+    /// Neighbours `j > i` of particle `i`.
+    pub fn neighbors_of(&self, i: usize) -> &[u32] {
+        &self.neighbors[self.offsets[i] as usize..self.offsets[i + 1] as usize]
+    }
+
+    /// Number of pairs.
+    pub fn pair_count(&self) -> usize {
+        self.neighbors.len()
+    }
+
+    /// Skin used at the last build [m].
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// How many times the list was built.
+    pub fn build_count(&self) -> u64 {
+        self.builds
+    }
+
+    /// The force-accumulation partition of the last build.
+    pub fn chunks(&self) -> &ForceChunks {
+        &self.chunks
+    }
+
+    /// Iterates all pairs `(i, j)`, `i < j`.
+    pub fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.offsets.len().saturating_sub(1))
+            .flat_map(move |i| self.neighbors_of(i).iter().map(move |&j| (i, j as usize)))
+    }
+}
+
+/// All pairs `(i, j)`, `i < j`, closer than `R_i + R_j + skin`, by testing every pair. For tests.
+pub fn brute_force_pairs(positions: &[DVec3], radii: &[f64], skin: f64) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    for i in 0..positions.len() {
+        for j in i + 1..positions.len() {
+            let cut = radii[i] + radii[j] + skin;
+            if (positions[i] - positions[j]).length_squared() < cut * cut {
+                out.push((i, j));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn build(positions: &[DVec3], radii: &[f64], skin: f64) -> NeighborList {
+        let mut grid = CellGrid::new();
+        let maxr = radii.iter().copied().fold(0.0, f64::max);
+        grid.bin(positions, 2.0 * maxr + skin);
+        let mut list = NeighborList::new();
+        list.build(&grid, positions, radii, skin);
+        list
+    }
+
+    fn check_chunks(list: &NeighborList) {
+        let ch = list.chunks();
+        for k in 0..ch.len() {
+            let w = ch.write_range(k);
+            for i in ch.chunk(k) {
+                for &j in list.neighbors_of(i) {
+                    assert!(w.contains(&(j as usize)), "pair ({i},{j}) of chunk {k} outside {w:?}");
+                }
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn equals_brute_force_on_random_bidisperse_packings(
+            pts in prop::collection::vec((0.0..0.02f64, 0.0..0.02f64, 0.0..0.01f64, prop::bool::ANY), 1..400),
+            skin in 0.0..5e-4f64,
+        ) {
+            let positions: Vec<DVec3> = pts.iter().map(|p| DVec3::new(p.0, p.1, p.2)).collect();
+            // Two species with the paper's size ratio (690 µm and 253 µm diameters).
+            let radii: Vec<f64> = pts.iter().map(|p| if p.3 { 345e-6 } else { 126.6e-6 }).collect();
+            let list = build(&positions, &radii, skin);
+            let mut got: Vec<(usize, usize)> = list.pairs().collect();
+            got.sort_unstable();
+            prop_assert_eq!(got, brute_force_pairs(&positions, &radii, skin));
+            check_chunks(&list);
+        }
+    }
+
+    #[test]
+    fn equals_brute_force_after_reordering_by_cell() {
+        let mut positions = Vec::new();
+        let mut radii = Vec::new();
+        let mut s = 12345u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..3000 {
+            positions.push(DVec3::new(rnd(), rnd(), rnd()) * 0.03);
+            radii.push(if rnd() < 0.5 { 5e-4 } else { 2e-4 });
+        }
+        let mut grid = CellGrid::new();
+        grid.bin(&positions, 2.0 * 5e-4 + 1e-4);
+        let order: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
+        let p2: Vec<DVec3> = order.iter().map(|&i| positions[i]).collect();
+        let r2: Vec<f64> = order.iter().map(|&i| radii[i]).collect();
+        let list = build(&p2, &r2, 1e-4);
+        let mut got: Vec<(usize, usize)> = list
+            .pairs()
+            .map(|(a, b)| {
+                let (x, y) = (order[a], order[b]);
+                (x.min(y), x.max(y))
+            })
+            .collect();
+        got.sort_unstable();
+        assert_eq!(got, brute_force_pairs(&positions, &radii, 1e-4));
+        check_chunks(&list);
+        assert!(list.chunks().len() > 4, "sorted particles give many chunks: {}", list.chunks().len());
+    }
+
+    #[test]
+    fn rebuild_is_triggered_exactly_past_half_the_skin() {
+        let positions = vec![DVec3::ZERO, DVec3::X * 1e-2];
+        let radii = vec![1e-3, 1e-3];
+        let list = build(&positions, &radii, 1e-3);
+        let mut moved = positions.clone();
+        moved[1].y += 0.5e-3 * 0.999;
+        assert!(!list.needs_rebuild(&moved).unwrap());
+        moved[1].y = 0.5e-3 * 1.001;
+        assert!(list.needs_rebuild(&moved).unwrap());
+        moved[0].x = f64::NAN;
+        assert_eq!(list.needs_rebuild(&moved).unwrap_err().index, 0);
+    }
+}

@@ -1,0 +1,161 @@
+//! Contact bookkeeping: the Verlet list, the per-pair contact history that lives beside it, and
+//! the per-(particle, wall) history. History survives neighbour rebuilds and particle
+//! reordering: before a rebuild every active contact is stored under its pair of persistent
+//! [`ParticleId`]s, and each new pair looks its state up again.
+
+use crate::particles::{ParticleId, ParticleSet, PermuteScratch};
+use crate::walls::PlaneWall;
+use granmix_contact::ContactHistory;
+use granmix_grid::{CellGrid, NeighborList, NonFiniteParticle};
+use serde::{Deserialize, Serialize};
+
+/// A contact history keyed by the persistent ids of its pair, in canonical orientation (`a < b`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CarriedContact {
+    /// Smaller id.
+    pub a: ParticleId,
+    /// Larger id.
+    pub b: ParticleId,
+    /// State as seen from `a`.
+    pub history: ContactHistory,
+}
+
+/// Neighbour list plus contact histories.
+#[derive(Debug, Clone, Default)]
+pub struct ContactState {
+    /// Verlet half list over the current particle order.
+    pub list: NeighborList,
+    /// History of pair `p` of `list` (oriented from `i` to `j`).
+    pub pair_history: Vec<ContactHistory>,
+    /// History of particle `i` against plane wall `w`, at `i * n_planes + w`.
+    pub wall_history: Vec<ContactHistory>,
+    /// Number of plane walls the wall history is laid out for.
+    pub n_planes: usize,
+    /// `(particle, plane)` pairs closer than `R + skin` at the last build, sorted.
+    pub wall_candidates: Vec<(u32, u32)>,
+    carried: Vec<CarriedContact>,
+    order: Vec<u32>,
+    wall_scratch: Vec<ContactHistory>,
+}
+
+impl ContactState {
+    /// `true` when the list must be rebuilt (some particle moved more than half the skin).
+    pub fn needs_rebuild(&self, particles: &ParticleSet) -> Result<bool, NonFiniteParticle> {
+        if self.is_stale(particles) {
+            return Ok(true);
+        }
+        self.list.needs_rebuild(&particles.position)
+    }
+
+    /// `true` when the list was built for another particle count.
+    pub fn is_stale(&self, particles: &ParticleSet) -> bool {
+        self.list.offsets().len() != particles.len() + 1
+    }
+
+    /// Every active pair contact keyed by ids (sorted), e.g. for checkpoints and tests.
+    pub fn active_contacts(&self, particles: &ParticleSet) -> Vec<CarriedContact> {
+        let mut out = Vec::new();
+        collect_active(&self.list, &self.pair_history, particles, &mut out);
+        out
+    }
+
+    /// Reorders particles (into cell order, or the given `order`: new slot `k` holds old slot
+    /// `order[k]`), rebuilds the list with `skin` [m] and carries every contact history over.
+    /// `grid` and `scratch` are reusable buffers.
+    pub fn rebuild(
+        &mut self,
+        particles: &mut ParticleSet,
+        planes: &[PlaneWall],
+        skin: f64,
+        grid: &mut CellGrid,
+        scratch: &mut PermuteScratch,
+        order: Option<&[u32]>,
+    ) {
+        self.set_plane_count(planes.len(), particles.len());
+        let mut carried = std::mem::take(&mut self.carried);
+        collect_active(&self.list, &self.pair_history, particles, &mut carried);
+
+        let n = particles.len();
+        if self.wall_history.len() != n * self.n_planes {
+            self.wall_history.resize(n * self.n_planes, ContactHistory::ZERO);
+        }
+        let cell = 2.0 * particles.max_radius() + skin;
+        if n > 0 {
+            grid.bin(&particles.position, cell);
+            self.order.clear();
+            match order {
+                Some(o) => {
+                    assert_eq!(o.len(), n, "an ordering must name every particle once");
+                    self.order.extend_from_slice(o);
+                }
+                None => self.order.extend_from_slice(grid.cell_order()),
+            }
+            let order = &self.order;
+            particles.permute(order, scratch);
+            if self.n_planes > 0 {
+                let np = self.n_planes;
+                self.wall_scratch.clear();
+                self.wall_scratch
+                    .extend(order.iter().flat_map(|&o| self.wall_history[o as usize * np..(o as usize + 1) * np].iter().copied()));
+                std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
+            }
+            grid.bin(&particles.position, cell);
+        }
+        self.list.build(grid, &particles.position, &particles.radius, skin);
+        self.wall_candidates.clear();
+        for (i, (x, r)) in particles.position.iter().zip(&particles.radius).enumerate() {
+            for (w, plane) in planes.iter().enumerate() {
+                if plane.distance(*x) < r + skin {
+                    self.wall_candidates.push((i as u32, w as u32));
+                }
+            }
+        }
+
+        self.pair_history.clear();
+        self.pair_history.resize(self.list.pair_count(), ContactHistory::ZERO);
+        if !carried.is_empty() {
+            let offsets = self.list.offsets();
+            let neighbors = self.list.neighbors();
+            for i in 0..n {
+                let idi = particles.id[i];
+                for p in offsets[i] as usize..offsets[i + 1] as usize {
+                    let idj = particles.id[neighbors[p] as usize];
+                    let (a, b) = if idi < idj { (idi, idj) } else { (idj, idi) };
+                    if let Ok(k) = carried.binary_search_by(|c| (c.a, c.b).cmp(&(a, b))) {
+                        let h = carried[k].history;
+                        self.pair_history[p] = if idi == a { h } else { h.flipped() };
+                    }
+                }
+            }
+        }
+        self.carried = carried;
+    }
+
+    /// Keeps the wall-history layout consistent with the number of planes.
+    pub fn set_plane_count(&mut self, n_planes: usize, n_particles: usize) {
+        if n_planes != self.n_planes {
+            self.n_planes = n_planes;
+            self.wall_history.clear();
+        }
+        self.wall_history.resize(n_particles * n_planes, ContactHistory::ZERO);
+    }
+}
+
+fn collect_active(list: &NeighborList, history: &[ContactHistory], particles: &ParticleSet, out: &mut Vec<CarriedContact>) {
+    out.clear();
+    if history.len() != list.pair_count() || list.offsets().len() != particles.len() + 1 {
+        return;
+    }
+    for (p, (i, j)) in list.pairs().enumerate() {
+        let h = history[p];
+        if h != ContactHistory::ZERO {
+            let (idi, idj) = (particles.id[i], particles.id[j]);
+            out.push(if idi < idj {
+                CarriedContact { a: idi, b: idj, history: h }
+            } else {
+                CarriedContact { a: idj, b: idi, history: h.flipped() }
+            });
+        }
+    }
+    out.sort_unstable_by(|x, y| (x.a, x.b).cmp(&(y.a, y.b)));
+}

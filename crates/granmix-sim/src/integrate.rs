@@ -1,0 +1,74 @@
+//! Time integration as LIGGGHTS `fix nve/sphere` does it: velocity Verlet for translation and
+//! rotation (kick–drift–kick), with the contact forces evaluated on the half-step velocities.
+//!
+//! 1. `v += Δt/2 · F/m`, `ω += Δt/2 · τ/I`, `x += Δt · v` (initial integrate)
+//! 2. forces and torques at the new positions
+//! 3. `v += Δt/2 · F/m`, `ω += Δt/2 · τ/I` (final integrate)
+//!
+//! The initial pass also resets the accumulators to the weight `m g` and zero torque, and
+//! measures the largest displacement since the last neighbour build, so that the particle
+//! arrays are streamed once instead of three times.
+
+use crate::particles::ParticleSet;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Particles per parallel block.
+const BLOCK: usize = 2048;
+
+/// First half kick and drift; resets forces to `m g` and torques to zero. Returns the largest
+/// squared displacement from `reference` [m²] (`∞` if a position became non-finite; `0` when
+/// `reference` does not match the particle count).
+pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference: &[DVec3]) -> f64 {
+    let half = 0.5 * dt;
+    let n = p.len();
+    let has_ref = reference.len() == n;
+    let ParticleSet { position, velocity, omega, force, torque, mass, inv_mass, inv_inertia, .. } = p;
+    position
+        .par_chunks_mut(BLOCK)
+        .zip(velocity.par_chunks_mut(BLOCK))
+        .zip(omega.par_chunks_mut(BLOCK))
+        .zip(force.par_chunks_mut(BLOCK))
+        .zip(torque.par_chunks_mut(BLOCK))
+        .enumerate()
+        .map(|(b, ((((x, v), w), f), t))| {
+            let lo = b * BLOCK;
+            let hi = lo + x.len();
+            let m = &mass[lo..hi];
+            let im = &inv_mass[lo..hi];
+            let ii = &inv_inertia[lo..hi];
+            let mut max_d2 = 0.0f64;
+            for k in 0..x.len() {
+                v[k] += f[k] * (half * im[k]);
+                w[k] += t[k] * (half * ii[k]);
+                x[k] += v[k] * dt;
+                f[k] = gravity * m[k];
+                t[k] = DVec3::ZERO;
+            }
+            if has_ref {
+                let r = &reference[lo..hi];
+                for k in 0..x.len() {
+                    let d2 = (x[k] - r[k]).length_squared();
+                    // NaN compares false: map it to infinity so that it is never missed.
+                    max_d2 = if d2 > max_d2 || d2.is_nan() { if d2.is_nan() { f64::INFINITY } else { d2 } } else { max_d2 };
+                }
+            }
+            max_d2
+        })
+        .reduce(|| 0.0, f64::max)
+}
+
+/// Second half kick.
+pub fn final_integrate(p: &mut ParticleSet, dt: f64) {
+    let half = 0.5 * dt;
+    let ParticleSet { velocity, omega, force, torque, inv_mass, inv_inertia, .. } = p;
+    velocity.par_chunks_mut(BLOCK).zip(omega.par_chunks_mut(BLOCK)).enumerate().for_each(|(b, (v, w))| {
+        let lo = b * BLOCK;
+        let hi = lo + v.len();
+        let (f, t, im, ii) = (&force[lo..hi], &torque[lo..hi], &inv_mass[lo..hi], &inv_inertia[lo..hi]);
+        for k in 0..v.len() {
+            v[k] += f[k] * (half * im[k]);
+            w[k] += t[k] * (half * ii[k]);
+        }
+    });
+}

@@ -1,0 +1,30 @@
+//! The granmix DEM engine.
+//!
+//! * [`ParticleSet`]: particles stored one array per field, reordered by grid cell at every
+//!   neighbour rebuild for memory locality;
+//! * [`ContactState`]: the Verlet list and the contact histories, carried across rebuilds and
+//!   reorders by persistent particle id;
+//! * [`PlaneWall`]: analytic plane walls (triangle-mesh tools come from the tool crate);
+//! * [`World`] (state) + [`StepParams`] (inputs) + [`Pipeline`] (scratch and timers):
+//!   [`Pipeline::step`] runs the named stages of one velocity-Verlet step (LIGGGHTS
+//!   `nve/sphere`).
+//!
+//! Results are bit-identical for any number of rayon threads.
+
+mod contacts;
+mod forces;
+mod integrate;
+mod params;
+mod particles;
+mod pipeline;
+mod walls;
+mod world;
+
+pub use contacts::{CarriedContact, ContactState};
+pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarge, DEFAULT_RAYLEIGH_FRACTION};
+pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};
+pub use pipeline::{Pipeline, StageTimers, StepError};
+pub use walls::PlaneWall;
+pub use world::World;
+
+pub mod settle;

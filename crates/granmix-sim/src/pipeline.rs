@@ -1,0 +1,191 @@
+//! The time step as a recipe of named, timed stages, and the scratch buffers they reuse.
+
+use crate::forces;
+use crate::integrate;
+use crate::params::{check_time_step, StepParams, TimeStepTooLarge};
+use crate::particles::{ParticleId, PermuteScratch};
+use crate::world::World;
+use glam::DVec3;
+use granmix_grid::CellGrid;
+use std::fmt;
+use std::time::{Duration, Instant};
+
+/// Wall-clock time spent in each stage, summed over steps.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimers {
+    /// Half kicks and drift.
+    pub integrate: Duration,
+    /// Displacement check, sorting, list build and history carry-over.
+    pub neighbors: Duration,
+    /// Particle–particle contacts.
+    pub pair_forces: Duration,
+    /// Particle–wall contacts (and gravity).
+    pub wall_forces: Duration,
+    /// Number of neighbour-list builds.
+    pub rebuilds: u64,
+    /// Number of steps timed.
+    pub steps: u64,
+}
+
+impl StageTimers {
+    /// Total time over all stages.
+    pub fn total(&self) -> Duration {
+        self.integrate + self.neighbors + self.pair_forces + self.wall_forces
+    }
+}
+
+/// Scratch buffers and timers. Holds no simulation state: a fresh pipeline continues a world
+/// exactly.
+#[derive(Debug, Default)]
+pub struct Pipeline {
+    grid: CellGrid,
+    permute: PermuteScratch,
+    /// Stage timers.
+    pub timers: StageTimers,
+}
+
+/// Why a step could not be taken. The world is left as it was at the failing stage.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    /// The time step is above the Rayleigh limit.
+    TimeStep(TimeStepTooLarge),
+    /// A particle's position became NaN or infinite (usually a time step far too large or an
+    /// extreme overlap).
+    NonFinite {
+        /// The particle.
+        id: ParticleId,
+        /// Step at which it was found.
+        step: u64,
+    },
+    /// A particle's centre crossed a plane wall.
+    Escaped {
+        /// The particle.
+        id: ParticleId,
+        /// Its position [m].
+        position: DVec3,
+        /// Index of the plane.
+        plane: usize,
+        /// Step at which it was found.
+        step: u64,
+    },
+}
+
+impl fmt::Display for StepError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StepError::TimeStep(e) => e.fmt(f),
+            StepError::NonFinite { id, step } => write!(
+                f,
+                "particle {} has a non-finite position at step {step}; the run was stopped. \
+                 Check the time step and the initial overlaps.",
+                id.0
+            ),
+            StepError::Escaped { id, position, plane, step } => write!(
+                f,
+                "particle {} crossed plane wall {plane} at step {step} (position {position:?} m); \
+                 the run was stopped. Lower the time step or the insertion speed.",
+                id.0
+            ),
+        }
+    }
+}
+
+impl std::error::Error for StepError {}
+
+impl Pipeline {
+    /// A new pipeline with empty buffers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Validates `params` for `world` (time step against the Rayleigh limit).
+    pub fn check(&self, world: &World, params: &StepParams) -> Result<(), StepError> {
+        check_time_step(params, &world.particles, &world.materials).map_err(StepError::TimeStep)
+    }
+
+    /// Advances `world` by one time step.
+    pub fn step(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
+        if !world.forces_valid {
+            self.check(world, params)?;
+            self.rebuild(world, params)?;
+            self.compute_forces(world, 0.0);
+            world.forces_valid = true;
+        }
+        let t0 = Instant::now();
+        let max_d2 = integrate::initial_integrate(
+            &mut world.particles,
+            params.dt,
+            world.gravity,
+            world.contacts.list.reference_positions(),
+        );
+        let t1 = Instant::now();
+        let half_skin = 0.5 * params.skin;
+        let rebuild = max_d2 > half_skin * half_skin || world.contacts.is_stale(&world.particles);
+        if max_d2 == f64::INFINITY {
+            if let Some(i) = world.particles.position.iter().position(|x| !x.is_finite()) {
+                return Err(StepError::NonFinite { id: world.particles.id[i], step: world.step });
+            }
+        }
+        if rebuild {
+            self.rebuild(world, params)?;
+        }
+        let t2 = Instant::now();
+        self.timers.integrate += t1 - t0;
+        self.timers.neighbors += t2 - t1;
+        self.compute_contact_forces(world, params.dt);
+        let t3 = Instant::now();
+        integrate::final_integrate(&mut world.particles, params.dt);
+        self.timers.integrate += t3.elapsed();
+        world.time += params.dt;
+        world.step += 1;
+        self.timers.steps += 1;
+        Ok(())
+    }
+
+    /// Runs `steps` steps on rayon's global pool (the calling thread only waits), which avoids
+    /// waking the pool for every parallel stage.
+    pub fn run(&mut self, world: &mut World, params: &StepParams, steps: u64) -> Result<(), StepError> {
+        rayon::scope(|_| {
+            for _ in 0..steps {
+                self.step(world, params)?;
+            }
+            Ok(())
+        })
+    }
+
+    fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
+        self.rebuild_with_order(world, params, None)
+    }
+
+    /// Rebuilds the neighbour list now, reordering the particles into cell order or into `order`
+    /// (new slot `k` holds old slot `order[k]`); contact histories are carried over by id.
+    pub fn rebuild_with_order(&mut self, world: &mut World, params: &StepParams, order: Option<&[u32]>) -> Result<(), StepError> {
+        let p = &world.particles;
+        if let Some(i) = p.position.iter().position(|x| !x.is_finite()) {
+            return Err(StepError::NonFinite { id: p.id[i], step: world.step });
+        }
+        for (w, plane) in world.planes.iter().enumerate() {
+            if let Some(i) = p.position.iter().position(|x| plane.distance(*x) < 0.0) {
+                return Err(StepError::Escaped { id: p.id[i], position: p.position[i], plane: w, step: world.step });
+            }
+        }
+        world.contacts.rebuild(&mut world.particles, &world.planes, params.skin, &mut self.grid, &mut self.permute, order);
+        self.timers.rebuilds += 1;
+        Ok(())
+    }
+
+    fn compute_forces(&mut self, world: &mut World, dt: f64) {
+        forces::reset_forces(&mut world.particles, world.gravity);
+        self.compute_contact_forces(world, dt);
+    }
+
+    fn compute_contact_forces(&mut self, world: &mut World, dt: f64) {
+        let t0 = Instant::now();
+        forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt);
+        let t1 = Instant::now();
+        forces::plane_forces(&mut world.particles, &mut world.contacts, &world.planes, &world.materials, &world.law, dt);
+        let t2 = Instant::now();
+        self.timers.pair_forces += t1 - t0;
+        self.timers.wall_forces += t2 - t1;
+    }
+}

@@ -1,0 +1,13 @@
+//! End-to-end validation of granmix: contact laws against theory, the whole engine against
+//! conservation laws, thread-count independence and LIGGGHTS reference figures.
+
+mod conservation_energy;
+mod determinism_threads;
+mod neighbor_history;
+mod quirk_wall_rolling;
+mod reference_settle_liggghts;
+mod timestep_limit;
+mod validation_cohesion;
+mod validation_incline;
+mod validation_restitution;
+mod validation_rolling;
