@@ -21,7 +21,8 @@ fn elastic_gas_conserves_energy() {
     for k in 0..side {
         for j in 0..side {
             for i in 0..side {
-                let x = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * a + DVec3::new(rnd(), rnd(), rnd()) * 0.5e-3;
+                let x = DVec3::new(i as f64 + 0.5, j as f64 + 0.5, k as f64 + 0.5) * a
+                    + DVec3::new(rnd(), rnd(), rnd()) * 0.5e-3;
                 let v = DVec3::new(rnd(), rnd(), rnd()) * 2.0;
                 spheres.push(sphere(x, v, r, MATERIAL.density));
             }

@@ -21,7 +21,13 @@ fn a_sphere_co_rotating_with_a_blade_feels_no_rolling_torque() {
     let (t, relative, liggghts) = setup();
     let p = t.get(MaterialId(0), MaterialId(1));
     let spin = DVec3::Z * 41.9; // 400 rpm
-    let a = SphereState { position: DVec3::new(0.03, 0.0, 0.0), velocity: spin.cross(DVec3::new(0.03, 0.0, 0.0)), omega: spin, radius: 1e-3, mass: 6.4e-6 };
+    let a = SphereState {
+        position: DVec3::new(0.03, 0.0, 0.0),
+        velocity: spin.cross(DVec3::new(0.03, 0.0, 0.0)),
+        omega: spin,
+        radius: 1e-3,
+        mass: 6.4e-6,
+    };
     let wall = WallPoint { normal: DVec3::X, distance: 0.999e-3, velocity: a.velocity, omega: spin };
     let mut h = ContactHistory::ZERO;
     for _ in 0..100 {

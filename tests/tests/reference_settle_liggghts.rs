@@ -20,7 +20,8 @@ fn settle_case_matches_liggghts() {
         pipe.run(&mut w, &params, 1000).unwrap();
         ke.push(w.kinetic_energy());
     }
-    let (z, zmax, phi, cn) = (w.mean_height(), w.max_height(), settle::packing_fraction(&w, 25), w.coordination_number());
+    let (z, zmax, phi, cn) =
+        (w.mean_height(), w.max_height(), settle::packing_fraction(&w, 25), w.coordination_number());
     eprintln!("granmix : <z> {:.4} mm  zmax {:.4} mm  phi {phi:.5}  contacts {cn:.4}", z * 1e3, zmax * 1e3);
     eprintln!(
         "LIGGGHTS: <z> {:.4} mm  zmax {:.4} mm  phi {:.5}  contacts {:.4}",
@@ -35,7 +36,13 @@ fn settle_case_matches_liggghts() {
     assert!(rel(phi, LIGGGHTS.2) < 0.01, "packing fraction");
     assert!(rel(cn, LIGGGHTS.3) < 0.01, "coordination number");
     for k in 0..5 {
-        eprintln!("KE step {}: {:.5e} J vs {:.5e} J ({:+.2} %)", 1000 * (k + 1), ke[k], KE_HISTORY[k], 100.0 * (ke[k] / KE_HISTORY[k] - 1.0));
+        eprintln!(
+            "KE step {}: {:.5e} J vs {:.5e} J ({:+.2} %)",
+            1000 * (k + 1),
+            ke[k],
+            KE_HISTORY[k],
+            100.0 * (ke[k] / KE_HISTORY[k] - 1.0)
+        );
         assert!(rel(ke[k], KE_HISTORY[k]) < KE_TOLERANCE[k], "KE at step {}", 1000 * (k + 1));
     }
 }

@@ -29,7 +29,8 @@ fn cohesive_force_is_energy_density_times_geometric_area() {
         // Radius of the intersection circle from plane geometry.
         let x = (r * r + ri * ri - rj * rj) / (2.0 * r);
         let area = std::f64::consts::PI * (ri * ri - x * x);
-        let a = SphereState { position: DVec3::ZERO, velocity: DVec3::ZERO, omega: DVec3::ZERO, radius: ri, mass: 1e-6 };
+        let a =
+            SphereState { position: DVec3::ZERO, velocity: DVec3::ZERO, omega: DVec3::ZERO, radius: ri, mass: 1e-6 };
         let b = SphereState { position: DVec3::X * r, radius: rj, ..a };
         let out = contact_sphere_sphere(&cohesive_law(), p, &a, &b, &mut ContactHistory::default(), 1e-7).unwrap();
         assert!((out.cohesion_force + KC * area).abs() <= 1e-9 * KC * area, "{} vs {}", out.cohesion_force, -KC * area);
@@ -42,7 +43,9 @@ fn cohesive_force_is_energy_density_times_geometric_area() {
 /// Overlap where Hertz repulsion balances SJKR attraction for two equal spheres (bisection on the
 /// exact lens area).
 fn equilibrium_overlap(r: f64, e_star: f64) -> f64 {
-    let net = |d: f64| 4.0 / 3.0 * e_star * (r / 2.0).sqrt() * d.powf(1.5) - KC * contact_area_sphere_sphere(2.0 * r - d, r, r);
+    let net = |d: f64| {
+        4.0 / 3.0 * e_star * (r / 2.0).sqrt() * d.powf(1.5) - KC * contact_area_sphere_sphere(2.0 * r - d, r, r)
+    };
     let (mut lo, mut hi) = (1e-12, 0.5 * r);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
@@ -85,7 +88,8 @@ fn cohesive_pair_at_rest_stays_together() {
 /// Largest net attraction of a sphere on a wall, `max_δ [k_c π (2Rδ - δ²) - 4/3 E* sqrt(R) δ^{3/2}]`,
 /// and the stable overlap under a load `w` below it.
 fn wall_pull_off(r: f64, e_star: f64) -> (f64, impl Fn(f64) -> f64) {
-    let net = move |d: f64| KC * std::f64::consts::PI * (2.0 * r * d - d * d) - 4.0 / 3.0 * e_star * r.sqrt() * d.powf(1.5);
+    let net =
+        move |d: f64| KC * std::f64::consts::PI * (2.0 * r * d - d * d) - 4.0 / 3.0 * e_star * r.sqrt() * d.powf(1.5);
     // Golden-section search for the maximum.
     let (mut a, mut b) = (0.0, 0.1 * r);
     let gr = (5f64.sqrt() - 1.0) / 2.0;

@@ -26,7 +26,10 @@ struct Impact {
 
 fn run_impact(
     world: &mut World,
-    dt: f64, rel_speed: impl Fn(&World) -> f64, in_contact: impl Fn(&World) -> bool) -> (f64, f64) {
+    dt: f64,
+    rel_speed: impl Fn(&World) -> f64,
+    in_contact: impl Fn(&World) -> bool,
+) -> (f64, f64) {
     let params = StepParams::new(dt, 1e-4);
     let mut pipe = Pipeline::new();
     let v0 = rel_speed(world);
@@ -136,7 +139,8 @@ fn hertz_dashpot_restitution_deviation_from_input_is_stated() {
         // The ODE result does not depend on impact speed (the Hertz dashpot is speed-invariant).
         let p = table(frictionless(e));
         let pp = p.get(MaterialId(0), MaterialId(0));
-        let slow = single_contact_reference(pp.effective_youngs_modulus, pp.damping_prefactor, 1e-3, 2.57e-5, 0.05, 1e5);
+        let slow =
+            single_contact_reference(pp.effective_youngs_modulus, pp.damping_prefactor, 1e-3, 2.57e-5, 0.05, 1e5);
         let fast = single_contact_reference(pp.effective_youngs_modulus, pp.damping_prefactor, 1e-3, 2.57e-5, 2.0, 1e5);
         assert!((slow.0 - fast.0).abs() < 1e-6, "{} vs {}", slow.0, fast.0);
     }
@@ -153,7 +157,13 @@ fn elastic_contact_duration_matches_hertz_theory() {
         let estar = t.get(MaterialId(0), MaterialId(0)).effective_youngs_modulus;
         let tc = hertz_contact_time(ma * mb / (ma + mb), ra * rb / (ra + rb), estar, SPEED);
         let err = (imp.duration - tc).abs() / tc;
-        eprintln!("contact time {:.4e} s vs Hertz {:.4e} s ({:.2} %), ODE {:.4e} s", imp.duration, tc, 100.0 * err, imp.reference.1);
+        eprintln!(
+            "contact time {:.4e} s vs Hertz {:.4e} s ({:.2} %), ODE {:.4e} s",
+            imp.duration,
+            tc,
+            100.0 * err,
+            imp.reference.1
+        );
         assert!(err < 0.02);
         assert!((imp.restitution - 1.0).abs() < 1e-3, "elastic rebound {}", imp.restitution);
     }
@@ -175,12 +185,16 @@ fn restitution_error_is_first_order_in_the_time_step() {
             let imp = sphere_sphere_at(0.17, PAIRS[0], spc);
             let err = (imp.restitution - imp.reference.0) / imp.reference.0;
             assert!(err < 0.0, "the discrete dashpot dissipates slightly too much: {err}");
-            ((1.0 / spc as f64).ln(), err.abs().ln())
+            ((1.0 / spc).ln(), err.abs().ln())
         })
         .collect();
     let n = pts.len() as f64;
     let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
-    eprintln!("rebound error vs steps per contact {steps:?}: {:?}; slope {slope:.2}", pts.iter().map(|p| p.1.exp()).collect::<Vec<_>>());
+    let slope =
+        pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    eprintln!(
+        "rebound error vs steps per contact {steps:?}: {:?}; slope {slope:.2}",
+        pts.iter().map(|p| p.1.exp()).collect::<Vec<_>>()
+    );
     assert!((0.8..1.5).contains(&slope), "convergence order {slope}");
 }

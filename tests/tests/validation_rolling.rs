@@ -4,8 +4,8 @@
 
 use glam::DVec3;
 use granmix_contact::{
-    contact_sphere_sphere, contact_sphere_wall, rolling::RollingModel, ContactHistory, ContactLaw, Interaction, MaterialId,
-    SphereState, WallPoint,
+    contact_sphere_sphere, contact_sphere_wall, rolling::RollingModel, ContactHistory, ContactLaw, Interaction,
+    MaterialId, SphereState, WallPoint,
 };
 use granmix_sim::{Pipeline, PlaneWall, StepParams};
 use granmix_tests::*;
@@ -54,13 +54,24 @@ fn rolling_torque_never_exceeds_the_limit() {
     let (r, m) = (1e-3, 6.4e-6);
     for step in 0..20_000 {
         let omega = DVec3::new(rnd(), rnd(), rnd()) * 400.0;
-        let a = SphereState { position: DVec3::ZERO, velocity: DVec3::new(rnd(), rnd(), rnd()) * 0.1, omega, radius: r, mass: m };
+        let a = SphereState {
+            position: DVec3::ZERO,
+            velocity: DVec3::new(rnd(), rnd(), rnd()) * 0.1,
+            omega,
+            radius: r,
+            mass: m,
+        };
         let overlap = 1e-6 * (1.5 + rnd());
         let wall = WallPoint { normal: DVec3::Z, distance: r - overlap, velocity: DVec3::ZERO, omega: DVec3::ZERO };
         let out = contact_sphere_wall(&law, t.get(MaterialId(0), MaterialId(1)), &a, &wall, &mut hw, 1e-6).unwrap();
         let limit = 0.15 * r * out.normal_force.abs();
         assert!(hw.rolling_torque.length() <= limit * (1.0 + 1e-12), "step {step}: wall");
-        let b = SphereState { position: DVec3::new(0.0, 0.0, 2.0 * r - overlap), omega: -omega, velocity: DVec3::ZERO, ..a };
+        let b = SphereState {
+            position: DVec3::new(0.0, 0.0, 2.0 * r - overlap),
+            omega: -omega,
+            velocity: DVec3::ZERO,
+            ..a
+        };
         let out = contact_sphere_sphere(&law, t.get(MaterialId(0), MaterialId(0)), &a, &b, &mut hp, 1e-6).unwrap();
         let limit = 0.15 * (r / 2.0) * out.normal_force.abs();
         assert!(hp.rolling_torque.length() <= limit * (1.0 + 1e-12), "step {step}: pair");

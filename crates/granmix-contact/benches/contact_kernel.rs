@@ -7,7 +7,12 @@ use granmix_contact::*;
 fn bench(c: &mut Criterion) {
     let mat = Material { youngs_modulus: 2.6e7, poisson_ratio: 0.3, density: 1536.0 };
     let table = PairTableBuilder::new(vec![mat])
-        .all_pairs(Interaction { restitution: 0.17, friction: 0.6, rolling_friction: 0.2, cohesion_energy_density: 4000.0 })
+        .all_pairs(Interaction {
+            restitution: 0.17,
+            friction: 0.6,
+            rolling_friction: 0.2,
+            cohesion_energy_density: 4000.0,
+        })
         .build()
         .unwrap();
     let p = *table.get(MaterialId(0), MaterialId(0));
@@ -31,5 +36,10 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+#[allow(missing_docs)]
+mod harness {
+    use super::*;
+    criterion_group!(benches, bench);
+}
+use harness::benches;
 criterion_main!(benches);

@@ -324,6 +324,7 @@ pub fn contact_sphere_wall(
         lever_j: 0.0,
         cohesion_area,
     };
-    let kin = PairKinematics { relative_velocity: a.velocity - wall.velocity, spin_term: lever_i * a.omega, relative_omega };
+    let kin =
+        PairKinematics { relative_velocity: a.velocity - wall.velocity, spin_term: lever_i * a.omega, relative_omega };
     Some(evaluate_contact(law, params, &geom, &kin, history, dt))
 }

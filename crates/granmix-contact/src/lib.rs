@@ -43,7 +43,7 @@ pub mod tangential;
 pub mod timestep;
 
 pub use law::{
-    contact_sphere_sphere, contact_sphere_wall, evaluate_contact, ContactForces, ContactHistory,
-    ContactLaw, PairGeometry, PairKinematics, SphereState, WallPoint, WallRollingRule,
+    contact_sphere_sphere, contact_sphere_wall, evaluate_contact, ContactForces, ContactHistory, ContactLaw,
+    PairGeometry, PairKinematics, SphereState, WallPoint, WallRollingRule,
 };
 pub use material::{Interaction, Material, MaterialError, MaterialId, PairParams, PairTable, PairTableBuilder};

@@ -49,6 +49,8 @@ pub struct PairParams {
     pub damping_ratio: f64,
     /// `-2 sqrt(5/6) β` [-] (≥ 0), the prefactor of the Hertz dashpot coefficient.
     pub damping_prefactor: f64,
+    /// `sqrt(St / Sn) = sqrt(4 G* / E*)` [-]: the tangential dashpot coefficient is `γn` times this.
+    pub tangential_damping_ratio: f64,
     /// Interaction coefficients as given.
     pub interaction: Interaction,
 }
@@ -85,10 +87,9 @@ pub enum MaterialError {
 impl fmt::Display for MaterialError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            MaterialError::Material { material, field, value, allowed } => write!(
-                f,
-                "material {material}: `{field}` = {value} is invalid; it must be {allowed}"
-            ),
+            MaterialError::Material { material, field, value, allowed } => {
+                write!(f, "material {material}: `{field}` = {value} is invalid; it must be {allowed}")
+            }
             MaterialError::Interaction { pair, field, value, allowed } => write!(
                 f,
                 "material pair ({}, {}): `{field}` = {value} is invalid; it must be {allowed}",
@@ -234,6 +235,7 @@ fn derive_pair(a: &Material, b: &Material, it: Interaction) -> PairParams {
         effective_shear_modulus: g_star,
         damping_ratio,
         damping_prefactor: -2.0 * (5.0f64 / 6.0).sqrt() * damping_ratio,
+        tangential_damping_ratio: (4.0 * g_star / e_star).sqrt(),
         interaction: it,
     }
 }

@@ -17,7 +17,12 @@ pub fn rayleigh_time(radius: f64, material: &Material) -> f64 {
 
 /// Duration [s] of an elastic Hertz impact at normal approach speed `speed` [m/s]:
 /// `t_c = 2.8683 (m*² / (R* E*² v))^{1/5}` (Johnson, *Contact Mechanics*, §11.4).
-pub fn hertz_contact_time(effective_mass: f64, effective_radius: f64, effective_youngs_modulus: f64, speed: f64) -> f64 {
+pub fn hertz_contact_time(
+    effective_mass: f64,
+    effective_radius: f64,
+    effective_youngs_modulus: f64,
+    speed: f64,
+) -> f64 {
     HERTZ_TIME_FACTOR
         * (effective_mass * effective_mass
             / (effective_radius * effective_youngs_modulus * effective_youngs_modulus * speed))

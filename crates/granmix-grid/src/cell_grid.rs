@@ -72,9 +72,10 @@ impl CellGrid {
     pub fn bin(&mut self, positions: &[DVec3], min_cell_size: f64) {
         assert!(min_cell_size > 0.0, "cell size must be positive");
         let n = positions.len();
-        let (lo, hi) = positions
-            .iter()
-            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        let (lo, hi) =
+            positions.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| {
+                (lo.min(*p), hi.max(*p))
+            });
         let (lo, hi) = if n == 0 { (DVec3::ZERO, DVec3::ZERO) } else { (lo, hi) };
         let extent = (hi - lo).max(DVec3::splat(0.0));
         let mut cell = min_cell_size;

@@ -1,44 +1,81 @@
-//! Runs the reference settle case and prints the peer observables.
-//! `cargo run --release -p granmix-sim --example settle -- 25 5000`
+//! Runs the reference settle case and prints the peer observables; used by `cargo xtask bench settle`.
+//!
+//! `cargo run --release -p granmix-sim --example settle -- [n] [steps] [--json] [--no-cohesion] [--liggghts-wall-rolling]`
+//! (`n = 25`: 20,000 spheres; `n = 50`: 80,000). The thread count is rayon's (`RAYON_NUM_THREADS`).
 
+use granmix_contact::{cohesion::CohesionModel, WallRollingRule};
 use granmix_sim::{settle, Pipeline};
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(25);
-    let steps: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5000);
-    let cohesion = std::env::var("SETTLE_NO_COHESION").is_err();
-    let (mut world, params) = settle::settle_case(n, cohesion);
-    if std::env::var("SETTLE_LIGGGHTS_WALL_ROLLING").is_ok() {
-        world.law.wall_rolling = granmix_contact::WallRollingRule::Liggghts;
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let nums: Vec<u64> = args.iter().take_while(|a| !a.starts_with("--")).filter_map(|s| s.parse().ok()).collect();
+    let n = *nums.first().unwrap_or(&25) as usize;
+    let steps = *nums.get(1).unwrap_or(&5000);
+    let json = args.iter().any(|a| a == "--json");
+    let (mut world, mut params) = settle::settle_case(n, true);
+    if let Some(k) = args.iter().position(|a| a == "--skin") {
+        params.skin = args[k + 1].parse().expect("--skin takes a length in metres");
+    }
+    if args.iter().any(|a| a == "--no-cohesion") {
+        world.law.cohesion = CohesionModel::Off;
+    }
+    if args.iter().any(|a| a == "--liggghts-wall-rolling") {
+        world.law.wall_rolling = WallRollingRule::Liggghts;
     }
     let mut pipe = Pipeline::new();
+    let mut ke = Vec::new();
     let t = std::time::Instant::now();
-    for s in 0..steps / 1000 {
-        pipe.run(&mut world, &params, 1000).expect("step");
-        {
-            let _ = s;
-            println!("step {:5}  KE {:.4e} J  KErot {:.4e} J", world.step, world.kinetic_energy(), world.rotational_energy());
-        }
+    let mut done = 0;
+    while done < steps {
+        let chunk = (steps - done).min(1000);
+        pipe.run(&mut world, &params, chunk).expect("settle case runs");
+        done += chunk;
+        ke.push(world.kinetic_energy());
     }
-    let el = t.elapsed().as_secs_f64();
-    println!(
-        "N {}  zmax {:.3} mm  <z> {:.3} mm  phi {:.4}  contacts {:.3}",
-        world.particles.len(),
-        world.max_height() * 1e3,
-        world.mean_height() * 1e3,
-        settle::packing_fraction(&world, n),
-        world.coordination_number()
-    );
+    let wall = t.elapsed().as_secs_f64();
+    let n_particles = world.particles.len();
+    let pss = n_particles as f64 * steps as f64 / wall;
     let tm = pipe.timers;
-    println!(
-        "{:.2} s, {:.2} M particle-steps/s; pair {:.2} s, wall {:.2} s, neigh {:.2} s ({} builds), integrate {:.2} s",
-        el,
-        world.particles.len() as f64 * steps as f64 / el / 1e6,
-        tm.pair_forces.as_secs_f64(),
-        tm.wall_forces.as_secs_f64(),
-        tm.neighbors.as_secs_f64(),
-        tm.rebuilds,
-        tm.integrate.as_secs_f64()
-    );
+    let total = tm.total().as_secs_f64().max(1e-12);
+    if json {
+        println!(
+            "{{\"particles\":{n_particles},\"steps\":{steps},\"threads\":{},\"wall_s\":{wall:.6},\"particle_steps_per_s\":{pss:.1},\
+             \"pair_frac\":{:.4},\"wall_frac\":{:.4},\"neighbor_frac\":{:.4},\"integrate_frac\":{:.4},\"rebuilds\":{},\
+             \"ke\":{},\"ke_rot\":{:.6e},\"zmax\":{:.6e},\"zmean\":{:.6e},\"phi\":{:.6},\"contacts\":{:.4}}}",
+            rayon::current_num_threads(),
+            tm.pair_forces.as_secs_f64() / total,
+            tm.wall_forces.as_secs_f64() / total,
+            tm.neighbors.as_secs_f64() / total,
+            tm.integrate.as_secs_f64() / total,
+            tm.rebuilds,
+            format!("{:?}", ke.iter().map(|k| format!("{k:.6e}")).collect::<Vec<_>>()).replace('"', ""),
+            world.rotational_energy(),
+            world.max_height(),
+            world.mean_height(),
+            settle::packing_fraction(&world, n),
+            world.coordination_number()
+        );
+    } else {
+        for (k, e) in ke.iter().enumerate() {
+            println!("step {:5}  KE {e:.4e} J", (k + 1) * 1000);
+        }
+        println!(
+            "N {n_particles}  KErot {:.4e} J  zmax {:.3} mm  <z> {:.3} mm  phi {:.4}  contacts {:.3}",
+            world.rotational_energy(),
+            world.max_height() * 1e3,
+            world.mean_height() * 1e3,
+            settle::packing_fraction(&world, n),
+            world.coordination_number()
+        );
+        println!(
+            "{wall:.2} s, {:.2} M particle-steps/s on {} threads; pair {:.0} %, wall {:.0} %, neighbours {:.0} % ({} builds), integrate {:.0} %",
+            pss / 1e6,
+            rayon::current_num_threads(),
+            100.0 * tm.pair_forces.as_secs_f64() / total,
+            100.0 * tm.wall_forces.as_secs_f64() / total,
+            100.0 * tm.neighbors.as_secs_f64() / total,
+            tm.rebuilds,
+            100.0 * tm.integrate.as_secs_f64() / total
+        );
+    }
 }

@@ -27,6 +27,8 @@ pub struct ContactState {
     pub list: NeighborList,
     /// History of pair `p` of `list` (oriented from `i` to `j`).
     pub pair_history: Vec<ContactHistory>,
+    /// 1 if pair `p` touched at the last force evaluation.
+    pub pair_touching: Vec<u8>,
     /// History of particle `i` against plane wall `w`, at `i * n_planes + w`.
     pub wall_history: Vec<ContactHistory>,
     /// Number of plane walls the wall history is laid out for.
@@ -95,8 +97,11 @@ impl ContactState {
             if self.n_planes > 0 {
                 let np = self.n_planes;
                 self.wall_scratch.clear();
-                self.wall_scratch
-                    .extend(order.iter().flat_map(|&o| self.wall_history[o as usize * np..(o as usize + 1) * np].iter().copied()));
+                self.wall_scratch.extend(
+                    order
+                        .iter()
+                        .flat_map(|&o| self.wall_history[o as usize * np..(o as usize + 1) * np].iter().copied()),
+                );
                 std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
             }
             grid.bin(&particles.position, cell);
@@ -113,6 +118,8 @@ impl ContactState {
 
         self.pair_history.clear();
         self.pair_history.resize(self.list.pair_count(), ContactHistory::ZERO);
+        self.pair_touching.clear();
+        self.pair_touching.resize(self.list.pair_count(), 0);
         if !carried.is_empty() {
             let offsets = self.list.offsets();
             let neighbors = self.list.neighbors();
@@ -124,6 +131,7 @@ impl ContactState {
                     if let Ok(k) = carried.binary_search_by(|c| (c.a, c.b).cmp(&(a, b))) {
                         let h = carried[k].history;
                         self.pair_history[p] = if idi == a { h } else { h.flipped() };
+                        self.pair_touching[p] = 1;
                     }
                 }
             }
@@ -141,7 +149,12 @@ impl ContactState {
     }
 }
 
-fn collect_active(list: &NeighborList, history: &[ContactHistory], particles: &ParticleSet, out: &mut Vec<CarriedContact>) {
+fn collect_active(
+    list: &NeighborList,
+    history: &[ContactHistory],
+    particles: &ParticleSet,
+    out: &mut Vec<CarriedContact>,
+) {
     out.clear();
     if history.len() != list.pair_count() || list.offsets().len() != particles.len() + 1 {
         return;
@@ -157,5 +170,5 @@ fn collect_active(list: &NeighborList, history: &[ContactHistory], particles: &P
             });
         }
     }
-    out.sort_unstable_by(|x, y| (x.a, x.b).cmp(&(y.a, y.b)));
+    out.sort_unstable_by_key(|c| (c.a, c.b));
 }

@@ -47,7 +47,13 @@ pub fn reset_forces(particles: &mut ParticleSet, gravity: DVec3) {
 }
 
 /// Adds all particle–particle contact forces and torques.
-pub fn pair_forces(particles: &mut ParticleSet, contacts: &mut ContactState, table: &PairTable, law: &ContactLaw, dt: f64) {
+pub fn pair_forces(
+    particles: &mut ParticleSet,
+    contacts: &mut ContactState,
+    table: &PairTable,
+    law: &ContactLaw,
+    dt: f64,
+) {
     let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
     let list = &contacts.list;
     let inputs = PairInputs {
@@ -69,6 +75,7 @@ pub fn pair_forces(particles: &mut ParticleSet, contacts: &mut ContactState, tab
         return;
     }
     let history = &mut contacts.pair_history[..];
+    let touching_all = &mut contacts.pair_touching[..];
     for phase in 0..2usize {
         if phase >= nchunks {
             break;
@@ -80,16 +87,25 @@ pub fn pair_forces(particles: &mut ParticleSet, contacts: &mut ContactState, tab
         let (_, f) = force.split_at_mut(p0);
         let (_, t) = torque.split_at_mut(p0);
         let (_, h) = history.split_at_mut(h0);
-        run_chunks(&inputs, first, nchunks, f, t, h);
+        let (_, c) = touching_all.split_at_mut(h0);
+        run_chunks(&inputs, first, nchunks, f, t, h, c);
     }
 }
 
 /// Runs chunks `first, first + 2, …` below `end` in parallel; `f`, `t` start at particle
 /// `s_first`, `h` at the first pair of particle `s_first`.
-fn run_chunks(inp: &PairInputs<'_>, first: usize, end: usize, f: &mut [DVec3], t: &mut [DVec3], h: &mut [ContactHistory]) {
+fn run_chunks(
+    inp: &PairInputs<'_>,
+    first: usize,
+    end: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+) {
     let count = (end - first).div_ceil(2);
     if count == 1 {
-        run_chunk(inp, first, f, t, h);
+        run_chunk(inp, first, f, t, h, touching);
         return;
     }
     // Split between the left half of the chunks and the right half, at the start of chunk `mid`.
@@ -101,12 +117,20 @@ fn run_chunks(inp: &PairInputs<'_>, first: usize, end: usize, f: &mut [DVec3], t
     let (fl, fr) = f.split_at_mut(split_p);
     let (tl, tr) = t.split_at_mut(split_p);
     let (hl, hr) = h.split_at_mut(split_h);
-    rayon::join(|| run_chunks(inp, first, mid, fl, tl, hl), || run_chunks(inp, mid, end, fr, tr, hr));
+    let (cl, cr) = touching.split_at_mut(split_h);
+    rayon::join(|| run_chunks(inp, first, mid, fl, tl, hl, cl), || run_chunks(inp, mid, end, fr, tr, hr, cr));
 }
 
 /// One chunk, serially. `f`, `t` start at particle `s_k`; `h` at the first pair of `s_k`.
 #[inline(never)]
-fn run_chunk(inp: &PairInputs<'_>, k: usize, f: &mut [DVec3], t: &mut [DVec3], h: &mut [ContactHistory]) {
+fn run_chunk(
+    inp: &PairInputs<'_>,
+    k: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+) {
     let base = inp.bounds[k] as usize;
     let hbase = inp.offsets[base] as usize;
     let law = inp.law;
@@ -126,30 +150,41 @@ fn run_chunk(inp: &PairInputs<'_>, k: usize, f: &mut [DVec3], t: &mut [DVec3], h
             let rj = inp.radius[j];
             let rsum = ri + rj;
             let r2 = d.length_squared();
-            let hist = &mut h[p - hbase];
             if r2 >= rsum * rsum {
-                if *hist != ContactHistory::ZERO {
-                    *hist = ContactHistory::ZERO;
+                // Only a pair that touched last step has history to clear; the flag byte keeps
+                // the 48-byte history out of the cache for the many near-miss pairs.
+                if touching[p - hbase] != 0 {
+                    touching[p - hbase] = 0;
+                    h[p - hbase] = ContactHistory::ZERO;
                 }
                 continue;
             }
+            touching[p - hbase] = 1;
+            let hist = &mut h[p - hbase];
             let r = r2.sqrt();
-            let n = d * (1.0 / r);
+            let mj = inp.mass[j];
+            let msum = mi + mj;
+            // One division gives 1/r, R* and m*.
+            let inv = 1.0 / (r * rsum * msum);
+            let inv_r = rsum * msum * inv;
+            let n = d * inv_r;
             let overlap = rsum - r;
             let lever_i = ri - 0.5 * overlap;
             let lever_j = rj - 0.5 * overlap;
-            let mj = inp.mass[j];
             let wj = inp.omega[j];
             let params = inp.table.get(mat_i, inp.material[j]);
             let cohesion_area = match law.cohesion {
                 cohesion::CohesionModel::Off => 0.0,
-                cohesion::CohesionModel::Sjkr => cohesion::contact_area_sphere_sphere(r, ri, rj),
+                cohesion::CohesionModel::Sjkr => {
+                    let f = (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj);
+                    -0.25 * std::f64::consts::PI * f * inv_r * inv_r
+                }
             };
             let geom = PairGeometry {
                 normal: n,
                 overlap,
-                effective_radius: ri * rj / rsum,
-                effective_mass: mi * mj / (mi + mj),
+                effective_radius: ri * rj * r * msum * inv,
+                effective_mass: mi * mj * r * rsum * inv,
                 lever_i,
                 lever_j,
                 cohesion_area,
@@ -171,7 +206,9 @@ fn run_chunk(inp: &PairInputs<'_>, k: usize, f: &mut [DVec3], t: &mut [DVec3], h
 }
 
 /// Adds all particle–plane contact forces and torques, over the candidate pairs of the last
-/// neighbour build (serially, in candidate order). History is at `i * planes.len() + w`.
+/// neighbour build. Blocks of particles run in parallel; within a particle the planes are taken
+/// in candidate order, so the result does not depend on the thread count. History is at
+/// `i * planes.len() + w`.
 pub fn plane_forces(
     particles: &mut ParticleSet,
     contacts: &mut ContactState,
@@ -180,18 +217,47 @@ pub fn plane_forces(
     law: &ContactLaw,
     dt: f64,
 ) {
+    const BLOCK: usize = 2048;
     let np = planes.len();
-    let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
-    for &(i, w) in &contacts.wall_candidates {
-        let (i, w) = (i as usize, w as usize);
-        let plane = &planes[w];
-        let x = position[i];
-        let hist = &mut contacts.wall_history[i * np + w];
-        let sphere = SphereState { position: x, velocity: velocity[i], omega: omega[i], radius: radius[i], mass: mass[i] };
-        let params = table.get(material[i], plane.material);
-        if let Some(out) = granmix_contact::contact_sphere_wall(law, params, &sphere, &plane.wall_point(x), hist, dt) {
-            force[i] += out.force_on_i;
-            torque[i] += out.torque_on_i;
-        }
+    if np == 0 {
+        return;
     }
+    let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
+    let candidates = &contacts.wall_candidates;
+    force
+        .par_chunks_mut(BLOCK)
+        .zip(torque.par_chunks_mut(BLOCK))
+        .zip(contacts.wall_history.par_chunks_mut(BLOCK * np))
+        .enumerate()
+        .for_each(|(b, ((f, t), hist))| {
+            let lo = (b * BLOCK) as u32;
+            let hi = lo + f.len() as u32;
+            let start = candidates.partition_point(|c| c.0 < lo);
+            let end = candidates.partition_point(|c| c.0 < hi);
+            for &(i, w) in &candidates[start..end] {
+                let (i, w) = (i as usize, w as usize);
+                let k = i - lo as usize;
+                let plane = &planes[w];
+                let x = position[i];
+                let sphere = SphereState {
+                    position: x,
+                    velocity: velocity[i],
+                    omega: omega[i],
+                    radius: radius[i],
+                    mass: mass[i],
+                };
+                let params = table.get(material[i], plane.material);
+                if let Some(out) = granmix_contact::contact_sphere_wall(
+                    law,
+                    params,
+                    &sphere,
+                    &plane.wall_point(x),
+                    &mut hist[k * np + w],
+                    dt,
+                ) {
+                    f[k] += out.force_on_i;
+                    t[k] += out.torque_on_i;
+                }
+            }
+        });
 }

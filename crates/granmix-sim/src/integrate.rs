@@ -16,10 +16,12 @@ use rayon::prelude::*;
 /// Particles per parallel block.
 const BLOCK: usize = 2048;
 
-/// First half kick and drift; resets forces to `m g` and torques to zero. Returns the largest
+/// First half kick and drift; resets forces to `m g` and torques to zero. With `pending_kick`
+/// the previous step's final half kick is applied first, in the same pass (the same operations
+/// in the same order as two passes, so the result is bit-identical). Returns the largest
 /// squared displacement from `reference` [m²] (`∞` if a position became non-finite; `0` when
 /// `reference` does not match the particle count).
-pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference: &[DVec3]) -> f64 {
+pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference: &[DVec3], pending_kick: bool) -> f64 {
     let half = 0.5 * dt;
     let n = p.len();
     let has_ref = reference.len() == n;
@@ -39,6 +41,10 @@ pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference
             let ii = &inv_inertia[lo..hi];
             let mut max_d2 = 0.0f64;
             for k in 0..x.len() {
+                if pending_kick {
+                    v[k] += f[k] * (half * im[k]);
+                    w[k] += t[k] * (half * ii[k]);
+                }
                 v[k] += f[k] * (half * im[k]);
                 w[k] += t[k] * (half * ii[k]);
                 x[k] += v[k] * dt;
@@ -50,7 +56,15 @@ pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference
                 for k in 0..x.len() {
                     let d2 = (x[k] - r[k]).length_squared();
                     // NaN compares false: map it to infinity so that it is never missed.
-                    max_d2 = if d2 > max_d2 || d2.is_nan() { if d2.is_nan() { f64::INFINITY } else { d2 } } else { max_d2 };
+                    max_d2 = if d2 > max_d2 || d2.is_nan() {
+                        if d2.is_nan() {
+                            f64::INFINITY
+                        } else {
+                            d2
+                        }
+                    } else {
+                        max_d2
+                    };
                 }
             }
             max_d2

@@ -81,11 +81,20 @@ impl fmt::Display for TimeStepTooLarge {
 impl std::error::Error for TimeStepTooLarge {}
 
 /// Checks `params.dt` against `fraction · T_R,min`.
-pub fn check_time_step(params: &StepParams, particles: &ParticleSet, table: &PairTable) -> Result<(), TimeStepTooLarge> {
+pub fn check_time_step(
+    params: &StepParams,
+    particles: &ParticleSet,
+    table: &PairTable,
+) -> Result<(), TimeStepTooLarge> {
     let tr = min_rayleigh_time(particles, table);
     let max_dt = params.max_rayleigh_fraction * tr;
     if params.dt > max_dt && !params.force_time_step {
-        return Err(TimeStepTooLarge { dt: params.dt, rayleigh_time: tr, max_dt, fraction: params.max_rayleigh_fraction });
+        return Err(TimeStepTooLarge {
+            dt: params.dt,
+            rayleigh_time: tr,
+            max_dt,
+            fraction: params.max_rayleigh_fraction,
+        });
     }
     Ok(())
 }

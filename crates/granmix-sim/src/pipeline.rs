@@ -105,52 +105,61 @@ impl Pipeline {
 
     /// Advances `world` by one time step.
     pub fn step(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
-        if !world.forces_valid {
-            self.check(world, params)?;
-            self.rebuild(world, params)?;
-            self.compute_forces(world, 0.0);
-            world.forces_valid = true;
+        self.run(world, params, 1)
+    }
+
+    /// Runs `steps` steps on rayon's global pool (the calling thread only waits, which avoids
+    /// waking the pool for every parallel stage). Between two steps of one call the final half
+    /// kick of a step is fused with the first half kick of the next: the particle arrays are
+    /// streamed once per step, with bit-identical results.
+    pub fn run(&mut self, world: &mut World, params: &StepParams, steps: u64) -> Result<(), StepError> {
+        if steps == 0 {
+            return Ok(());
         }
+        rayon::scope(|_| {
+            if !world.forces_valid {
+                self.check(world, params)?;
+                self.rebuild(world, params)?;
+                self.compute_forces(world, 0.0);
+                world.forces_valid = true;
+            }
+            for s in 0..steps {
+                self.advance(world, params, s > 0)?;
+                world.time += params.dt;
+                world.step += 1;
+                self.timers.steps += 1;
+            }
+            let t = Instant::now();
+            integrate::final_integrate(&mut world.particles, params.dt);
+            self.timers.integrate += t.elapsed();
+            Ok(())
+        })
+    }
+
+    /// Drift and forces of one step; `pending_kick` applies the previous step's final half kick.
+    fn advance(&mut self, world: &mut World, params: &StepParams, pending_kick: bool) -> Result<(), StepError> {
         let t0 = Instant::now();
         let max_d2 = integrate::initial_integrate(
             &mut world.particles,
             params.dt,
             world.gravity,
             world.contacts.list.reference_positions(),
+            pending_kick,
         );
         let t1 = Instant::now();
+        self.timers.integrate += t1 - t0;
         let half_skin = 0.5 * params.skin;
-        let rebuild = max_d2 > half_skin * half_skin || world.contacts.is_stale(&world.particles);
         if max_d2 == f64::INFINITY {
             if let Some(i) = world.particles.position.iter().position(|x| !x.is_finite()) {
                 return Err(StepError::NonFinite { id: world.particles.id[i], step: world.step });
             }
         }
-        if rebuild {
+        if max_d2 > half_skin * half_skin || world.contacts.is_stale(&world.particles) {
             self.rebuild(world, params)?;
         }
-        let t2 = Instant::now();
-        self.timers.integrate += t1 - t0;
-        self.timers.neighbors += t2 - t1;
+        self.timers.neighbors += t1.elapsed();
         self.compute_contact_forces(world, params.dt);
-        let t3 = Instant::now();
-        integrate::final_integrate(&mut world.particles, params.dt);
-        self.timers.integrate += t3.elapsed();
-        world.time += params.dt;
-        world.step += 1;
-        self.timers.steps += 1;
         Ok(())
-    }
-
-    /// Runs `steps` steps on rayon's global pool (the calling thread only waits), which avoids
-    /// waking the pool for every parallel stage.
-    pub fn run(&mut self, world: &mut World, params: &StepParams, steps: u64) -> Result<(), StepError> {
-        rayon::scope(|_| {
-            for _ in 0..steps {
-                self.step(world, params)?;
-            }
-            Ok(())
-        })
     }
 
     fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
@@ -159,7 +168,12 @@ impl Pipeline {
 
     /// Rebuilds the neighbour list now, reordering the particles into cell order or into `order`
     /// (new slot `k` holds old slot `order[k]`); contact histories are carried over by id.
-    pub fn rebuild_with_order(&mut self, world: &mut World, params: &StepParams, order: Option<&[u32]>) -> Result<(), StepError> {
+    pub fn rebuild_with_order(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        order: Option<&[u32]>,
+    ) -> Result<(), StepError> {
         let p = &world.particles;
         if let Some(i) = p.position.iter().position(|x| !x.is_finite()) {
             return Err(StepError::NonFinite { id: p.id[i], step: world.step });
@@ -169,7 +183,14 @@ impl Pipeline {
                 return Err(StepError::Escaped { id: p.id[i], position: p.position[i], plane: w, step: world.step });
             }
         }
-        world.contacts.rebuild(&mut world.particles, &world.planes, params.skin, &mut self.grid, &mut self.permute, order);
+        world.contacts.rebuild(
+            &mut world.particles,
+            &world.planes,
+            params.skin,
+            &mut self.grid,
+            &mut self.permute,
+            order,
+        );
         self.timers.rebuilds += 1;
         Ok(())
     }
@@ -183,7 +204,14 @@ impl Pipeline {
         let t0 = Instant::now();
         forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt);
         let t1 = Instant::now();
-        forces::plane_forces(&mut world.particles, &mut world.contacts, &world.planes, &world.materials, &world.law, dt);
+        forces::plane_forces(
+            &mut world.particles,
+            &mut world.contacts,
+            &world.planes,
+            &world.materials,
+            &world.law,
+            dt,
+        );
         let t2 = Instant::now();
         self.timers.pair_forces += t1 - t0;
         self.timers.wall_forces += t2 - t1;

@@ -20,7 +20,8 @@ pub fn hertz(params: &PairParams, input: &NormalInput, limit_force: bool, tangen
     let st = 8.0 * params.effective_shear_modulus * sqrt_rd;
     let kn = (4.0 / 3.0) * params.effective_youngs_modulus * sqrt_rd;
     let gamma_n = params.damping_prefactor * (sn * input.effective_mass).sqrt();
-    let gamma_t = if tangential_damping { params.damping_prefactor * (st * input.effective_mass).sqrt() } else { 0.0 };
+    // γt = -2 sqrt(5/6) β sqrt(St m*) = γn sqrt(St/Sn): one square root fewer per contact.
+    let gamma_t = if tangential_damping { gamma_n * params.tangential_damping_ratio } else { 0.0 };
     let elastic = kn * input.overlap;
     let mut force = elastic - gamma_n * input.normal_velocity;
     if limit_force && force < 0.0 {
@@ -46,7 +47,12 @@ mod tests {
         let d = 1e-5;
         let h = 1e-9;
         let fd = (energy(d + h) - energy(d - h)) / (2.0 * h);
-        let out = hertz(p, &NormalInput { overlap: d, normal_velocity: 0.0, effective_radius: r, effective_mass: 1e-6 }, false, true);
+        let out = hertz(
+            p,
+            &NormalInput { overlap: d, normal_velocity: 0.0, effective_radius: r, effective_mass: 1e-6 },
+            false,
+            true,
+        );
         assert!((out.force - fd).abs() / fd < 1e-7, "{} vs {}", out.force, fd);
     }
 }

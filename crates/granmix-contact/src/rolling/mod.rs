@@ -44,10 +44,10 @@ pub fn epsd2(input: &RollingInput, torque: &mut DVec3, dt: f64) -> DVec3 {
     let wt = w - n * w.dot(n);
     let kr = input.tangential_stiffness * input.effective_radius * input.effective_radius;
     let mut m = *torque + wt * (dt * kr);
-    let mag = m.length();
     let limit = input.normal_force.abs() * input.effective_radius * input.rolling_friction;
-    if mag > limit {
-        m *= limit / mag;
+    let mag2 = m.length_squared();
+    if mag2 > limit * limit {
+        m *= limit / mag2.sqrt();
     }
     *torque = m;
     m

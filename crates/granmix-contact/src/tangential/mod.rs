@@ -44,9 +44,11 @@ pub fn history(input: &TangentialInput, shear: &mut DVec3, dt: f64) -> DVec3 {
     xi -= n * xi.dot(n);
     let kt = input.stiffness;
     let mut ft = -kt * xi;
-    let ft_elastic = kt * xi.length();
     let ft_limit = input.friction * input.normal_force.abs();
-    if ft_elastic > ft_limit {
+    // Compare squares: the common sticking case needs no square root.
+    let ft_elastic2 = kt * kt * xi.length_squared();
+    if ft_elastic2 > ft_limit * ft_limit {
+        let ft_elastic = ft_elastic2.sqrt();
         if ft_elastic > 0.0 {
             ft *= ft_limit / ft_elastic;
             xi = -ft / kt;
@@ -65,7 +67,14 @@ mod tests {
     use super::*;
 
     fn input(v: DVec3, fnorm: f64) -> TangentialInput {
-        TangentialInput { normal: DVec3::Z, slip_velocity: v, stiffness: 1e4, damping: 0.0, friction: 0.5, normal_force: fnorm }
+        TangentialInput {
+            normal: DVec3::Z,
+            slip_velocity: v,
+            stiffness: 1e4,
+            damping: 0.0,
+            friction: 0.5,
+            normal_force: fnorm,
+        }
     }
 
     #[test]
