@@ -235,6 +235,9 @@ pub struct SphereState {
 }
 
 /// Sphere–sphere contact. Returns `None` (and clears the history) when the spheres do not overlap.
+///
+/// The geometry uses one division for `1/r`, `R*` and `m*` together; [`crate::batch`] repeats
+/// these operations lane by lane, so both give the same bits.
 #[inline(always)]
 pub fn contact_sphere_sphere(
     law: &ContactLaw,
@@ -251,20 +254,41 @@ pub fn contact_sphere_sphere(
         *history = ContactHistory::ZERO;
         return None;
     }
+    let (geom, kin) = sphere_pair_frame(law, d, r2, a, b);
+    Some(evaluate_contact(law, params, &geom, &kin, history, dt))
+}
+
+/// Contact frame of two touching spheres from their centre difference `d = x_a - x_b` and `|d|²`.
+#[inline(always)]
+pub(crate) fn sphere_pair_frame(
+    law: &ContactLaw,
+    d: DVec3,
+    r2: f64,
+    a: &SphereState,
+    b: &SphereState,
+) -> (PairGeometry, PairKinematics) {
+    let (ri, rj) = (a.radius, b.radius);
+    let rsum = ri + rj;
     let r = r2.sqrt();
-    let n = d / r;
+    let msum = a.mass + b.mass;
+    let inv = 1.0 / (r * rsum * msum);
+    let inv_r = rsum * msum * inv;
+    let n = d * inv_r;
     let overlap = rsum - r;
-    let lever_i = a.radius - 0.5 * overlap;
-    let lever_j = b.radius - 0.5 * overlap;
+    let lever_i = ri - 0.5 * overlap;
+    let lever_j = rj - 0.5 * overlap;
     let cohesion_area = match law.cohesion {
         CohesionModel::Off => 0.0,
-        CohesionModel::Sjkr => cohesion::contact_area_sphere_sphere(r, a.radius, b.radius),
+        CohesionModel::Sjkr => {
+            let f = (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj);
+            -0.25 * std::f64::consts::PI * f * inv_r * inv_r
+        }
     };
     let geom = PairGeometry {
         normal: n,
         overlap,
-        effective_radius: a.radius * b.radius / rsum,
-        effective_mass: a.mass * b.mass / (a.mass + b.mass),
+        effective_radius: ri * rj * r * msum * inv,
+        effective_mass: a.mass * b.mass * r * rsum * inv,
         lever_i,
         lever_j,
         cohesion_area,
@@ -274,7 +298,7 @@ pub fn contact_sphere_sphere(
         spin_term: lever_i * a.omega + lever_j * b.omega,
         relative_omega: a.omega - b.omega,
     };
-    Some(evaluate_contact(law, params, &geom, &kin, history, dt))
+    (geom, kin)
 }
 
 /// The wall side of a sphere–wall contact, as found by the caller's closest-point query.

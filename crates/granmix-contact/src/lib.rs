@@ -34,6 +34,7 @@
 //! assert!(out.force_on_i.x < 0.0); // pushed back, away from b
 //! ```
 
+pub mod batch;
 pub mod cohesion;
 mod law;
 mod material;

@@ -37,6 +37,7 @@ pub struct ContactState {
     pub wall_candidates: Vec<(u32, u32)>,
     carried: Vec<CarriedContact>,
     order: Vec<u32>,
+    slot_of_id: Vec<u32>,
     wall_scratch: Vec<ContactHistory>,
 }
 
@@ -75,7 +76,7 @@ impl ContactState {
     ) {
         self.set_plane_count(planes.len(), particles.len());
         let mut carried = std::mem::take(&mut self.carried);
-        collect_active(&self.list, &self.pair_history, particles, &mut carried);
+        collect_active_unsorted(&self.list, &self.pair_history, particles, &mut carried);
 
         let n = particles.len();
         if self.wall_history.len() != n * self.n_planes {
@@ -121,18 +122,25 @@ impl ContactState {
         self.pair_touching.clear();
         self.pair_touching.resize(self.list.pair_count(), 0);
         if !carried.is_empty() {
+            // Slot of every persistent id after the reorder, then each carried contact is found
+            // in the (sorted) row of its lower slot.
+            self.slot_of_id.clear();
+            self.slot_of_id.resize(particles.id_capacity(), u32::MAX);
+            for (k, id) in particles.id.iter().enumerate() {
+                self.slot_of_id[id.0 as usize] = k as u32;
+            }
             let offsets = self.list.offsets();
             let neighbors = self.list.neighbors();
-            for i in 0..n {
-                let idi = particles.id[i];
-                for p in offsets[i] as usize..offsets[i + 1] as usize {
-                    let idj = particles.id[neighbors[p] as usize];
-                    let (a, b) = if idi < idj { (idi, idj) } else { (idj, idi) };
-                    if let Ok(k) = carried.binary_search_by(|c| (c.a, c.b).cmp(&(a, b))) {
-                        let h = carried[k].history;
-                        self.pair_history[p] = if idi == a { h } else { h.flipped() };
-                        self.pair_touching[p] = 1;
-                    }
+            for c in &carried {
+                let (sa, sb) = (self.slot_of_id[c.a.0 as usize], self.slot_of_id[c.b.0 as usize]);
+                if sa == u32::MAX || sb == u32::MAX {
+                    continue; // a partner left the simulation
+                }
+                let (lo, hi, h) = if sa < sb { (sa, sb, c.history) } else { (sb, sa, c.history.flipped()) };
+                let row = offsets[lo as usize] as usize..offsets[lo as usize + 1] as usize;
+                if let Ok(k) = neighbors[row.clone()].binary_search(&hi) {
+                    self.pair_history[row.start + k] = h;
+                    self.pair_touching[row.start + k] = 1;
                 }
             }
         }
@@ -155,6 +163,16 @@ fn collect_active(
     particles: &ParticleSet,
     out: &mut Vec<CarriedContact>,
 ) {
+    collect_active_unsorted(list, history, particles, out);
+    out.sort_unstable_by_key(|c| (c.a, c.b));
+}
+
+fn collect_active_unsorted(
+    list: &NeighborList,
+    history: &[ContactHistory],
+    particles: &ParticleSet,
+    out: &mut Vec<CarriedContact>,
+) {
     out.clear();
     if history.len() != list.pair_count() || list.offsets().len() != particles.len() + 1 {
         return;
@@ -170,5 +188,4 @@ fn collect_active(
             });
         }
     }
-    out.sort_unstable_by_key(|c| (c.a, c.b));
 }

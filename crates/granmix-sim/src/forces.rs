@@ -10,10 +10,8 @@ use crate::contacts::ContactState;
 use crate::particles::ParticleSet;
 use crate::walls::PlaneWall;
 use glam::DVec3;
-use granmix_contact::{
-    cohesion, evaluate_contact, ContactHistory, ContactLaw, MaterialId, PairGeometry, PairKinematics, PairTable,
-    SphereState,
-};
+use granmix_contact::batch::{contact_sphere_sphere_x4, SpherePairBatch, F4, LANES, V4};
+use granmix_contact::{ContactHistory, ContactLaw, MaterialId, PairParams, PairTable, SphereState};
 use rayon::prelude::*;
 
 /// Read-only particle fields the pair kernel needs.
@@ -121,9 +119,61 @@ fn run_chunks(
     rayon::join(|| run_chunks(inp, first, mid, fl, tl, hl, cl), || run_chunks(inp, mid, end, fr, tr, hr, cr));
 }
 
-/// One chunk, serially. `f`, `t` start at particle `s_k`; `h` at the first pair of `s_k`.
-#[inline(never)]
+/// One chunk, serially. `f`, `t` start at particle `s_k`; `h` and `touching` at the first pair
+/// of `s_k`. Uses AVX2 when the processor has it; both paths perform the same operations and
+/// give the same bits.
 fn run_chunk(
+    inp: &PairInputs<'_>,
+    k: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of
+            // calling a function compiled with `target_feature(enable = "avx2")`.
+            #[allow(unsafe_code)]
+            unsafe {
+                run_chunk_avx2(inp, k, f, t, h, touching)
+            };
+            return;
+        }
+    }
+    run_chunk_body(inp, k, f, t, h, touching);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_chunk_avx2(
+    inp: &PairInputs<'_>,
+    k: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+) {
+    run_chunk_body(inp, k, f, t, h, touching);
+}
+
+/// Pending contacts of a chunk: `(i, j, q)` per used lane (particle indices, pair index).
+struct Lanes {
+    slot: [(usize, usize, usize); LANES],
+    used: usize,
+}
+
+/// Per-row accumulator of the force and torque on particle `i`.
+struct RowSum {
+    i: usize,
+    force: DVec3,
+    torque: DVec3,
+    open: bool,
+}
+
+#[inline(always)]
+fn run_chunk_body(
     inp: &PairInputs<'_>,
     k: usize,
     f: &mut [DVec3],
@@ -133,76 +183,133 @@ fn run_chunk(
 ) {
     let base = inp.bounds[k] as usize;
     let hbase = inp.offsets[base] as usize;
-    let law = inp.law;
-    let dt = inp.dt;
+    let mut lanes = Lanes { slot: [(0, 0, 0); LANES], used: 0 };
+    let mut row = RowSum { i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
     for i in base..inp.bounds[k + 1] as usize {
         let xi = inp.position[i];
         let ri = inp.radius[i];
-        let vi = inp.velocity[i];
-        let wi = inp.omega[i];
-        let mi = inp.mass[i];
-        let mat_i = inp.material[i];
-        let mut fi = DVec3::ZERO;
-        let mut ti = DVec3::ZERO;
         for p in inp.offsets[i] as usize..inp.offsets[i + 1] as usize {
             let j = inp.neighbors[p] as usize;
             let d = xi - inp.position[j];
-            let rj = inp.radius[j];
-            let rsum = ri + rj;
-            let r2 = d.length_squared();
-            if r2 >= rsum * rsum {
+            let rsum = ri + inp.radius[j];
+            let q = p - hbase;
+            if d.length_squared() >= rsum * rsum {
                 // Only a pair that touched last step has history to clear; the flag byte keeps
                 // the 48-byte history out of the cache for the many near-miss pairs.
-                if touching[p - hbase] != 0 {
-                    touching[p - hbase] = 0;
-                    h[p - hbase] = ContactHistory::ZERO;
+                if touching[q] != 0 {
+                    touching[q] = 0;
+                    h[q] = ContactHistory::ZERO;
                 }
                 continue;
             }
-            touching[p - hbase] = 1;
-            let hist = &mut h[p - hbase];
-            let r = r2.sqrt();
-            let mj = inp.mass[j];
-            let msum = mi + mj;
-            // One division gives 1/r, R* and m*.
-            let inv = 1.0 / (r * rsum * msum);
-            let inv_r = rsum * msum * inv;
-            let n = d * inv_r;
-            let overlap = rsum - r;
-            let lever_i = ri - 0.5 * overlap;
-            let lever_j = rj - 0.5 * overlap;
-            let wj = inp.omega[j];
-            let params = inp.table.get(mat_i, inp.material[j]);
-            let cohesion_area = match law.cohesion {
-                cohesion::CohesionModel::Off => 0.0,
-                cohesion::CohesionModel::Sjkr => {
-                    let f = (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj);
-                    -0.25 * std::f64::consts::PI * f * inv_r * inv_r
-                }
-            };
-            let geom = PairGeometry {
-                normal: n,
-                overlap,
-                effective_radius: ri * rj * r * msum * inv,
-                effective_mass: mi * mj * r * rsum * inv,
-                lever_i,
-                lever_j,
-                cohesion_area,
-            };
-            let kin = PairKinematics {
-                relative_velocity: vi - inp.velocity[j],
-                spin_term: lever_i * wi + lever_j * wj,
-                relative_omega: wi - wj,
-            };
-            let out = evaluate_contact(law, params, &geom, &kin, hist, dt);
-            fi += out.force_on_i;
-            ti += out.torque_on_i;
-            f[j - base] -= out.force_on_i;
-            t[j - base] += out.torque_on_j;
+            touching[q] = 1;
+            lanes.slot[lanes.used] = (i, j, q);
+            lanes.used += 1;
+            if lanes.used == LANES {
+                flush(inp, &mut lanes, &mut row, base, f, t, h);
+            }
         }
-        f[i - base] += fi;
-        t[i - base] += ti;
     }
+    flush(inp, &mut lanes, &mut row, base, f, t, h);
+    if row.open {
+        f[row.i - base] += row.force;
+        t[row.i - base] += row.torque;
+    }
+}
+
+#[inline(always)]
+fn gather3(a: &[DVec3], idx: [usize; LANES]) -> V4 {
+    let v = [a[idx[0]], a[idx[1]], a[idx[2]], a[idx[3]]];
+    V4 {
+        x: F4([v[0].x, v[1].x, v[2].x, v[3].x]),
+        y: F4([v[0].y, v[1].y, v[2].y, v[3].y]),
+        z: F4([v[0].z, v[1].z, v[2].z, v[3].z]),
+    }
+}
+
+#[inline(always)]
+fn gather1(a: &[f64], idx: [usize; LANES]) -> F4 {
+    F4([a[idx[0]], a[idx[1]], a[idx[2]], a[idx[3]]])
+}
+
+/// Evaluates the pending lanes and adds their results in pair order: the sequence of additions
+/// into every particle is the one of a plain loop over the list (row sums are added to particle
+/// `i` when its row ends, reactions to `j` at once).
+#[inline(always)]
+fn flush(
+    inp: &PairInputs<'_>,
+    lanes: &mut Lanes,
+    row: &mut RowSum,
+    base: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    h: &mut [ContactHistory],
+) {
+    let used = lanes.used;
+    if used == 0 {
+        return;
+    }
+    // Unused lanes repeat lane 0; their results are dropped.
+    let sl = |l: usize| if l < used { lanes.slot[l] } else { lanes.slot[0] };
+    let ii = [sl(0).0, sl(1).0, sl(2).0, sl(3).0];
+    let jj = [sl(0).1, sl(1).1, sl(2).1, sl(3).1];
+    let qq = [sl(0).2, sl(1).2, sl(2).2, sl(3).2];
+    let xi = gather3(inp.position, ii);
+    let xj = gather3(inp.position, jj);
+    let d = xi - xj;
+    let params: [&PairParams; LANES] = std::array::from_fn(|l| inp.table.get(inp.material[ii[l]], inp.material[jj[l]]));
+    let pf = |g: fn(&PairParams) -> f64| F4(std::array::from_fn(|l| g(params[l])));
+    let hs = [h[qq[0]], h[qq[1]], h[qq[2]], h[qq[3]]];
+    let mut batch = SpherePairBatch {
+        d,
+        r2: d.dot(d),
+        radius_i: gather1(inp.radius, ii),
+        radius_j: gather1(inp.radius, jj),
+        mass_i: gather1(inp.mass, ii),
+        mass_j: gather1(inp.mass, jj),
+        velocity_i: gather3(inp.velocity, ii),
+        velocity_j: gather3(inp.velocity, jj),
+        omega_i: gather3(inp.omega, ii),
+        omega_j: gather3(inp.omega, jj),
+        effective_youngs_modulus: pf(|p| p.effective_youngs_modulus),
+        effective_shear_modulus: pf(|p| p.effective_shear_modulus),
+        damping_prefactor: pf(|p| p.damping_prefactor),
+        tangential_damping_ratio: pf(|p| p.tangential_damping_ratio),
+        friction: pf(|p| p.interaction.friction),
+        rolling_friction: pf(|p| p.interaction.rolling_friction),
+        cohesion_energy_density: pf(|p| p.interaction.cohesion_energy_density),
+        shear: V4 {
+            x: F4(std::array::from_fn(|l| hs[l].shear.x)),
+            y: F4(std::array::from_fn(|l| hs[l].shear.y)),
+            z: F4(std::array::from_fn(|l| hs[l].shear.z)),
+        },
+        rolling_torque: V4 {
+            x: F4(std::array::from_fn(|l| hs[l].rolling_torque.x)),
+            y: F4(std::array::from_fn(|l| hs[l].rolling_torque.y)),
+            z: F4(std::array::from_fn(|l| hs[l].rolling_torque.z)),
+        },
+    };
+    let out = contact_sphere_sphere_x4(inp.law, &mut batch, inp.dt);
+    for l in 0..used {
+        let (i, j, q) = (ii[l], jj[l], qq[l]);
+        h[q] = ContactHistory {
+            shear: DVec3::from_array(batch.shear.get(l)),
+            rolling_torque: DVec3::from_array(batch.rolling_torque.get(l)),
+        };
+        if !row.open || row.i != i {
+            if row.open {
+                f[row.i - base] += row.force;
+                t[row.i - base] += row.torque;
+            }
+            *row = RowSum { i, force: DVec3::ZERO, torque: DVec3::ZERO, open: true };
+        }
+        let fo = DVec3::from_array(out.force_on_i.get(l));
+        row.force += fo;
+        row.torque += DVec3::from_array(out.torque_on_i.get(l));
+        f[j - base] -= fo;
+        t[j - base] += DVec3::from_array(out.torque_on_j.get(l));
+    }
+    lanes.used = 0;
 }
 
 /// Adds all particle–plane contact forces and torques, over the candidate pairs of the last

@@ -105,6 +105,11 @@ impl ParticleSet {
         permute_vec(&mut self.material, order, &mut scratch.materials);
     }
 
+    /// One more than the largest id ever given out (ids are dense from 0).
+    pub fn id_capacity(&self) -> usize {
+        self.next_id as usize
+    }
+
     /// Largest radius [m] (0 for an empty set).
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().copied().fold(0.0, f64::max)
