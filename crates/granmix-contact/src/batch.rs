@@ -134,7 +134,7 @@ impl V4 {
     }
     /// `self / s`, component-wise.
     #[inline(always)]
-    pub fn div(self, s: F4) -> V4 {
+    pub fn div_lanes(self, s: F4) -> V4 {
         V4 { x: self.x / s, y: self.y / s, z: self.z / s }
     }
     /// Dot product in glam's order `(x·x + y·y) + z·z`.
@@ -335,7 +335,7 @@ pub fn contact_sphere_sphere_x4(law: &ContactLaw, batch: &mut SpherePairBatch, d
         let sliding = e2.gt(ft_limit * ft_limit);
         let ratio = ft_limit / e2.sqrt();
         let ft_slide = ft.scale(ratio);
-        let xi_slide = (-ft_slide).div(kt);
+        let xi_slide = (-ft_slide).div_lanes(kt);
         let ft_stick = ft - slip.scaled_by(gamma_t);
         let ft = V4::select(sliding, ft_slide, ft_stick);
         shear = V4::select(sliding, xi_slide, xi);

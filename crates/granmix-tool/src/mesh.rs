@@ -1,0 +1,352 @@
+//! Triangle meshes, their topology and load checks.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::fmt;
+
+/// An indexed triangle mesh in a tool's body frame [m]. Triangle normals (right-hand rule on
+/// the vertex order) point to the side where particles are.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TriMesh {
+    /// Vertex positions [m].
+    pub vertices: Vec<DVec3>,
+    /// Vertex indices of each triangle, counter-clockwise seen from the particle side.
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl TriMesh {
+    /// Builds an indexed mesh from a triangle soup (as read from STL), merging vertices closer
+    /// than `weld_tolerance` [m] so that neighbouring triangles share edges.
+    pub fn from_triangle_soup(soup: &[[DVec3; 3]], weld_tolerance: f64) -> Self {
+        let tol = weld_tolerance.max(f64::MIN_POSITIVE);
+        let mut map: HashMap<[i64; 3], u32> = HashMap::new();
+        let mut mesh = TriMesh::default();
+        for tri in soup {
+            let mut idx = [0u32; 3];
+            for (k, v) in tri.iter().enumerate() {
+                let key = [(v.x / tol).round() as i64, (v.y / tol).round() as i64, (v.z / tol).round() as i64];
+                idx[k] = *map.entry(key).or_insert_with(|| {
+                    mesh.vertices.push(*v);
+                    (mesh.vertices.len() - 1) as u32
+                });
+            }
+            mesh.triangles.push(idx);
+        }
+        mesh
+    }
+
+    /// Corners of triangle `t`.
+    #[inline]
+    pub fn corners(&self, t: usize) -> [DVec3; 3] {
+        let [a, b, c] = self.triangles[t];
+        [self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]]
+    }
+
+    /// Non-normalised normal `(b - a) × (c - a)` of triangle `t` (length = twice the area).
+    #[inline]
+    pub fn area_normal(&self, t: usize) -> DVec3 {
+        let [a, b, c] = self.corners(t);
+        (b - a).cross(c - a)
+    }
+
+    /// Axis-aligned bounding box `(min, max)` [m].
+    pub fn bounding_box(&self) -> (DVec3, DVec3) {
+        self.vertices.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        })
+    }
+
+    /// Appends `other` (e.g. several parts that move together).
+    pub fn append(&mut self, other: &TriMesh) {
+        let off = self.vertices.len() as u32;
+        self.vertices.extend_from_slice(&other.vertices);
+        self.triangles.extend(other.triangles.iter().map(|t| [t[0] + off, t[1] + off, t[2] + off]));
+    }
+
+    /// The same mesh with every triangle's orientation reversed.
+    pub fn flipped(&self) -> TriMesh {
+        TriMesh {
+            vertices: self.vertices.clone(),
+            triangles: self.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(),
+        }
+    }
+
+    /// The same mesh with every vertex scaled by `s` (e.g. millimetres to metres: `1e-3`).
+    pub fn scaled(&self, s: f64) -> TriMesh {
+        TriMesh { vertices: self.vertices.iter().map(|v| *v * s).collect(), triangles: self.triangles.clone() }
+    }
+
+    /// Total surface area [m²].
+    pub fn area(&self) -> f64 {
+        (0..self.triangles.len()).map(|t| 0.5 * self.area_normal(t).length()).sum()
+    }
+
+    /// Enclosed volume [m³] by the divergence theorem (positive for a closed mesh whose normals
+    /// point outward).
+    pub fn signed_volume(&self) -> f64 {
+        (0..self.triangles.len())
+            .map(|t| {
+                let [a, b, c] = self.corners(t);
+                a.dot(b.cross(c)) / 6.0
+            })
+            .sum()
+    }
+}
+
+/// A problem found when a mesh is checked on load.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeshIssue {
+    /// A triangle with (nearly) zero area.
+    Degenerate {
+        /// Triangle index.
+        triangle: usize,
+    },
+    /// An edge used by only one triangle, in a part that must be closed.
+    OpenEdge {
+        /// Vertex indices of the edge.
+        edge: (u32, u32),
+    },
+    /// An edge shared by more than two triangles.
+    NonManifoldEdge {
+        /// Vertex indices of the edge.
+        edge: (u32, u32),
+        /// Number of triangles.
+        count: usize,
+    },
+    /// Two neighbouring triangles traverse their shared edge in the same direction: their
+    /// normals point to opposite sides.
+    InconsistentWinding {
+        /// The two triangles.
+        triangles: (usize, usize),
+    },
+}
+
+impl fmt::Display for MeshIssue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            MeshIssue::Degenerate { triangle } => write!(f, "triangle {triangle} is degenerate (zero area); remove it"),
+            MeshIssue::OpenEdge { edge } => {
+                write!(f, "edge ({}, {}) belongs to one triangle only: the part is not closed", edge.0, edge.1)
+            }
+            MeshIssue::NonManifoldEdge { edge, count } => {
+                write!(f, "edge ({}, {}) is shared by {count} triangles (at most 2 allowed)", edge.0, edge.1)
+            }
+            MeshIssue::InconsistentWinding { triangles } => write!(
+                f,
+                "triangles {} and {} have opposite orientation across their shared edge; re-orient the mesh",
+                triangles.0, triangles.1
+            ),
+        }
+    }
+}
+
+/// Checks a mesh: degenerate triangles, non-manifold edges, inconsistent winding, and (when
+/// `closed` is set) open edges.
+pub fn check_mesh(mesh: &TriMesh, closed: bool) -> Vec<MeshIssue> {
+    let mut issues = Vec::new();
+    let (lo, hi) = mesh.bounding_box();
+    let scale = (hi - lo).length().max(f64::MIN_POSITIVE);
+    for t in 0..mesh.triangles.len() {
+        let [a, b, c] = mesh.triangles[t];
+        if a == b || b == c || a == c || mesh.area_normal(t).length() <= 1e-12 * scale * scale {
+            issues.push(MeshIssue::Degenerate { triangle: t });
+        }
+    }
+    let mut edges: HashMap<(u32, u32), Vec<(usize, bool)>> = HashMap::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            let key = (a.min(b), a.max(b));
+            edges.entry(key).or_default().push((t, a < b));
+        }
+    }
+    let mut keys: Vec<_> = edges.keys().copied().collect();
+    keys.sort_unstable();
+    for key in keys {
+        let users = &edges[&key];
+        match users.len() {
+            1 if closed => issues.push(MeshIssue::OpenEdge { edge: key }),
+            1 => {}
+            2 => {
+                if users[0].1 == users[1].1 {
+                    issues.push(MeshIssue::InconsistentWinding { triangles: (users[0].0, users[1].0) });
+                }
+            }
+            n => issues.push(MeshIssue::NonManifoldEdge { edge: key, count: n }),
+        }
+    }
+    issues
+}
+
+/// Per-triangle topology used by the contact search.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct MeshTopology {
+    /// Unit normal of each triangle.
+    pub normals: Vec<DVec3>,
+    /// Pseudo-normal of each triangle edge `k` (0 = ab, 1 = bc, 2 = ca): the normalised sum of the
+    /// normals of the triangles sharing it (its own normal on an open edge).
+    pub edge_normals: Vec<[DVec3; 3]>,
+    /// Angle-weighted pseudo-normal of each vertex (Bærentzen & Aanæs 2005).
+    pub vertex_normals: Vec<DVec3>,
+    /// Triangle across each edge (`u32::MAX` on an open or non-manifold edge).
+    pub neighbors: Vec<[u32; 3]>,
+    /// Triangles using each vertex (CSR: `vertex_start[v]..vertex_start[v + 1]` into `vertex_triangles`).
+    pub vertex_start: Vec<u32>,
+    /// See `vertex_start`.
+    pub vertex_triangles: Vec<u32>,
+    /// Smooth patch of each triangle: triangles joined across edges whose dihedral angle is
+    /// below the smoothing angle form one surface, which gives a sphere one contact.
+    pub patch: Vec<u32>,
+    /// Number of patches.
+    pub patch_count: u32,
+}
+
+impl MeshTopology {
+    /// Builds the topology; neighbouring triangles whose normals differ by less than
+    /// `smooth_angle` [rad] belong to one smooth patch.
+    pub fn build(mesh: &TriMesh, smooth_angle: f64) -> Self {
+        let nt = mesh.triangles.len();
+        let normals: Vec<DVec3> = (0..nt).map(|t| mesh.area_normal(t).normalize_or_zero()).collect();
+        let mut edges: HashMap<(u32, u32), Vec<(u32, u8)>> = HashMap::new();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                edges.entry((a.min(b), a.max(b))).or_default().push((t as u32, k as u8));
+            }
+        }
+        let mut neighbors = vec![[u32::MAX; 3]; nt];
+        let mut edge_normals: Vec<[DVec3; 3]> = normals.iter().map(|n| [*n; 3]).collect();
+        let mut parent: Vec<u32> = (0..nt as u32).collect();
+        fn find(p: &mut [u32], mut x: u32) -> u32 {
+            while p[x as usize] != x {
+                p[x as usize] = p[p[x as usize] as usize];
+                x = p[x as usize];
+            }
+            x
+        }
+        let cos_smooth = smooth_angle.cos();
+        let mut keys: Vec<_> = edges.keys().copied().collect();
+        keys.sort_unstable();
+        for key in keys {
+            let users = &edges[&key];
+            if users.len() == 2 {
+                let ((t0, k0), (t1, k1)) = (users[0], users[1]);
+                neighbors[t0 as usize][k0 as usize] = t1;
+                neighbors[t1 as usize][k1 as usize] = t0;
+                let sum = (normals[t0 as usize] + normals[t1 as usize]).normalize_or_zero();
+                edge_normals[t0 as usize][k0 as usize] = sum;
+                edge_normals[t1 as usize][k1 as usize] = sum;
+                if normals[t0 as usize].dot(normals[t1 as usize]) >= cos_smooth {
+                    let (a, b) = (find(&mut parent, t0), find(&mut parent, t1));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
+                    }
+                }
+            }
+        }
+        // Patch ids numbered in order of their lowest triangle.
+        let mut patch = vec![0u32; nt];
+        let mut id_of_root: HashMap<u32, u32> = HashMap::new();
+        for t in 0..nt {
+            let r = find(&mut parent, t as u32);
+            let next = id_of_root.len() as u32;
+            patch[t] = *id_of_root.entry(r).or_insert(next);
+        }
+        let patch_count = id_of_root.len() as u32;
+        let nv = mesh.vertices.len();
+        let mut vertex_normals = vec![DVec3::ZERO; nv];
+        let mut counts = vec![0u32; nv + 1];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let c = mesh.corners(t);
+            for k in 0..3 {
+                let e1 = (c[(k + 1) % 3] - c[k]).normalize_or_zero();
+                let e2 = (c[(k + 2) % 3] - c[k]).normalize_or_zero();
+                let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
+                vertex_normals[tri[k] as usize] += angle * normals[t];
+                counts[tri[k] as usize + 1] += 1;
+            }
+        }
+        for n in &mut vertex_normals {
+            *n = n.normalize_or_zero();
+        }
+        for v in 0..nv {
+            counts[v + 1] += counts[v];
+        }
+        let mut fill = counts.clone();
+        let mut vertex_triangles = vec![0u32; counts[nv] as usize];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for &v in tri {
+                vertex_triangles[fill[v as usize] as usize] = t as u32;
+                fill[v as usize] += 1;
+            }
+        }
+        Self {
+            normals,
+            edge_normals,
+            vertex_normals,
+            neighbors,
+            vertex_start: counts,
+            vertex_triangles,
+            patch,
+            patch_count,
+        }
+    }
+
+    /// Triangles that use vertex `v`.
+    pub fn triangles_at_vertex(&self, v: u32) -> &[u32] {
+        &self.vertex_triangles[self.vertex_start[v as usize] as usize..self.vertex_start[v as usize + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// Unit cube with outward normals, 12 triangles.
+    pub(crate) fn cube() -> TriMesh {
+        let v = |x, y, z| DVec3::new(x, y, z);
+        let corners = [
+            v(0., 0., 0.),
+            v(1., 0., 0.),
+            v(1., 1., 0.),
+            v(0., 1., 0.),
+            v(0., 0., 1.),
+            v(1., 0., 1.),
+            v(1., 1., 1.),
+            v(0., 1., 1.),
+        ];
+        let quads = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 4, 7, 3]];
+        let mut soup = Vec::new();
+        for q in quads {
+            soup.push([corners[q[0]], corners[q[1]], corners[q[2]]]);
+            soup.push([corners[q[0]], corners[q[2]], corners[q[3]]]);
+        }
+        TriMesh::from_triangle_soup(&soup, 1e-9)
+    }
+
+    #[test]
+    fn cube_is_closed_consistent_and_has_six_patches() {
+        let m = cube();
+        assert_eq!(m.vertices.len(), 8);
+        assert!(check_mesh(&m, true).is_empty(), "{:?}", check_mesh(&m, true));
+        assert!((m.signed_volume() - 1.0).abs() < 1e-12);
+        let topo = MeshTopology::build(&m, 10f64.to_radians());
+        assert_eq!(topo.patch_count, 6);
+        let corner = topo.vertex_normals[6];
+        assert!((corner - DVec3::ONE.normalize()).length() < 1e-12);
+    }
+
+    #[test]
+    fn problems_are_reported() {
+        let mut m = cube();
+        m.triangles[0] = [m.triangles[0][0], m.triangles[0][2], m.triangles[0][1]];
+        let issues = check_mesh(&m, true);
+        assert!(issues.iter().any(|i| matches!(i, MeshIssue::InconsistentWinding { .. })), "{issues:?}");
+        m.triangles.pop();
+        assert!(check_mesh(&m, true).iter().any(|i| matches!(i, MeshIssue::OpenEdge { .. })));
+        assert!(!check_mesh(&m, false).iter().any(|i| matches!(i, MeshIssue::OpenEdge { .. })));
+        m.triangles.push([0, 0, 1]);
+        assert!(check_mesh(&m, false).iter().any(|i| matches!(i, MeshIssue::Degenerate { .. })));
+    }
+}

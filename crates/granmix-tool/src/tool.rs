@@ -1,0 +1,310 @@
+//! A rigid tool (mesh + motion + material) and its contacts with a sphere.
+
+use crate::grid::TriangleGrid;
+use crate::{closest_point_triangle, Feature, MeshTopology, Motion, Pose, TriMesh};
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Index of a tool in a world. Index newtype.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct ToolId(pub u16);
+
+/// Most contacts one sphere can have with one tool (the closest are kept).
+pub const MAX_CONTACTS_PER_TOOL: usize = 4;
+
+/// Which side of the triangles particles may be on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Sidedness {
+    /// Particles are on the side the normals point to. A centre that crossed the surface (by
+    /// less than its radius) is pushed back out: nothing leaks through a thin blade.
+    #[default]
+    OneSided,
+    /// Both sides are particle sides (open sheets whose orientation is unknown).
+    TwoSided,
+}
+
+/// One contact of a sphere with a tool.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshContact {
+    /// Smooth patch of the tool the contact is on (the history key together with the tool).
+    pub patch: u32,
+    /// Triangle carrying the closest point.
+    pub triangle: u32,
+    /// Feature of that triangle.
+    pub feature: Feature,
+    /// Unit normal from the wall to the sphere centre, world frame.
+    pub normal: DVec3,
+    /// Signed distance from the centre to the surface [m] (negative: the centre is behind it).
+    pub distance: f64,
+    /// Contact point on the surface, world frame [m].
+    pub point: DVec3,
+    /// Velocity of the tool's material at the contact point [m/s].
+    pub velocity: DVec3,
+}
+
+/// A rigid tool: body-frame mesh, topology, motion, wall material and triangle grid.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Tool {
+    /// Name for reports (e.g. "paddle").
+    pub name: String,
+    /// Mesh in the body frame (its pose at `t = 0`) [m].
+    pub mesh: TriMesh,
+    /// Topology.
+    pub topology: MeshTopology,
+    /// Motion.
+    pub motion: Motion,
+    /// Wall material index (into the world's material table).
+    pub material: u16,
+    /// Which side particles are on.
+    pub sidedness: Sidedness,
+    grid: TriangleGrid,
+}
+
+/// Default smoothing angle: neighbouring triangles within 15° of each other form one surface.
+pub const DEFAULT_SMOOTH_ANGLE_DEG: f64 = 15.0;
+
+#[derive(Clone, Copy)]
+struct Candidate {
+    tri: u32,
+    feature: Feature,
+    /// Vertex ids of the feature (edge: both; vertex: first).
+    key: (u32, u32),
+    dist: f64,
+    point: DVec3,
+    dir: DVec3,
+}
+
+impl Tool {
+    /// A tool whose grid finds every triangle within `margin` [m] (at least the largest particle
+    /// radius plus the Verlet skin).
+    pub fn new(name: &str, mesh: TriMesh, motion: Motion, material: u16, margin: f64) -> Self {
+        let topology = MeshTopology::build(&mesh, DEFAULT_SMOOTH_ANGLE_DEG.to_radians());
+        let grid = TriangleGrid::build(&mesh, margin);
+        Self { name: name.to_string(), mesh, topology, motion, material, sidedness: Sidedness::OneSided, grid }
+    }
+
+    /// Sets which side of the surface particles may be on.
+    pub fn with_sidedness(mut self, s: Sidedness) -> Self {
+        self.sidedness = s;
+        self
+    }
+
+    /// Margin of the triangle grid [m]; spheres larger than this may miss contacts.
+    pub fn margin(&self) -> f64 {
+        self.grid.margin()
+    }
+
+    /// Contacts of the sphere at world position `x` [m] with radius `radius` [m], given the
+    /// tool's `pose`, written to `out` (closest first); returns how many.
+    ///
+    /// Per candidate triangle the closest point and its feature are found; a contact at an edge
+    /// or vertex is dropped when a neighbouring triangle holding that edge or vertex already
+    /// gives a closer face (or edge) contact, contacts at one shared edge or vertex count once,
+    /// and each smooth patch gives at most one contact. So a sphere on a flat tessellated floor
+    /// feels one force wherever it is, and one on a convex edge of a blade feels one force.
+    pub fn contacts(
+        &self,
+        x: DVec3,
+        radius: f64,
+        pose: &Pose,
+        out: &mut [MeshContact; MAX_CONTACTS_PER_TOOL],
+    ) -> usize {
+        let xb = pose.to_body(x);
+        let cands = self.grid.candidates(xb);
+        if cands.is_empty() {
+            return 0;
+        }
+        let mut found: [Option<Candidate>; 16] = [None; 16];
+        let mut nf = 0usize;
+        for &t in cands {
+            let [a, b, c] = self.mesh.corners(t as usize);
+            let (q, feature) = closest_point_triangle(xb, a, b, c);
+            let dvec = xb - q;
+            let d = dvec.length();
+            if d >= radius {
+                continue;
+            }
+            let tri = self.mesh.triangles[t as usize];
+            let (pseudo, key) = match feature {
+                Feature::Face => (self.topology.normals[t as usize], (u32::MAX, t)),
+                Feature::Edge(k) => {
+                    let (va, vb) = (tri[k as usize], tri[(k as usize + 1) % 3]);
+                    (self.topology.edge_normals[t as usize][k as usize], (va.min(vb), va.max(vb)))
+                }
+                Feature::Vertex(k) => {
+                    (self.topology.vertex_normals[tri[k as usize] as usize], (tri[k as usize], u32::MAX))
+                }
+            };
+            let (dist, dir) = match self.sidedness {
+                Sidedness::TwoSided => (d, if d > 0.0 { dvec / d } else { self.topology.normals[t as usize] }),
+                Sidedness::OneSided => {
+                    let s = dvec.dot(pseudo);
+                    if d <= 1e-14 * radius {
+                        (0.0, self.topology.normals[t as usize])
+                    } else if s >= 0.0 {
+                        (d, dvec / d)
+                    } else {
+                        (-d, -dvec / d)
+                    }
+                }
+            };
+            let cand = Candidate { tri: t, feature, key, dist, point: q, dir };
+            if nf < found.len() {
+                found[nf] = Some(cand);
+                nf += 1;
+            } else if let Some(k) = (0..nf).max_by(|&i, &j| found[i].unwrap().dist.total_cmp(&found[j].unwrap().dist)) {
+                if cand.dist < found[k].unwrap().dist {
+                    found[k] = Some(cand);
+                }
+            }
+        }
+        if nf == 0 {
+            return 0;
+        }
+        let mut list: [Candidate; 16] = [found[0].unwrap(); 16];
+        for k in 0..nf {
+            list[k] = found[k].unwrap();
+        }
+        let list = &mut list[..nf];
+        list.sort_unstable_by(|p, q| p.dist.total_cmp(&q.dist).then(p.tri.cmp(&q.tri)));
+        let mut accepted: [Candidate; 16] = [list[0]; 16];
+        let mut na = 0usize;
+        for cand in list.iter() {
+            let tri = self.mesh.triangles[cand.tri as usize];
+            let keep = match cand.feature {
+                Feature::Face => true,
+                Feature::Edge(k) => {
+                    let nb = self.topology.neighbors[cand.tri as usize][k as usize];
+                    !accepted[..na].iter().any(|a| {
+                        a.key == cand.key || (matches!(a.feature, Feature::Face) && (a.tri == nb || a.tri == cand.tri))
+                    })
+                }
+                Feature::Vertex(k) => {
+                    let v = tri[k as usize];
+                    let around = self.topology.triangles_at_vertex(v);
+                    !accepted[..na].iter().any(|a| {
+                        a.key == cand.key
+                            || match a.feature {
+                                Feature::Face => around.contains(&a.tri),
+                                Feature::Edge(_) => a.key.0 == v || a.key.1 == v,
+                                Feature::Vertex(_) => false,
+                            }
+                    })
+                }
+            };
+            if keep {
+                accepted[na] = *cand;
+                na += 1;
+            }
+        }
+        // One contact per smooth patch: the closest (accepted is sorted by distance).
+        let mut n = 0usize;
+        for k in 0..na {
+            let a = accepted[k];
+            let patch = self.topology.patch[a.tri as usize];
+            if out[..n].iter().any(|c| c.patch == patch) {
+                continue;
+            }
+            if n == MAX_CONTACTS_PER_TOOL {
+                break;
+            }
+            let point = pose.to_world(a.point);
+            out[n] = MeshContact {
+                patch,
+                triangle: a.tri,
+                feature: a.feature,
+                normal: pose.dir_to_world(a.dir),
+                distance: a.dist,
+                point,
+                velocity: pose.velocity_at(point),
+            };
+            n += 1;
+        }
+        n
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A flat square floor `[0, 1]²` at z = 0, `k × k` quads split into triangles, normals up.
+    pub(crate) fn floor(k: usize) -> TriMesh {
+        let mut soup = Vec::new();
+        let h = 1.0 / k as f64;
+        for i in 0..k {
+            for j in 0..k {
+                let p = |a: usize, b: usize| DVec3::new(a as f64 * h, b as f64 * h, 0.0);
+                soup.push([p(i, j), p(i + 1, j), p(i + 1, j + 1)]);
+                soup.push([p(i, j), p(i + 1, j + 1), p(i, j + 1)]);
+            }
+        }
+        TriMesh::from_triangle_soup(&soup, 1e-9)
+    }
+
+    fn contacts_at(tool: &Tool, x: DVec3, r: f64) -> Vec<MeshContact> {
+        let mut out = [MeshContact {
+            patch: 0,
+            triangle: 0,
+            feature: Feature::Face,
+            normal: DVec3::ZERO,
+            distance: 0.0,
+            point: DVec3::ZERO,
+            velocity: DVec3::ZERO,
+        }; MAX_CONTACTS_PER_TOOL];
+        let n = tool.contacts(x, r, &Pose::IDENTITY, &mut out);
+        out[..n].to_vec()
+    }
+
+    #[test]
+    fn one_contact_on_a_tessellated_floor_at_faces_edges_and_vertices() {
+        let tool = Tool::new("floor", floor(4), Motion::Fixed, 0, 0.1);
+        for p in [
+            DVec3::new(0.3, 0.3, 0.05),
+            DVec3::new(0.5, 0.3, 0.05),
+            DVec3::new(0.5, 0.5, 0.05),
+            DVec3::new(0.375, 0.375, 0.05),
+        ] {
+            let c = contacts_at(&tool, p, 0.06);
+            assert_eq!(c.len(), 1, "at {p:?}: {c:?}");
+            assert!((c[0].normal - DVec3::Z).length() < 1e-12);
+            assert!((c[0].distance - 0.05).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn a_convex_edge_gives_one_contact_and_a_face_excludes_its_neighbours() {
+        let cube = crate::mesh::tests::cube();
+        let tool = Tool::new("cube", cube, Motion::Fixed, 0, 0.2);
+        // Beyond the top-front edge (y = 0, z = 1): one contact, normal along the diagonal.
+        let c = contacts_at(&tool, DVec3::new(0.5, -0.05, 1.05), 0.1);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert!((c[0].normal - DVec3::new(0.0, -1.0, 1.0).normalize()).length() < 1e-12);
+        // Above the top face near that edge: only the top face.
+        let c = contacts_at(&tool, DVec3::new(0.5, 0.02, 1.05), 0.1);
+        assert_eq!(c.len(), 1, "{c:?}");
+        assert!((c[0].normal - DVec3::Z).length() < 1e-12);
+        // A centre just inside the top face is pushed out, not through.
+        let c = contacts_at(&tool, DVec3::new(0.5, 0.5, 0.98), 0.1);
+        assert_eq!(c.len(), 1);
+        assert!(c[0].distance < 0.0 && (c[0].normal - DVec3::Z).length() < 1e-12);
+    }
+
+    #[test]
+    fn a_concave_corner_gives_one_contact_per_wall() {
+        // Floor z = 0 and wall x = 0 (normal +x), meeting at a concave edge.
+        let mut m = floor(2);
+        let wall = TriMesh::from_triangle_soup(
+            &[
+                [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 1.0)],
+                [DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 1.0, 1.0), DVec3::new(0.0, 0.0, 1.0)],
+            ],
+            1e-9,
+        );
+        m.append(&wall);
+        let m = TriMesh::from_triangle_soup(&(0..m.triangles.len()).map(|t| m.corners(t)).collect::<Vec<_>>(), 1e-9);
+        let tool = Tool::new("corner", m, Motion::Fixed, 0, 0.2);
+        let c = contacts_at(&tool, DVec3::new(0.05, 0.3, 0.05), 0.08);
+        assert_eq!(c.len(), 2, "{c:?}");
+    }
+}
