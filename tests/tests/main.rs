@@ -3,11 +3,13 @@
 
 mod conservation_energy;
 mod determinism_threads;
+mod mixer_stirred;
 mod neighbor_history;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod timestep_limit;
 mod validation_cohesion;
 mod validation_incline;
+mod validation_mesh_wall;
 mod validation_restitution;
 mod validation_rolling;

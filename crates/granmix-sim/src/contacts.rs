@@ -3,6 +3,7 @@
 //! reordering: before a rebuild every active contact is stored under its pair of persistent
 //! [`ParticleId`]s, and each new pair looks its state up again.
 
+use crate::mesh_walls::{MeshSlot, MESH_SLOTS};
 use crate::particles::{ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
 use granmix_contact::ContactHistory;
@@ -33,12 +34,15 @@ pub struct ContactState {
     pub wall_history: Vec<ContactHistory>,
     /// Number of plane walls the wall history is laid out for.
     pub n_planes: usize,
+    /// Tool contact histories of particle `i` at `i * MESH_SLOTS ..`.
+    pub mesh_slots: Vec<MeshSlot>,
     /// `(particle, plane)` pairs closer than `R + skin` at the last build, sorted.
     pub wall_candidates: Vec<(u32, u32)>,
     carried: Vec<CarriedContact>,
     order: Vec<u32>,
     slot_of_id: Vec<u32>,
     wall_scratch: Vec<ContactHistory>,
+    mesh_scratch: Vec<MeshSlot>,
 }
 
 impl ContactState {
@@ -105,7 +109,17 @@ impl ContactState {
                 );
                 std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
             }
+            if self.mesh_slots.len() == n * MESH_SLOTS {
+                self.mesh_scratch.clear();
+                self.mesh_scratch.extend(order.iter().flat_map(|&o| {
+                    self.mesh_slots[o as usize * MESH_SLOTS..(o as usize + 1) * MESH_SLOTS].iter().copied()
+                }));
+                std::mem::swap(&mut self.mesh_slots, &mut self.mesh_scratch);
+            }
             grid.bin(&particles.position, cell);
+        }
+        if self.mesh_slots.len() != n * MESH_SLOTS {
+            self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
         }
         self.list.build(grid, &particles.position, &particles.radius, skin);
         self.wall_candidates.clear();

@@ -14,6 +14,7 @@
 mod contacts;
 mod forces;
 mod integrate;
+mod mesh_walls;
 mod params;
 mod particles;
 mod pipeline;
@@ -21,6 +22,7 @@ mod walls;
 mod world;
 
 pub use contacts::{CarriedContact, ContactState};
+pub use mesh_walls::{MeshSlot, ToolLoad, MESH_SLOTS};
 pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarge, DEFAULT_RAYLEIGH_FRACTION};
 pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};
 pub use pipeline::{Pipeline, StageTimers, StepError};
@@ -28,3 +30,5 @@ pub use walls::PlaneWall;
 pub use world::World;
 
 pub mod settle;
+
+pub use granmix_tool as tool;

@@ -2,11 +2,13 @@
 
 use crate::forces;
 use crate::integrate;
+use crate::mesh_walls::{self, ToolLoad};
 use crate::params::{check_time_step, StepParams, TimeStepTooLarge};
 use crate::particles::{ParticleId, PermuteScratch};
 use crate::world::World;
 use glam::DVec3;
 use granmix_grid::CellGrid;
+use granmix_tool::Pose;
 use std::fmt;
 use std::time::{Duration, Instant};
 
@@ -19,8 +21,10 @@ pub struct StageTimers {
     pub neighbors: Duration,
     /// Particle–particle contacts.
     pub pair_forces: Duration,
-    /// Particle–wall contacts (and gravity).
+    /// Particle–plane contacts.
     pub wall_forces: Duration,
+    /// Particle–tool (mesh) contacts.
+    pub mesh_forces: Duration,
     /// Number of neighbour-list builds.
     pub rebuilds: u64,
     /// Number of steps timed.
@@ -30,7 +34,7 @@ pub struct StageTimers {
 impl StageTimers {
     /// Total time over all stages.
     pub fn total(&self) -> Duration {
-        self.integrate + self.neighbors + self.pair_forces + self.wall_forces
+        self.integrate + self.neighbors + self.pair_forces + self.wall_forces + self.mesh_forces
     }
 }
 
@@ -40,6 +44,8 @@ impl StageTimers {
 pub struct Pipeline {
     grid: CellGrid,
     permute: PermuteScratch,
+    poses: Vec<Pose>,
+    block_loads: Vec<ToolLoad>,
     /// Stage timers.
     pub timers: StageTimers,
 }
@@ -158,7 +164,7 @@ impl Pipeline {
             self.rebuild(world, params)?;
         }
         self.timers.neighbors += t1.elapsed();
-        self.compute_contact_forces(world, params.dt);
+        self.compute_contact_forces(world, params.dt, world.time + params.dt);
         Ok(())
     }
 
@@ -197,10 +203,11 @@ impl Pipeline {
 
     fn compute_forces(&mut self, world: &mut World, dt: f64) {
         forces::reset_forces(&mut world.particles, world.gravity);
-        self.compute_contact_forces(world, dt);
+        self.compute_contact_forces(world, dt, world.time);
     }
 
-    fn compute_contact_forces(&mut self, world: &mut World, dt: f64) {
+    /// Contact forces at the current positions; `time` [s] sets the tool poses.
+    fn compute_contact_forces(&mut self, world: &mut World, dt: f64, time: f64) {
         let t0 = Instant::now();
         forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt);
         let t1 = Instant::now();
@@ -213,7 +220,23 @@ impl Pipeline {
             dt,
         );
         let t2 = Instant::now();
+        if !world.tools.is_empty() {
+            mesh_walls::tool_poses(&world.tools, time, &mut self.poses);
+            mesh_walls::mesh_forces(
+                &mut world.particles,
+                &mut world.contacts.mesh_slots,
+                &world.tools,
+                &self.poses,
+                &world.materials,
+                &world.law,
+                dt,
+                &mut self.block_loads,
+                &mut world.tool_loads,
+            );
+        }
+        let t3 = Instant::now();
         self.timers.pair_forces += t1 - t0;
         self.timers.wall_forces += t2 - t1;
+        self.timers.mesh_forces += t3 - t2;
     }
 }

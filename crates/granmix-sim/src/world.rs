@@ -1,10 +1,12 @@
 //! The simulation state: particles, walls, materials, contact state, clock.
 
 use crate::contacts::ContactState;
+use crate::mesh_walls::ToolLoad;
 use crate::particles::ParticleSet;
 use crate::walls::PlaneWall;
 use glam::DVec3;
 use granmix_contact::{ContactLaw, PairTable};
+use granmix_tool::Tool;
 
 /// Everything that defines the state of a run (and goes into a checkpoint).
 #[derive(Debug, Clone)]
@@ -13,6 +15,10 @@ pub struct World {
     pub particles: ParticleSet,
     /// Plane walls.
     pub planes: Vec<PlaneWall>,
+    /// Triangle-mesh tools (chamber, stirrer, deflectors), moving or fixed.
+    pub tools: Vec<Tool>,
+    /// What the particles did to each tool at the last force evaluation.
+    pub tool_loads: Vec<ToolLoad>,
     /// Material pair table (particles and walls).
     pub materials: PairTable,
     /// Contact law.
@@ -38,6 +44,8 @@ impl World {
         Self {
             particles,
             planes,
+            tools: Vec::new(),
+            tool_loads: Vec::new(),
             materials,
             law,
             gravity: DVec3::new(0.0, 0.0, -9.81),
@@ -46,6 +54,11 @@ impl World {
             contacts,
             forces_valid: false,
         }
+    }
+
+    /// Adds a tool. Its wall material must be in the material table.
+    pub fn add_tool(&mut self, tool: Tool) {
+        self.tools.push(tool);
     }
 
     /// Translational kinetic energy `Σ ½ m v²` [J].

@@ -18,6 +18,7 @@ mod grid;
 mod mesh;
 mod motion;
 mod schedule;
+pub mod shapes;
 mod tool;
 
 pub use closest::{closest_point_triangle, Feature};

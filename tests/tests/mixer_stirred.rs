@@ -1,0 +1,125 @@
+//! A bed in a closed cylindrical vessel stirred by a two-blade paddle: no particle leaves the
+//! vessel or enters a blade at 400 rpm, and the stirrer torque opposes the rotation and grows
+//! with speed.
+
+use glam::DVec3;
+use granmix_contact::{ContactLaw, Interaction, MaterialId};
+use granmix_sim::{ParticleSet, Pipeline, StepParams, World};
+use granmix_tests::*;
+use granmix_tool::{shapes, Motion, Phase, SpeedSchedule, Tool};
+
+const R: f64 = 1.5e-3;
+const VESSEL_R: f64 = 0.03;
+const VESSEL_H: f64 = 0.06;
+const TIP: f64 = 0.025;
+const BLADE_T: f64 = 0.004;
+const BLADE_Z: (f64, f64) = (0.003, 0.013);
+const SHAFT: f64 = 0.003;
+const SETTLE: f64 = 0.08;
+
+fn inside_paddle(xb: DVec3) -> bool {
+    let blade = xb.x.abs() < TIP && xb.y.abs() < BLADE_T / 2.0 && xb.z > BLADE_Z.0 && xb.z < BLADE_Z.1;
+    let shaft = xb.x.abs() < SHAFT && xb.y.abs() < SHAFT && xb.z > BLADE_Z.0;
+    blade || shaft
+}
+
+/// A settled bed, paddle at rest until `SETTLE`, then `rpm`.
+fn stirred(rpm: f64) -> World {
+    let mut particles = ParticleSet::new();
+    let a = 2.0 * R + 0.3e-3;
+    let m = (VESSEL_R / a) as i32 + 1;
+    for k in 0..9 {
+        for j in -m..=m {
+            for i in -m..=m {
+                let off = if k % 2 == 0 { 0.0 } else { 0.5 * a };
+                let x = DVec3::new(i as f64 * a + off, j as f64 * a + off, R + 0.2e-3 + k as f64 * a);
+                let clear = x.truncate().length() < VESSEL_R - R - 0.3e-3
+                    && !inside_paddle(x + DVec3::new(R + 0.3e-3, 0.0, 0.0))
+                    && !inside_paddle(x - DVec3::new(R + 0.3e-3, 0.0, 0.0))
+                    && !inside_paddle(x + DVec3::new(0.0, R + 0.3e-3, 0.0))
+                    && !inside_paddle(x - DVec3::new(0.0, R + 0.3e-3, 0.0))
+                    && !inside_paddle(x + DVec3::new(0.0, 0.0, R + 0.3e-3))
+                    && !inside_paddle(x);
+                if clear {
+                    particles.push(sphere(x, DVec3::ZERO, R, MATERIAL.density));
+                }
+            }
+        }
+    }
+    let it = Interaction { restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy_density: 0.0 };
+    let mut w = World::new(particles, vec![], table(it), ContactLaw::paper());
+    let vessel = shapes::cylinder_vessel(VESSEL_R, VESSEL_H, 48, true, true);
+    w.add_tool(Tool::new("vessel", vessel, Motion::Fixed, 1, 3e-3));
+    let paddle = shapes::paddle(TIP, BLADE_T, BLADE_Z.0, BLADE_Z.1, SHAFT, VESSEL_H - 1e-4);
+    let schedule =
+        SpeedSchedule::phases(vec![Phase { rpm: 0.0, duration: SETTLE }, Phase { rpm, duration: 10.0 }], None).unwrap();
+    w.add_tool(Tool::new(
+        "paddle",
+        paddle,
+        Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
+        1,
+        3e-3,
+    ));
+    let _ = MaterialId(0);
+    w
+}
+
+fn escaped(w: &World) -> usize {
+    let pose = w.tools[1].motion.pose(w.time);
+    w.particles
+        .position
+        .iter()
+        .filter(|x| x.truncate().length() > VESSEL_R || x.z < 0.0 || x.z > VESSEL_H || inside_paddle(pose.to_body(**x)))
+        .count()
+}
+
+#[test]
+fn nothing_leaves_the_vessel_or_crosses_a_blade_at_400_rpm() {
+    let mut w = stirred(400.0);
+    let n = w.particles.len();
+    assert!(n > 1000, "{n} particles");
+    let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);
+    let mut pipe = Pipeline::new();
+    let settle_steps = (SETTLE / params.dt) as u64;
+    pipe.run(&mut w, &params, settle_steps).unwrap();
+    assert_eq!(escaped(&w), 0);
+    // Three revolutions at 400 rpm (0.15 s each), checked every 1000 steps.
+    let steps = (0.45 / params.dt) as u64;
+    let mut worst = 0;
+    let mut max_ke = 0.0f64;
+    for _ in 0..steps / 1000 {
+        pipe.run(&mut w, &params, 1000).unwrap();
+        worst = worst.max(escaped(&w));
+        max_ke = max_ke.max(w.kinetic_energy());
+    }
+    eprintln!(
+        "{n} particles, {:.2} revolutions, escaped or inside a blade: {worst}, peak KE {max_ke:.3e} J",
+        w.tools[1].motion.pose(w.time).angle / std::f64::consts::TAU
+    );
+    assert_eq!(worst, 0);
+    assert_eq!(w.particles.len(), n);
+    assert!(max_ke > 1e-4, "the paddle really stirred the bed");
+}
+
+#[test]
+fn stirrer_torque_opposes_rotation_and_grows_with_speed() {
+    let mut drag = Vec::new();
+    for rpm in [100.0, 400.0] {
+        let mut w = stirred(rpm);
+        let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);
+        let mut pipe = Pipeline::new();
+        pipe.run(&mut w, &params, (SETTLE / params.dt) as u64).unwrap();
+        let (mut torque, mut power, mut samples) = (0.0, 0.0, 0);
+        for _ in 0..80 {
+            pipe.run(&mut w, &params, 100).unwrap();
+            torque += -w.tool_loads[1].axial_torque;
+            power += w.tool_loads[1].power;
+            samples += 1;
+        }
+        let (t, p) = (torque / samples as f64, power / samples as f64);
+        eprintln!("{rpm} rpm: mean drag torque {t:.4e} N m, mean power {p:.4e} W");
+        assert!(t > 0.0 && p > 0.0, "the bed resists the paddle at {rpm} rpm");
+        drag.push(t);
+    }
+    assert!(drag[1] > drag[0], "torque grows with speed: {drag:?}");
+}
