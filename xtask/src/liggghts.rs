@@ -76,6 +76,81 @@ impl Liggghts {
         Ok(path)
     }
 
+    /// Writes the stirred-case lattice (`points`, metres) and settles it for `settle_steps` steps
+    /// on `ranks` ranks (not timed), leaving a restart file.
+    pub fn prepare_stir(
+        &self,
+        points: &[[f64; 3]],
+        meshes: &Path,
+        settle_steps: u64,
+        ranks: usize,
+    ) -> Result<(), String> {
+        let data = self.dir.join("stir.data");
+        let mut s = String::with_capacity(points.len() * 64);
+        let _ = write!(s, "granmix stirred lattice\n\n{} atoms\n2 atom types\n\n", points.len());
+        let _ = write!(s, "-0.062 0.062 xlo xhi\n-0.062 0.062 ylo yhi\n-0.001 0.15 zlo zhi\n\nAtoms\n\n");
+        for (k, p) in points.iter().enumerate() {
+            let _ = writeln!(s, "{} 1 {DIAMETER} 1536 {:.9} {:.9} {:.9}", k + 1, p[0], p[1], p[2]);
+        }
+        std::fs::write(&data, s).map_err(|e| format!("cannot write {}: {e}", data.display()))?;
+        std::fs::write(self.dir.join("in.stir_prep"), stir_prep_input()).map_err(|e| e.to_string())?;
+        std::fs::write(self.dir.join("in.stir"), stir_input()).map_err(|e| e.to_string())?;
+        let log = self.dir.join("stir_prep.log");
+        let vars = format!(
+            "-var data {} -var meshes {} -var steps {settle_steps} -log {} -echo none",
+            data.display(),
+            meshes.display(),
+            log.display()
+        );
+        let cmd = format!(
+            "mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.stir_prep {vars} >/dev/null"
+        );
+        let ok =
+            Command::new("sh").args(["-c", &cmd]).current_dir(&self.dir).status().map_err(|e| e.to_string())?.success();
+        if !ok || !self.dir.join("stir_settled.restart").exists() {
+            return Err(format!("LIGGGHTS failed to settle the stirred case; see {}", log.display()));
+        }
+        Ok(())
+    }
+
+    /// Runs the timed stirring for `steps` steps on `ranks` ranks from the settled restart.
+    pub fn run_stir(&self, particles: usize, meshes: &Path, ranks: usize, steps: u64) -> Result<Timing, String> {
+        let log = self.dir.join(format!("stir_np{ranks}.log"));
+        let vars = format!("-var meshes {} -var steps {steps} -log {} -echo none", meshes.display(), log.display());
+        // `-screen none` crashes LIGGGHTS 3.8 with meshes; the screen goes to /dev/null instead.
+        let cmd = if ranks == 1 {
+            format!("liggghts -in in.stir {vars} >/dev/null")
+        } else {
+            format!("mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.stir {vars} >/dev/null")
+        };
+        self.run_timed(&cmd, &log, particles, ranks, steps)
+    }
+
+    fn run_timed(&self, cmd: &str, log: &Path, particles: usize, ranks: usize, steps: u64) -> Result<Timing, String> {
+        let out = Command::new("sh").args(["-c", cmd]).current_dir(&self.dir).output().map_err(|e| e.to_string())?;
+        let text = std::fs::read_to_string(log).unwrap_or_default();
+        let loop_time = text
+            .lines()
+            .find(|l| l.starts_with("Loop time of") && l.contains(&format!("for {steps} steps")))
+            .and_then(|l| l.split_whitespace().nth(3))
+            .and_then(|t| t.parse::<f64>().ok())
+            .ok_or_else(|| {
+                format!(
+                    "LIGGGHTS did not report a loop time (exit {:?}); see {}\n{}",
+                    out.status.code(),
+                    log.display(),
+                    String::from_utf8_lossy(&out.stderr)
+                )
+            })?;
+        Ok(Timing {
+            particles,
+            ranks,
+            steps,
+            loop_time_s: loop_time,
+            particle_steps_per_s: particles as f64 * steps as f64 / loop_time,
+        })
+    }
+
     /// Runs the settle case for `steps` steps on `ranks` MPI ranks and reads LIGGGHTS's loop time.
     pub fn run_settle(&self, particles: usize, n: usize, ranks: usize, steps: u64) -> Result<Timing, String> {
         let data = self.write_data(particles, n)?;
@@ -118,6 +193,65 @@ impl Liggghts {
             particle_steps_per_s: particles as f64 * steps as f64 / loop_time,
         })
     }
+}
+
+const MATERIAL_AND_MODEL: &str = "\
+atom_style      granular
+atom_modify     map array
+boundary        f f f
+newton          off
+communicate     single vel yes
+units           si
+";
+
+const COEFFICIENTS: &str = "\
+neighbor        0.001 bin
+neigh_modify    delay 0
+fix m1 all property/global youngsModulus peratomtype 2.6e7 2.6e7
+fix m2 all property/global poissonsRatio peratomtype 0.3 0.3
+fix m3 all property/global coefficientRestitution peratomtypepair 2 0.17 0.17 0.17 0.17
+fix m4 all property/global coefficientFriction peratomtypepair 2 0.6 0.4 0.4 0.4
+fix m5 all property/global coefficientRollingFriction peratomtypepair 2 0.2 0.2 0.2 0.2
+fix m6 all property/global cohesionEnergyDensity peratomtypepair 2 4000 4000 4000 4000
+pair_style gran model hertz tangential history cohesion sjkr rolling_friction epsd2
+pair_coeff      * *
+timestep        1.0e-5
+fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
+";
+
+/// Case B preparation: fill and settle with the paddle at rest, then a restart file.
+fn stir_prep_input() -> String {
+    format!(
+        "{MATERIAL_AND_MODEL}read_data       ${{data}}\n{COEFFICIENTS}\
+fix container all mesh/surface file ${{meshes}}/container.stl type 2
+fix paddle    all mesh/surface file ${{meshes}}/paddle.stl    type 2
+fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 2 meshes container paddle
+fix integr all nve/sphere
+thermo          1000
+thermo_modify   lost ignore norm no
+run             ${{steps}}
+write_restart   stir_settled.restart
+"
+    )
+}
+
+/// Case B timed run: the paddle turns at 400 rpm (period 0.15 s) under a lid.
+fn stir_input() -> String {
+    format!(
+        "{MATERIAL_AND_MODEL}read_restart    stir_settled.restart\n{COEFFICIENTS}\
+fix container all mesh/surface file ${{meshes}}/container.stl type 2
+fix paddle    all mesh/surface file ${{meshes}}/paddle.stl    type 2
+fix lid       all mesh/surface file ${{meshes}}/lid.stl       type 2
+fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 3 meshes container paddle lid
+fix rot all move/mesh mesh paddle rotate origin 0. 0. 0. axis 0. 0. 1. period 0.15
+fix integr all nve/sphere
+compute rke all erotate/sphere
+thermo_style    custom step atoms ke c_rke
+thermo          1000
+thermo_modify   lost ignore norm no
+run             ${{steps}}
+"
+    )
 }
 
 /// The settle case in LIGGGHTS syntax: the paper's contact model on particles (type 1) and the

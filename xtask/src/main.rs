@@ -1,11 +1,15 @@
 //! `cargo xtask <command>`: repository tasks that are not part of the library.
 //!
-//! * `bench settle [--vs liggghts]`: throughput of the reference settle case on 1 and 2 threads,
-//!   optionally side by side with LIGGGHTS on 1 and 2 MPI ranks in the same invocation;
-//! * `tidy`: repository policy (dependency direction, no I/O in physics kernels).
+//! * `bench settle|stir [--vs liggghts]`: throughput of the reference settle and stirred cases on
+//!   1 and 2 threads, optionally side by side with LIGGGHTS on 1 and 2 MPI ranks in the same
+//!   invocation;
+//! * `tidy`: repository policy (dependency direction, no I/O in physics kernels);
+//! * `geometry [--check]`: the generated mixer parts (STL) and their pictures.
 
 mod bench;
+mod geometry;
 mod liggghts;
+mod render;
 mod tidy;
 
 use clap::{Parser, Subcommand};
@@ -42,9 +46,19 @@ enum Command {
         /// Output folder for the JSON and Markdown reports.
         #[arg(long, default_value = "bench-results")]
         out: PathBuf,
+        /// Folder with the stirred case's container.stl, paddle.stl and lid.stl (default: the
+        /// shared reference folder beside the repository).
+        #[arg(long)]
+        meshes: Option<PathBuf>,
     },
     /// Checks repository policy: dependency direction and forbidden calls in kernel crates.
     Tidy,
+    /// Writes the generated mixer parts to geometry/ (STL, mm) and their pictures to docs/img/.
+    Geometry {
+        /// Only check that geometry/ matches the generator (for CI).
+        #[arg(long)]
+        check: bool,
+    },
 }
 
 /// The workspace root, whatever the current folder.
@@ -55,10 +69,11 @@ pub fn project_root() -> PathBuf {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bench { case, vs, sizes, threads, steps, repeats, out } => {
-            bench::run(&bench::BenchParams { case, vs, sizes, threads, steps, repeats, out })
+        Command::Bench { case, vs, sizes, threads, steps, repeats, out, meshes } => {
+            bench::run(&bench::BenchParams { case, vs, sizes, threads, steps, repeats, out, meshes })
         }
         Command::Tidy => tidy::run(),
+        Command::Geometry { check } => geometry::run(check),
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

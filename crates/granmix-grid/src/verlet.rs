@@ -47,6 +47,13 @@ impl NeighborList {
     /// which must have been binned on the same positions with cells of at least
     /// `2 max(R) + skin`. Runs in parallel; the result does not depend on the thread count.
     pub fn build(&mut self, grid: &CellGrid, positions: &[DVec3], radii: &[f64], skin: f64) {
+        self.build_with(grid, positions, radii, skin, false)
+    }
+
+    /// As [`NeighborList::build`]; `sorted_by_cell` promises that particle indices are in the
+    /// grid's cell order ([`CellGrid::cell_order`] is the identity), so that only the cell itself
+    /// and its 13 forward neighbours need searching.
+    pub fn build_with(&mut self, grid: &CellGrid, positions: &[DVec3], radii: &[f64], skin: f64, sorted_by_cell: bool) {
         let n = positions.len();
         debug_assert_eq!(radii.len(), n);
         let max_r = radii.iter().copied().fold(0.0, f64::max);
@@ -60,13 +67,19 @@ impl NeighborList {
             nbrs.clear();
             for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
                 let before = nbrs.len();
-                let [cx, cy, cz] = grid.cell_coords(grid.cell_of(i));
+                let own = grid.cell_of(i);
+                let [cx, cy, cz] = grid.cell_coords(own);
                 let xi = positions[i];
                 let ri = radii[i];
                 for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
                     for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
                         for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
-                            for &j in grid.cell_particles(grid.cell_index(x, y, z)) {
+                            let c = grid.cell_index(x, y, z);
+                            // In cell order every j > i lies in this cell or a later one.
+                            if sorted_by_cell && c < own {
+                                continue;
+                            }
+                            for &j in grid.cell_particles(c) {
                                 if (j as usize) <= i {
                                     continue;
                                 }
@@ -195,11 +208,18 @@ mod tests {
     use proptest::prelude::*;
 
     fn build(positions: &[DVec3], radii: &[f64], skin: f64) -> NeighborList {
+        build_sorted(positions, radii, skin, false)
+    }
+
+    fn build_sorted(positions: &[DVec3], radii: &[f64], skin: f64, sorted: bool) -> NeighborList {
         let mut grid = CellGrid::new();
         let maxr = radii.iter().copied().fold(0.0, f64::max);
         grid.bin(positions, 2.0 * maxr + skin);
+        if sorted {
+            assert!(grid.cell_order().iter().enumerate().all(|(k, &i)| k == i as usize), "input is in cell order");
+        }
         let mut list = NeighborList::new();
-        list.build(&grid, positions, radii, skin);
+        list.build_with(&grid, positions, radii, skin, sorted);
         list
     }
 
@@ -251,7 +271,7 @@ mod tests {
         let order: Vec<usize> = grid.cell_order().iter().map(|&i| i as usize).collect();
         let p2: Vec<DVec3> = order.iter().map(|&i| positions[i]).collect();
         let r2: Vec<f64> = order.iter().map(|&i| radii[i]).collect();
-        let list = build(&p2, &r2, 1e-4);
+        let list = build_sorted(&p2, &r2, 1e-4, true);
         let mut got: Vec<(usize, usize)> = list
             .pairs()
             .map(|(a, b)| {

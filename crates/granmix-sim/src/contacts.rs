@@ -4,7 +4,7 @@
 //! [`ParticleId`]s, and each new pair looks its state up again.
 
 use crate::mesh_walls::{MeshSlot, MESH_SLOTS};
-use crate::particles::{ParticleId, ParticleSet, PermuteScratch};
+use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
 use granmix_contact::ContactHistory;
 use granmix_grid::{CellGrid, NeighborList, NonFiniteParticle};
@@ -80,7 +80,7 @@ impl ContactState {
     ) {
         self.set_plane_count(planes.len(), particles.len());
         let mut carried = std::mem::take(&mut self.carried);
-        collect_active_unsorted(&self.list, &self.pair_history, particles, &mut carried);
+        collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
 
         let n = particles.len();
         if self.wall_history.len() != n * self.n_planes {
@@ -110,18 +110,14 @@ impl ContactState {
                 std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
             }
             if self.mesh_slots.len() == n * MESH_SLOTS {
-                self.mesh_scratch.clear();
-                self.mesh_scratch.extend(order.iter().flat_map(|&o| {
-                    self.mesh_slots[o as usize * MESH_SLOTS..(o as usize + 1) * MESH_SLOTS].iter().copied()
-                }));
-                std::mem::swap(&mut self.mesh_slots, &mut self.mesh_scratch);
+                permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
             }
             grid.bin(&particles.position, cell);
         }
         if self.mesh_slots.len() != n * MESH_SLOTS {
             self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
         }
-        self.list.build(grid, &particles.position, &particles.radius, skin);
+        self.list.build_with(grid, &particles.position, &particles.radius, skin, n > 0 && order.is_none());
         self.wall_candidates.clear();
         for (i, (x, r)) in particles.position.iter().zip(&particles.radius).enumerate() {
             for (w, plane) in planes.iter().enumerate() {
@@ -168,6 +164,37 @@ impl ContactState {
             self.wall_history.clear();
         }
         self.wall_history.resize(n_particles * n_planes, ContactHistory::ZERO);
+    }
+}
+
+/// Active contacts, using the touching flags to skip the many near-miss pairs.
+fn collect_touching(
+    list: &NeighborList,
+    history: &[ContactHistory],
+    touching: &[u8],
+    particles: &ParticleSet,
+    out: &mut Vec<CarriedContact>,
+) {
+    out.clear();
+    let n = particles.len();
+    if history.len() != list.pair_count() || touching.len() != history.len() || list.offsets().len() != n + 1 {
+        return;
+    }
+    let offsets = list.offsets();
+    let neighbors = list.neighbors();
+    for i in 0..n {
+        let idi = particles.id[i];
+        for p in offsets[i] as usize..offsets[i + 1] as usize {
+            if touching[p] == 0 || history[p] == ContactHistory::ZERO {
+                continue;
+            }
+            let (h, idj) = (history[p], particles.id[neighbors[p] as usize]);
+            out.push(if idi < idj {
+                CarriedContact { a: idi, b: idj, history: h }
+            } else {
+                CarriedContact { a: idj, b: idi, history: h.flipped() }
+            });
+        }
     }
 }
 

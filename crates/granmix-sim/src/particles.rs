@@ -125,9 +125,20 @@ pub struct PermuteScratch {
     materials: Vec<MaterialId>,
 }
 
-/// `v[k] = old v[order[k]]`, through a reusable buffer.
-pub(crate) fn permute_vec<T: Copy>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+/// `v[k] = old v[order[k]]`, through a reusable buffer (in parallel).
+pub(crate) fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    use rayon::prelude::*;
     scratch.clear();
-    scratch.extend(order.iter().map(|&o| v[o as usize]));
+    scratch.par_extend(order.par_iter().map(|&o| v[o as usize]));
+    std::mem::swap(v, scratch);
+}
+
+/// Like [`permute_vec`] for `width` consecutive entries per particle.
+pub(crate) fn permute_blocks<T: Copy + Send + Sync>(v: &mut Vec<T>, width: usize, order: &[u32], scratch: &mut Vec<T>) {
+    use rayon::prelude::*;
+    scratch.clear();
+    scratch.par_extend(
+        order.par_iter().flat_map_iter(|&o| v[o as usize * width..(o as usize + 1) * width].iter().copied()),
+    );
     std::mem::swap(v, scratch);
 }

@@ -9,7 +9,9 @@
 
 use crate::{ParticleInit, ParticleSet, PlaneWall, StepParams, World};
 use glam::DVec3;
-use granmix_contact::{cohesion::CohesionModel, ContactLaw, Interaction, Material, MaterialId, PairTableBuilder};
+use granmix_contact::{
+    cohesion::CohesionModel, ContactLaw, Interaction, Material, MaterialId, PairTable, PairTableBuilder,
+};
 
 /// Sphere diameter [m].
 pub const DIAMETER: f64 = 4.0e-3;
@@ -25,20 +27,27 @@ pub fn box_side(n: usize) -> f64 {
     (n as f64 + 0.5) * SPACING
 }
 
-/// Builds the case with `n` sites per row (`n = 25`: 20,000 spheres; `n = 50`: 80,000).
-pub fn settle_case(n: usize, cohesion: bool) -> (World, StepParams) {
+/// Material table of the reference cases: 0 = particles, 1 = walls (same elastic properties).
+pub fn reference_materials(cohesion: bool) -> PairTable {
     let particle = MaterialId(0);
     let wall = MaterialId(1);
     let mat = Material { youngs_modulus: 2.6e7, poisson_ratio: 0.3, density: 1536.0 };
     let kc = if cohesion { 4000.0 } else { 0.0 };
     let pp = Interaction { restitution: 0.17, friction: 0.6, rolling_friction: 0.2, cohesion_energy_density: kc };
     let pw = Interaction { friction: 0.4, ..pp };
-    let table = PairTableBuilder::new(vec![mat, mat])
+    PairTableBuilder::new(vec![mat, mat])
         .pair(particle, particle, pp)
         .pair(particle, wall, pw)
         .pair(wall, wall, pw)
         .build()
-        .expect("reference material is valid");
+        .expect("reference material is valid")
+}
+
+/// Builds the case with `n` sites per row (`n = 25`: 20,000 spheres; `n = 50`: 80,000).
+pub fn settle_case(n: usize, cohesion: bool) -> (World, StepParams) {
+    let particle = MaterialId(0);
+    let wall = MaterialId(1);
+    let table = reference_materials(cohesion);
     let mut particles = ParticleSet::new();
     for k in 0..LAYERS {
         let off = if k % 2 == 0 { 0.5 } else { 1.0 };

@@ -16,6 +16,7 @@
 mod closest;
 mod grid;
 mod mesh;
+pub mod mixer;
 mod motion;
 mod schedule;
 pub mod shapes;

@@ -77,6 +77,102 @@ pub fn paddle(tip: f64, thickness: f64, z0: f64, z1: f64, shaft: f64, top: f64) 
     m
 }
 
+/// A closed box with half-extents `half`, rotated by `rot` and centred at `centre`.
+pub fn oriented_box(centre: DVec3, half: DVec3, rot: glam::DMat3) -> TriMesh {
+    let mut m = box_solid(DVec3::ZERO, half);
+    for v in &mut m.vertices {
+        *v = rot * *v + centre;
+    }
+    m
+}
+
+/// Sweeps the closed convex polygon `profile` (counter-clockwise in the `(u, v)` plane of each
+/// frame) along a path of frames `(origin, u, v)`, with flat end caps: a closed solid with outward
+/// normals when `u × v` points along the path.
+pub fn sweep(profile: &[glam::DVec2], frames: &[(DVec3, DVec3, DVec3)]) -> TriMesh {
+    let np = profile.len();
+    let ring =
+        |f: &(DVec3, DVec3, DVec3)| -> Vec<DVec3> { profile.iter().map(|p| f.0 + f.1 * p.x + f.2 * p.y).collect() };
+    let rings: Vec<Vec<DVec3>> = frames.iter().map(ring).collect();
+    let mut soup = Vec::new();
+    for s in 0..rings.len() - 1 {
+        let (a, b) = (&rings[s], &rings[s + 1]);
+        for k in 0..np {
+            let k1 = (k + 1) % np;
+            soup.push([a[k], a[k1], b[k1]]);
+            soup.push([a[k], b[k1], b[k]]);
+        }
+    }
+    let (first, last) = (&rings[0], &rings[rings.len() - 1]);
+    for k in 1..np - 1 {
+        soup.push([first[0], first[k + 1], first[k]]);
+        soup.push([last[0], last[k], last[k + 1]]);
+    }
+    TriMesh::from_triangle_soup(&soup, WELD)
+}
+
+/// A surface of revolution about z through the profile points `(r, z)` (in order), `segments`
+/// facets around; normals point to the axis when the profile runs upwards with r > 0 (a vessel
+/// wall seen from inside).
+pub fn revolve(profile: &[(f64, f64)], segments: usize) -> TriMesh {
+    let p = |k: usize, (r, z): (f64, f64)| {
+        let a = TAU * (k % segments) as f64 / segments as f64;
+        DVec3::new(r * a.cos(), r * a.sin(), z)
+    };
+    let mut soup = Vec::new();
+    for w in profile.windows(2) {
+        for k in 0..segments {
+            let (a0, a1, b0, b1) = (p(k, w[0]), p(k + 1, w[0]), p(k, w[1]), p(k + 1, w[1]));
+            soup.push([a0, b1, a1]);
+            soup.push([a0, b0, b1]);
+        }
+    }
+    TriMesh::from_triangle_soup(&soup, WELD)
+}
+
+/// A flat annulus-like cover at height `z` over `r_in..r_out` on a polar grid (`rings × segments`
+/// cells), without the cells whose centre lies in one of the circular `holes` (`(x, y, radius)`);
+/// normals point down when `down` (a lid seen from the particles below).
+pub fn cover_with_holes(
+    z: f64,
+    r_in: f64,
+    r_out: f64,
+    rings: usize,
+    segments: usize,
+    holes: &[(f64, f64, f64)],
+    down: bool,
+) -> TriMesh {
+    let p = |i: usize, k: usize| {
+        let r = r_in + (r_out - r_in) * i as f64 / rings as f64;
+        let a = TAU * (k % segments) as f64 / segments as f64;
+        DVec3::new(r * a.cos(), r * a.sin(), z)
+    };
+    let mut soup = Vec::new();
+    for i in 0..rings {
+        for k in 0..segments {
+            let c = (p(i, k) + p(i + 1, k + 1)) * 0.5;
+            if holes.iter().any(|&(x, y, r)| (c.x - x).hypot(c.y - y) < r) {
+                continue;
+            }
+            let (a, b, cc, d) = (p(i, k), p(i + 1, k), p(i + 1, k + 1), p(i, k + 1));
+            // At the centre of a full disk the inner edge has zero length: one triangle only.
+            let fan = i == 0 && r_in == 0.0;
+            if down {
+                soup.push([a, cc, b]);
+                if !fan {
+                    soup.push([a, d, cc]);
+                }
+            } else {
+                soup.push([a, b, cc]);
+                if !fan {
+                    soup.push([a, cc, d]);
+                }
+            }
+        }
+    }
+    TriMesh::from_triangle_soup(&soup, WELD)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

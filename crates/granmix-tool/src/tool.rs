@@ -63,6 +63,9 @@ pub struct Tool {
 /// Default smoothing angle: neighbouring triangles within 15° of each other form one surface.
 pub const DEFAULT_SMOOTH_ANGLE_DEG: f64 = 15.0;
 
+/// Most candidate contacts examined per sphere and tool (the closest are kept).
+const MAX_CANDIDATES: usize = 8;
+
 #[derive(Clone, Copy)]
 struct Candidate {
     tri: u32,
@@ -72,6 +75,17 @@ struct Candidate {
     dist: f64,
     point: DVec3,
     dir: DVec3,
+}
+
+impl Candidate {
+    const NONE: Candidate = Candidate {
+        tri: u32::MAX,
+        feature: Feature::Face,
+        key: (u32::MAX, u32::MAX),
+        dist: f64::INFINITY,
+        point: DVec3::ZERO,
+        dir: DVec3::ZERO,
+    };
 }
 
 impl Tool {
@@ -109,21 +123,22 @@ impl Tool {
         pose: &Pose,
         out: &mut [MeshContact; MAX_CONTACTS_PER_TOOL],
     ) -> usize {
-        let xb = pose.to_body(x);
+        let xb = if pose.omega == DVec3::ZERO && pose.angle == 0.0 { x } else { pose.to_body(x) };
         let cands = self.grid.candidates(xb);
         if cands.is_empty() {
             return 0;
         }
-        let mut found: [Option<Candidate>; 16] = [None; 16];
+        let mut list = [Candidate::NONE; MAX_CANDIDATES];
         let mut nf = 0usize;
         for &t in cands {
             let [a, b, c] = self.mesh.corners(t as usize);
             let (q, feature) = closest_point_triangle(xb, a, b, c);
             let dvec = xb - q;
-            let d = dvec.length();
-            if d >= radius {
+            let d2 = dvec.length_squared();
+            if d2 >= radius * radius {
                 continue;
             }
+            let d = d2.sqrt();
             let tri = self.mesh.triangles[t as usize];
             let (pseudo, key) = match feature {
                 Feature::Face => (self.topology.normals[t as usize], (u32::MAX, t)),
@@ -149,40 +164,38 @@ impl Tool {
                 }
             };
             let cand = Candidate { tri: t, feature, key, dist, point: q, dir };
-            if nf < found.len() {
-                found[nf] = Some(cand);
+            if nf < MAX_CANDIDATES {
+                list[nf] = cand;
                 nf += 1;
-            } else if let Some(k) = (0..nf).max_by(|&i, &j| found[i].unwrap().dist.total_cmp(&found[j].unwrap().dist)) {
-                if cand.dist < found[k].unwrap().dist {
-                    found[k] = Some(cand);
+            } else if let Some(k) = (0..nf).max_by(|&i, &j| list[i].dist.total_cmp(&list[j].dist)) {
+                if cand.dist < list[k].dist {
+                    list[k] = cand;
                 }
             }
         }
         if nf == 0 {
             return 0;
         }
-        let mut list: [Candidate; 16] = [found[0].unwrap(); 16];
-        for k in 0..nf {
-            list[k] = found[k].unwrap();
-        }
         let list = &mut list[..nf];
         list.sort_unstable_by(|p, q| p.dist.total_cmp(&q.dist).then(p.tri.cmp(&q.tri)));
-        let mut accepted: [Candidate; 16] = [list[0]; 16];
-        let mut na = 0usize;
-        for cand in list.iter() {
+        // Exclusion rules, in order of distance; `keep[k]` marks the accepted candidates.
+        let mut keep = [false; MAX_CANDIDATES];
+        for k in 0..nf {
+            let cand = list[k];
             let tri = self.mesh.triangles[cand.tri as usize];
-            let keep = match cand.feature {
+            let accepted = || (0..k).filter(|&q| keep[q]).map(|q| list[q]);
+            keep[k] = match cand.feature {
                 Feature::Face => true,
-                Feature::Edge(k) => {
-                    let nb = self.topology.neighbors[cand.tri as usize][k as usize];
-                    !accepted[..na].iter().any(|a| {
+                Feature::Edge(e) => {
+                    let nb = self.topology.neighbors[cand.tri as usize][e as usize];
+                    !accepted().any(|a| {
                         a.key == cand.key || (matches!(a.feature, Feature::Face) && (a.tri == nb || a.tri == cand.tri))
                     })
                 }
-                Feature::Vertex(k) => {
-                    let v = tri[k as usize];
+                Feature::Vertex(e) => {
+                    let v = tri[e as usize];
                     let around = self.topology.triangles_at_vertex(v);
-                    !accepted[..na].iter().any(|a| {
+                    !accepted().any(|a| {
                         a.key == cand.key
                             || match a.feature {
                                 Feature::Face => around.contains(&a.tri),
@@ -192,14 +205,16 @@ impl Tool {
                     })
                 }
             };
-            if keep {
-                accepted[na] = *cand;
-                na += 1;
-            }
         }
+        let accepted: [Candidate; MAX_CANDIDATES] =
+            std::array::from_fn(|k| list.get(k).copied().unwrap_or(Candidate::NONE));
+        let na = nf;
         // One contact per smooth patch: the closest (accepted is sorted by distance).
         let mut n = 0usize;
         for k in 0..na {
+            if !keep[k] {
+                continue;
+            }
             let a = accepted[k];
             let patch = self.topology.patch[a.tri as usize];
             if out[..n].iter().any(|c| c.patch == patch) {

@@ -1,10 +1,10 @@
 //! Runs the reference settle case and prints the peer observables; used by `cargo xtask bench settle`.
 //!
-//! `cargo run --release -p granmix-sim --example settle -- [n] [steps] [--json] [--no-cohesion] [--liggghts-wall-rolling]`
+//! `cargo run --release -p granmix --example settle -- [n] [steps] [--json] [--no-cohesion] [--liggghts-wall-rolling]`
 //! (`n = 25`: 20,000 spheres; `n = 50`: 80,000). The thread count is rayon's (`RAYON_NUM_THREADS`).
 
-use granmix_contact::{cohesion::CohesionModel, WallRollingRule};
-use granmix_sim::{settle, Pipeline};
+use granmix::contact::{cohesion::CohesionModel, WallRollingRule};
+use granmix::sim::{settle, Pipeline};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -1,0 +1,88 @@
+//! Runs the reference stirred case (used by `cargo xtask bench stir`):
+//! `cargo run --release -p granmix --example stir -- MESH_DIR [settle_steps] [stir_steps] [--json]`.
+//! `MESH_DIR` holds `container.stl`, `paddle.stl`, `lid.stl`. Threads: `RAYON_NUM_THREADS`.
+
+use granmix::sim::Pipeline;
+use granmix::stir;
+use std::path::PathBuf;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let dir = PathBuf::from(args.first().expect("usage: stir MESH_DIR [settle_steps] [stir_steps] [--json]"));
+    let nums: Vec<u64> =
+        args.iter().skip(1).take_while(|a| !a.starts_with("--")).filter_map(|s| s.parse().ok()).collect();
+    let settle_steps = *nums.first().unwrap_or(&10_000);
+    let steps = *nums.get(1).unwrap_or(&5000);
+    let json = args.iter().any(|a| a == "--json");
+    if let Some(k) = args.iter().position(|a| a == "--lattice-out") {
+        let text: String = stir::lattice().iter().map(|p| format!("{:.9} {:.9} {:.9}\n", p.x, p.y, p.z)).collect();
+        std::fs::write(&args[k + 1], text).expect("the lattice file can be written");
+        return;
+    }
+    let (mut world, params) = stir::stir_case(&dir, settle_steps, 400.0).unwrap_or_else(|e| {
+        eprintln!("error: {e}");
+        std::process::exit(1)
+    });
+    let mut pipe = Pipeline::new();
+    pipe.run(&mut world, &params, settle_steps).expect("settling runs");
+    let settled_zmax = world.max_height();
+    pipe.timers = Default::default();
+    let t = std::time::Instant::now();
+    let mut ke = Vec::new();
+    let mut torque = Vec::new();
+    let mut done = 0;
+    while done < steps {
+        let chunk = (steps - done).min(1000);
+        pipe.run(&mut world, &params, chunk).expect("stirring runs");
+        done += chunk;
+        ke.push(world.kinetic_energy());
+        torque.push(world.tool_loads[2].axial_torque);
+    }
+    let wall = t.elapsed().as_secs_f64();
+    let n = world.particles.len();
+    let pss = n as f64 * steps as f64 / wall;
+    let tm = pipe.timers;
+    let total = tm.total().as_secs_f64().max(1e-12);
+    let list = |v: &[f64]| v.iter().map(|k| format!("{k:.6e}")).collect::<Vec<_>>().join(",");
+    if json {
+        println!(
+            "{{\"particles\":{n},\"steps\":{steps},\"threads\":{},\"wall_s\":{wall:.6},\"particle_steps_per_s\":{pss:.1},\
+             \"pair_frac\":{:.4},\"mesh_frac\":{:.4},\"neighbor_frac\":{:.4},\"integrate_frac\":{:.4},\"rebuilds\":{},\
+             \"settled_zmax\":{settled_zmax:.6e},\"ke\":[{}],\"paddle_torque\":[{}],\"ke_rot\":{:.6e},\"zmax\":{:.6e},\"zmean\":{:.6e},\"contacts\":{:.4}}}",
+            rayon::current_num_threads(),
+            tm.pair_forces.as_secs_f64() / total,
+            tm.mesh_forces.as_secs_f64() / total,
+            tm.neighbors.as_secs_f64() / total,
+            tm.integrate.as_secs_f64() / total,
+            tm.rebuilds,
+            list(&ke),
+            list(&torque),
+            world.rotational_energy(),
+            world.max_height(),
+            world.mean_height(),
+            world.coordination_number()
+        );
+    } else {
+        println!("settled: highest centre {:.2} mm", settled_zmax * 1e3);
+        for (k, e) in ke.iter().enumerate() {
+            println!("stir step +{:5}  KE {e:.4e} J  paddle torque {:+.4e} N m", (k + 1) * 1000, torque[k]);
+        }
+        println!(
+            "N {n}  KErot {:.4e} J  zmax {:.2} mm  <z> {:.2} mm  contacts {:.3}",
+            world.rotational_energy(),
+            world.max_height() * 1e3,
+            world.mean_height() * 1e3,
+            world.coordination_number()
+        );
+        println!(
+            "{wall:.2} s, {:.2} M particle-steps/s on {} threads; pair {:.0} %, mesh {:.0} %, neighbours {:.0} % ({} builds), integrate {:.0} %",
+            pss / 1e6,
+            rayon::current_num_threads(),
+            100.0 * tm.pair_forces.as_secs_f64() / total,
+            100.0 * tm.mesh_forces.as_secs_f64() / total,
+            100.0 * tm.neighbors.as_secs_f64() / total,
+            tm.rebuilds,
+            100.0 * tm.integrate.as_secs_f64() / total
+        );
+    }
+}

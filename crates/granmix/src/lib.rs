@@ -1,0 +1,24 @@
+//! granmix: discrete element simulation of powder mixing in stirred mixers.
+//!
+//! This crate re-exports the public API of the workspace:
+//!
+//! * [`contact`]: materials, pair tables and the contact law (Hertz–Mindlin, EPSD2, SJKR);
+//! * [`grid`]: cell grid and Verlet neighbour lists;
+//! * [`tool`]: triangle-mesh tools, motions and stirrer speed schedules;
+//! * [`sim`]: the engine (`World`, `StepParams`, `Pipeline`);
+//! * [`io`]: STL meshes.
+//!
+//! ```
+//! use granmix::sim::{settle, Pipeline};
+//! let (mut world, params) = settle::settle_case(4, true); // 512 spheres
+//! Pipeline::new().run(&mut world, &params, 10).unwrap();
+//! assert_eq!(world.step, 10);
+//! ```
+
+pub use granmix_contact as contact;
+pub use granmix_grid as grid;
+pub use granmix_io as io;
+pub use granmix_sim as sim;
+pub use granmix_tool as tool;
+
+pub mod stir;
