@@ -7,6 +7,7 @@ mod mixer_stirred;
 mod neighbor_history;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
+mod reference_stir_liggghts;
 mod timestep_limit;
 mod validation_cohesion;
 mod validation_incline;

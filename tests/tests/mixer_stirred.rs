@@ -123,3 +123,96 @@ fn stirrer_torque_opposes_rotation_and_grows_with_speed() {
     }
     assert!(drag[1] > drag[0], "torque grows with speed: {drag:?}");
 }
+
+/// The generated paper mixer: chamber, covers, outlet plate and the paddle (PA) at 400 rpm for
+/// three revolutions. Every particle stays inside the vessel and outside the stirrer.
+#[test]
+fn generated_mixer_keeps_every_particle_at_400_rpm() {
+    use granmix_tool::mixer;
+    let r = 2.0e-3;
+    let vessel_parts = [mixer::chamber(), mixer::bottom_cone(), mixer::outlet_plate(), mixer::top_cover()];
+    let paddle = mixer::paddle();
+    let margin = r + 1e-3;
+    let probe_vessel: Vec<Tool> =
+        vessel_parts.iter().map(|m| Tool::new("part", m.clone(), Motion::Fixed, 1, margin)).collect();
+    let inside_vessel = |x: DVec3| {
+        let rmax = if x.z >= 0.0 {
+            mixer::wall_radius(x.z)
+        } else {
+            mixer::OUTLET_RADIUS
+                + (mixer::CHAMBER_BOTTOM_RADIUS - mixer::OUTLET_RADIUS) * (x.z + mixer::CONE_DEPTH) / mixer::CONE_DEPTH
+        };
+        x.truncate().length() < rmax && x.z > -mixer::CONE_DEPTH && x.z < mixer::CHAMBER_HEIGHT
+    };
+    // Fill: a lattice, keeping sites inside the vessel, clear of every wall and of the paddle.
+    let mut particles = ParticleSet::new();
+    let a = 2.0 * r + 0.4e-3;
+    let probe_paddle = Tool::new("paddle", paddle.clone(), Motion::Fixed, 1, margin);
+    let mut buf = [granmix_tool::MeshContact {
+        patch: 0,
+        triangle: 0,
+        feature: granmix_tool::Feature::Face,
+        normal: DVec3::ZERO,
+        distance: 0.0,
+        point: DVec3::ZERO,
+        velocity: DVec3::ZERO,
+    }; granmix_tool::MAX_CONTACTS_PER_TOOL];
+    let pose = granmix_tool::Pose::IDENTITY;
+    'fill: for k in 0..60 {
+        for j in -30..=30 {
+            for i in -30..=30 {
+                let x = DVec3::new(i as f64 * a, j as f64 * a, -mixer::CONE_DEPTH + r + 0.5e-3 + k as f64 * a);
+                let clear = inside_vessel(x)
+                    && probe_vessel.iter().all(|t| t.contacts(x, r + 0.3e-3, &pose, &mut buf) == 0)
+                    && probe_paddle.contacts(x, r + 0.3e-3, &pose, &mut buf) == 0
+                    && paddle.winding_number(x) < 0.5;
+                if clear {
+                    particles.push(sphere(x, DVec3::ZERO, r, MATERIAL.density));
+                    if particles.len() == 3000 {
+                        break 'fill;
+                    }
+                }
+            }
+        }
+    }
+    let n = particles.len();
+    let it = Interaction { restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy_density: 0.0 };
+    let mut w = World::new(particles, vec![], table(it), ContactLaw::paper());
+    for m in vessel_parts {
+        w.add_tool(Tool::new("vessel", m, Motion::Fixed, 1, margin));
+    }
+    let settle = 0.06;
+    let schedule =
+        SpeedSchedule::phases(vec![Phase { rpm: 0.0, duration: settle }, Phase { rpm: 400.0, duration: 10.0 }], None)
+            .unwrap();
+    w.add_tool(Tool::new(
+        "paddle",
+        paddle.clone(),
+        Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
+        1,
+        margin,
+    ));
+    let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);
+    let mut pipe = Pipeline::new();
+    pipe.run(&mut w, &params, (settle / params.dt) as u64).unwrap();
+    let outside = |w: &World| {
+        let pose = w.tools[4].motion.pose(w.time);
+        w.particles
+            .position
+            .iter()
+            .filter(|x| !inside_vessel(**x) || paddle.winding_number(pose.to_body(**x)) > 0.5)
+            .count()
+    };
+    let mut worst = outside(&w);
+    let steps = (0.45 / params.dt) as u64;
+    for _ in 0..steps / 2000 {
+        pipe.run(&mut w, &params, 2000).unwrap();
+        worst = worst.max(outside(&w));
+    }
+    let revs = w.tools[4].motion.pose(w.time).angle / std::f64::consts::TAU;
+    eprintln!("generated mixer: {n} particles, {revs:.2} revolutions at 400 rpm, outside the vessel or inside the paddle: {worst}");
+    assert!(n >= 2000, "{n}");
+    assert!(revs > 2.8);
+    assert_eq!(worst, 0);
+    assert!(w.tool_loads[4].power > 0.0);
+}

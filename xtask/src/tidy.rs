@@ -8,8 +8,12 @@ use crate::project_root;
 use std::path::Path;
 
 /// Kernel crates and the workspace crates each may depend on (the arrow points down).
-const KERNELS: &[(&str, &[&str])] =
-    &[("granmix-contact", &[]), ("granmix-grid", &[]), ("granmix-sim", &["granmix-contact", "granmix-grid"])];
+const KERNELS: &[(&str, &[&str])] = &[
+    ("granmix-contact", &[]),
+    ("granmix-grid", &[]),
+    ("granmix-tool", &[]),
+    ("granmix-sim", &["granmix-contact", "granmix-grid", "granmix-tool"]),
+];
 
 /// External crates a kernel may use.
 const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "criterion", "proptest"];

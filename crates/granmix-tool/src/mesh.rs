@@ -77,6 +77,23 @@ impl TriMesh {
         TriMesh { vertices: self.vertices.iter().map(|v| *v * s).collect(), triangles: self.triangles.clone() }
     }
 
+    /// Generalised winding number of `p` (Jacobson et al. 2013): the sum of the solid angles of
+    /// the triangles seen from `p` over 4π. For closed parts with outward normals it is 1 inside,
+    /// 0 outside (2 where two solids overlap), so it tells whether a particle centre is inside a
+    /// blade, whatever its depth.
+    pub fn winding_number(&self, p: DVec3) -> f64 {
+        let mut omega = 0.0;
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.corners(t);
+            let (a, b, c) = (a - p, b - p, c - p);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+            omega += 2.0 * num.atan2(den);
+        }
+        omega / (4.0 * std::f64::consts::PI)
+    }
+
     /// Total surface area [m²].
     pub fn area(&self) -> f64 {
         (0..self.triangles.len()).map(|t| 0.5 * self.area_normal(t).length()).sum()
@@ -335,6 +352,14 @@ pub(crate) mod tests {
         assert_eq!(topo.patch_count, 6);
         let corner = topo.vertex_normals[6];
         assert!((corner - DVec3::ONE.normalize()).length() < 1e-12);
+    }
+
+    #[test]
+    fn winding_number_tells_inside_from_outside() {
+        let m = cube();
+        assert!((m.winding_number(DVec3::splat(0.5)) - 1.0).abs() < 1e-9);
+        assert!(m.winding_number(DVec3::new(1.5, 0.5, 0.5)).abs() < 1e-9);
+        assert!(m.winding_number(DVec3::new(0.5, 0.5, 0.999)) > 0.99);
     }
 
     #[test]

@@ -7,7 +7,7 @@
 
 use crate::io::stl::{load_part, LengthUnit, PartRequirements, StlError};
 use crate::sim::{settle, ParticleInit, ParticleSet, StepParams, World};
-use crate::tool::{Motion, Phase, Sidedness, SpeedSchedule, Tool};
+use crate::tool::{Motion, Phase, Sidedness, SpeedSchedule, Tool, TriMesh};
 use glam::DVec3;
 use granmix_contact::{ContactLaw, MaterialId};
 use std::path::Path;
@@ -58,11 +58,106 @@ pub fn lattice() -> Vec<DVec3> {
     pts
 }
 
+/// The three meshes of the stirred case.
+#[derive(Debug, Clone)]
+pub struct StirMeshes {
+    /// Cylinder side and bottom.
+    pub container: TriMesh,
+    /// Flat lid at the rim.
+    pub lid: TriMesh,
+    /// Blade box and shaft.
+    pub paddle: TriMesh,
+}
+
+/// Reads the meshes from the folder holding `container.stl`, `paddle.stl` and `lid.stl` (metres).
+pub fn read_meshes(mesh_dir: &Path) -> Result<StirMeshes, StlError> {
+    let open = PartRequirements { closed: false };
+    let part = |name: &str| load_part(&mesh_dir.join(name), LengthUnit::M, open).map(|p| p.mesh);
+    Ok(StirMeshes { container: part("container.stl")?, lid: part("lid.stl")?, paddle: part("paddle.stl")? })
+}
+
+/// The same meshes built in code, triangle for triangle as the peer's generator writes them:
+/// 72 facets around, the side in four rings, disks as a 12-gon fan inside an annulus of quads.
+pub fn reference_meshes() -> StirMeshes {
+    use std::f64::consts::TAU;
+    const N_SEG: usize = 72;
+    const HEIGHT: f64 = 0.120;
+    let ring: Vec<(f64, f64)> = (0..N_SEG)
+        .map(|s| {
+            (
+                CYLINDER_RADIUS * (TAU * s as f64 / N_SEG as f64).cos(),
+                CYLINDER_RADIUS * (TAU * s as f64 / N_SEG as f64).sin(),
+            )
+        })
+        .collect();
+    let v = |x: f64, y: f64, z: f64| DVec3::new(x, y, z);
+    let disk = |z: f64| {
+        let mut t = Vec::new();
+        let (inner_n, rin) = (12usize, 0.5 * CYLINDER_RADIUS);
+        let inner: Vec<(f64, f64)> = (0..inner_n)
+            .map(|s| (rin * (TAU * s as f64 / inner_n as f64).cos(), rin * (TAU * s as f64 / inner_n as f64).sin()))
+            .collect();
+        for s in 0..inner_n {
+            let (a, b) = (inner[s], inner[(s + 1) % inner_n]);
+            t.push([v(0.0, 0.0, z), v(b.0, b.1, z), v(a.0, a.1, z)]);
+        }
+        let per = N_SEG / inner_n;
+        for s in 0..inner_n {
+            let (a, b) = (inner[s], inner[(s + 1) % inner_n]);
+            for q in 0..per {
+                let (o0, o1) = (ring[s * per + q], ring[(s * per + q + 1) % N_SEG]);
+                let (f0, f1) = (q as f64 / per as f64, (q + 1) as f64 / per as f64);
+                let i0 = (a.0 + (b.0 - a.0) * f0, a.1 + (b.1 - a.1) * f0);
+                let i1 = (a.0 + (b.0 - a.0) * f1, a.1 + (b.1 - a.1) * f1);
+                t.push([v(i0.0, i0.1, z), v(o1.0, o1.1, z), v(o0.0, o0.1, z)]);
+                t.push([v(i0.0, i0.1, z), v(i1.0, i1.1, z), v(o1.0, o1.1, z)]);
+            }
+        }
+        t
+    };
+    let mut side = Vec::new();
+    for s in 0..N_SEG {
+        let ((x0, y0), (x1, y1)) = (ring[s], ring[(s + 1) % N_SEG]);
+        for q in 0..4 {
+            let (za, zb) = (HEIGHT * q as f64 / 4.0, HEIGHT * (q + 1) as f64 / 4.0);
+            side.push([v(x0, y0, za), v(x1, y1, za), v(x1, y1, zb)]);
+            side.push([v(x0, y0, za), v(x1, y1, zb), v(x0, y0, zb)]);
+        }
+    }
+    side.extend(disk(0.0));
+    let boxed = |x: (f64, f64), y: (f64, f64), z: (f64, f64), skip_bottom: bool| {
+        let p: Vec<DVec3> = [z.0, z.1]
+            .iter()
+            .flat_map(|&zz| {
+                [y.0, y.1].into_iter().flat_map(move |yy| [x.0, x.1].into_iter().map(move |xx| v(xx, yy, zz)))
+            })
+            .collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let mut t = Vec::new();
+        for q in quads.iter().skip(usize::from(skip_bottom)) {
+            t.push([p[q[0]], p[q[1]], p[q[2]]]);
+            t.push([p[q[0]], p[q[2]], p[q[3]]]);
+        }
+        t
+    };
+    let mut paddle = boxed((-BLADE_X, BLADE_X), (-BLADE_T, BLADE_T), BLADE_Z, false);
+    paddle.extend(boxed((-SHAFT_H, SHAFT_H), (-SHAFT_H, SHAFT_H), (BLADE_Z.1, HEIGHT), true));
+    let weld = 1e-9;
+    StirMeshes {
+        container: TriMesh::from_triangle_soup(&side, weld),
+        lid: TriMesh::from_triangle_soup(&disk(HEIGHT), weld),
+        paddle: TriMesh::from_triangle_soup(&paddle, weld),
+    }
+}
+
 /// Builds the case from the folder holding `container.stl`, `paddle.stl` and `lid.stl` (metres):
 /// the paddle rests for `settle_steps` steps, then turns at `rpm`.
 pub fn stir_case(mesh_dir: &Path, settle_steps: u64, rpm: f64) -> Result<(World, StepParams), StlError> {
-    let open = PartRequirements { closed: false };
-    let part = |name: &str| load_part(&mesh_dir.join(name), LengthUnit::M, open).map(|p| p.mesh);
+    Ok(stir_case_with(read_meshes(mesh_dir)?, settle_steps, rpm))
+}
+
+/// Builds the case from meshes in memory.
+pub fn stir_case_with(meshes: StirMeshes, settle_steps: u64, rpm: f64) -> (World, StepParams) {
     let mut particles = ParticleSet::new();
     for x in lattice() {
         particles.push(ParticleInit {
@@ -79,15 +174,15 @@ pub fn stir_case(mesh_dir: &Path, settle_steps: u64, rpm: f64) -> Result<(World,
     let margin = settle::DIAMETER / 2.0 + params.skin;
     // The peer's meshes are two-sided (their container normals point outwards).
     world.add_tool(
-        Tool::new("container", part("container.stl")?, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided),
+        Tool::new("container", meshes.container, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided),
     );
-    world.add_tool(Tool::new("lid", part("lid.stl")?, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided));
+    world.add_tool(Tool::new("lid", meshes.lid, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided));
     let start = (settle_steps as f64 + 0.5) * params.dt;
     let schedule = SpeedSchedule::phases(vec![Phase { rpm: 0.0, duration: start }, Phase { rpm, duration: 1e9 }], None)
         .expect("a valid schedule");
     let motion = Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule };
-    world.add_tool(Tool::new("paddle", part("paddle.stl")?, motion, 1, margin).with_sidedness(Sidedness::TwoSided));
-    Ok((world, params))
+    world.add_tool(Tool::new("paddle", meshes.paddle, motion, 1, margin).with_sidedness(Sidedness::TwoSided));
+    (world, params)
 }
 
 #[cfg(test)]
@@ -105,5 +200,13 @@ mod tests {
         }
         let top = pts.iter().map(|p| p.z).fold(0.0, f64::max);
         assert!(top > 0.05 && top < 0.12, "top {top}");
+    }
+
+    #[test]
+    fn built_meshes_match_the_peer_triangle_counts() {
+        let m = reference_meshes();
+        assert_eq!(m.container.triangles.len(), 732);
+        assert_eq!(m.lid.triangles.len(), 156);
+        assert_eq!(m.paddle.triangles.len(), 22);
     }
 }
