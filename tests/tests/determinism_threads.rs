@@ -29,3 +29,19 @@ fn one_and_two_threads_give_identical_bits() {
 fn repeated_runs_give_identical_bits() {
     assert_eq!(run(2, true).0, run(2, true).0);
 }
+
+/// With rotating mesh tools too: a stirred vessel on 1 and 2 threads.
+#[test]
+fn stirred_vessel_is_identical_on_one_and_two_threads() {
+    use granmix_sim::StepParams;
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(|| {
+            let mut w = crate::mixer_stirred::stirred(400.0);
+            let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);
+            let mut pipe = Pipeline::new();
+            pipe.run(&mut w, &params, (crate::mixer_stirred::SETTLE / params.dt) as u64 + 1500).unwrap();
+            (state_hash(&w), w.tool_loads[1].axial_torque.to_bits())
+        })
+    };
+    assert_eq!(run(1), run(2));
+}

@@ -15,7 +15,7 @@ const TIP: f64 = 0.025;
 const BLADE_T: f64 = 0.004;
 const BLADE_Z: (f64, f64) = (0.003, 0.013);
 const SHAFT: f64 = 0.003;
-const SETTLE: f64 = 0.08;
+pub(crate) const SETTLE: f64 = 0.08;
 
 fn inside_paddle(xb: DVec3) -> bool {
     let blade = xb.x.abs() < TIP && xb.y.abs() < BLADE_T / 2.0 && xb.z > BLADE_Z.0 && xb.z < BLADE_Z.1;
@@ -24,7 +24,7 @@ fn inside_paddle(xb: DVec3) -> bool {
 }
 
 /// A settled bed, paddle at rest until `SETTLE`, then `rpm`.
-fn stirred(rpm: f64) -> World {
+pub(crate) fn stirred(rpm: f64) -> World {
     let mut particles = ParticleSet::new();
     let a = 2.0 * R + 0.3e-3;
     let m = (VESSEL_R / a) as i32 + 1;
@@ -148,15 +148,7 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
     let mut particles = ParticleSet::new();
     let a = 2.0 * r + 0.4e-3;
     let probe_paddle = Tool::new("paddle", paddle.clone(), Motion::Fixed, 1, margin);
-    let mut buf = [granmix_tool::MeshContact {
-        patch: 0,
-        triangle: 0,
-        feature: granmix_tool::Feature::Face,
-        normal: DVec3::ZERO,
-        distance: 0.0,
-        point: DVec3::ZERO,
-        velocity: DVec3::ZERO,
-    }; granmix_tool::MAX_CONTACTS_PER_TOOL];
+    let mut buf = [granmix_tool::MeshContact::NONE; granmix_tool::MAX_CONTACTS_PER_TOOL];
     let pose = granmix_tool::Pose::IDENTITY;
     'fill: for k in 0..60 {
         for j in -30..=30 {

@@ -41,3 +41,18 @@ fn an_exploding_run_stops_with_an_error_instead_of_garbage() {
     eprintln!("{err}");
     assert!(matches!(err, StepError::Escaped { .. } | StepError::NonFinite { .. }));
 }
+
+#[test]
+fn a_particle_leaving_the_domain_stops_the_run() {
+    // A sphere thrown upwards out of an open box.
+    let s = sphere(DVec3::new(0.01, 0.01, 0.005), DVec3::new(0.0, 0.0, 3.0), 1e-3, MATERIAL.density);
+    let planes = PlaneWall::box_walls(DVec3::ZERO, DVec3::splat(0.02), false, MaterialId(1));
+    let mut w = world(&[s], planes, table(frictionless(0.5)), ContactLaw::hertz_only());
+    w.gravity = DVec3::new(0.0, 0.0, -9.81);
+    w.domain = Some((DVec3::splat(-0.001), DVec3::splat(0.021)));
+    let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);
+    let err = Pipeline::new().run(&mut w, &params, 10_000).unwrap_err();
+    eprintln!("{err}");
+    assert!(matches!(err, StepError::LeftDomain { .. }), "{err}");
+    assert!(err.to_string().contains("left the simulation domain"));
+}

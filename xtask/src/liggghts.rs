@@ -166,32 +166,7 @@ impl Liggghts {
         } else {
             format!("mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.settle {vars}")
         };
-        let out = Command::new("sh")
-            .args(["-c", &cmd])
-            .current_dir(&self.dir)
-            .output()
-            .map_err(|e| format!("cannot run LIGGGHTS: {e}"))?;
-        let text = std::fs::read_to_string(&log).unwrap_or_default();
-        let loop_time = text
-            .lines()
-            .find(|l| l.starts_with("Loop time of") && l.contains(&format!("for {steps} steps")))
-            .and_then(|l| l.split_whitespace().nth(3))
-            .and_then(|t| t.parse::<f64>().ok())
-            .ok_or_else(|| {
-                format!(
-                    "LIGGGHTS did not report a loop time (exit {:?}); see {}\n{}",
-                    out.status.code(),
-                    log.display(),
-                    String::from_utf8_lossy(&out.stderr)
-                )
-            })?;
-        Ok(Timing {
-            particles,
-            ranks,
-            steps,
-            loop_time_s: loop_time,
-            particle_steps_per_s: particles as f64 * steps as f64 / loop_time,
-        })
+        self.run_timed(&cmd, &log, particles, ranks, steps)
     }
 }
 

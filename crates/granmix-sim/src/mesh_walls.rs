@@ -8,7 +8,7 @@
 use crate::particles::ParticleSet;
 use glam::DVec3;
 use granmix_contact::{contact_sphere_wall, ContactHistory, ContactLaw, MaterialId, PairTable, SphereState, WallPoint};
-use granmix_tool::{Feature, MeshContact, Pose, Tool, MAX_CONTACTS_PER_TOOL};
+use granmix_tool::{MeshContact, Pose, Tool, MAX_CONTACTS_PER_TOOL};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -88,15 +88,7 @@ pub fn mesh_forces(
         .zip(block_loads.par_chunks_mut(nt))
         .enumerate()
         .for_each(|(b, (((f, t), s), bl))| {
-            let mut buf = [MeshContact {
-                patch: 0,
-                triangle: 0,
-                feature: Feature::Face,
-                normal: DVec3::ZERO,
-                distance: 0.0,
-                point: DVec3::ZERO,
-                velocity: DVec3::ZERO,
-            }; MAX_CONTACTS_PER_TOOL];
+            let mut buf = [MeshContact::NONE; MAX_CONTACTS_PER_TOOL];
             for k in 0..f.len() {
                 let i = b * BLOCK + k;
                 let x = position[i];

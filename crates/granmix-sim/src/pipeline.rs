@@ -63,6 +63,15 @@ pub enum StepError {
         /// Step at which it was found.
         step: u64,
     },
+    /// A particle left the simulation domain (`World::domain`), e.g. through a gap in a mesh.
+    LeftDomain {
+        /// The particle.
+        id: ParticleId,
+        /// Its position [m].
+        position: DVec3,
+        /// Step at which it was found.
+        step: u64,
+    },
     /// A particle's centre crossed a plane wall.
     Escaped {
         /// The particle.
@@ -84,6 +93,12 @@ impl fmt::Display for StepError {
                 f,
                 "particle {} has a non-finite position at step {step}; the run was stopped. \
                  Check the time step and the initial overlaps.",
+                id.0
+            ),
+            StepError::LeftDomain { id, position, step } => write!(
+                f,
+                "particle {} left the simulation domain at step {step} (position {position:?} m); the run was \
+                 stopped. Check the vessel meshes for gaps, or enlarge the domain.",
                 id.0
             ),
             StepError::Escaped { id, position, plane, step } => write!(
@@ -183,6 +198,11 @@ impl Pipeline {
         let p = &world.particles;
         if let Some(i) = p.position.iter().position(|x| !x.is_finite()) {
             return Err(StepError::NonFinite { id: p.id[i], step: world.step });
+        }
+        if let Some((lo, hi)) = world.domain {
+            if let Some(i) = p.position.iter().position(|x| x.cmplt(lo).any() || x.cmpgt(hi).any()) {
+                return Err(StepError::LeftDomain { id: p.id[i], position: p.position[i], step: world.step });
+            }
         }
         for (w, plane) in world.planes.iter().enumerate() {
             if let Some(i) = p.position.iter().position(|x| plane.distance(*x) < 0.0) {

@@ -33,6 +33,9 @@ pub struct World {
     pub contacts: ContactState,
     /// `true` when `particles.force`/`torque` hold the forces of the current state.
     pub forces_valid: bool,
+    /// Box `(min, max)` [m] that every particle centre must stay in (checked at each neighbour
+    /// rebuild); a particle outside stops the run with an error instead of flying on unseen.
+    pub domain: Option<(DVec3, DVec3)>,
 }
 
 impl World {
@@ -53,6 +56,7 @@ impl World {
             step: 0,
             contacts,
             forces_valid: false,
+            domain: None,
         }
     }
 

@@ -42,6 +42,19 @@ pub struct MeshContact {
     pub velocity: DVec3,
 }
 
+impl MeshContact {
+    /// A placeholder for contact buffers.
+    pub const NONE: MeshContact = MeshContact {
+        patch: 0,
+        triangle: 0,
+        feature: Feature::Face,
+        normal: DVec3::ZERO,
+        distance: 0.0,
+        point: DVec3::ZERO,
+        velocity: DVec3::ZERO,
+    };
+}
+
 /// A rigid tool: body-frame mesh, topology, motion, wall material and triangle grid.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Tool {
@@ -258,15 +271,7 @@ mod tests {
     }
 
     fn contacts_at(tool: &Tool, x: DVec3, r: f64) -> Vec<MeshContact> {
-        let mut out = [MeshContact {
-            patch: 0,
-            triangle: 0,
-            feature: Feature::Face,
-            normal: DVec3::ZERO,
-            distance: 0.0,
-            point: DVec3::ZERO,
-            velocity: DVec3::ZERO,
-        }; MAX_CONTACTS_PER_TOOL];
+        let mut out = [MeshContact::NONE; MAX_CONTACTS_PER_TOOL];
         let n = tool.contacts(x, r, &Pose::IDENTITY, &mut out);
         out[..n].to_vec()
     }

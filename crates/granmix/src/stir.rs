@@ -170,6 +170,7 @@ pub fn stir_case_with(meshes: StirMeshes, settle_steps: u64, rpm: f64) -> (World
         });
     }
     let mut world = World::new(particles, vec![], settle::reference_materials(true), ContactLaw::paper());
+    world.domain = Some((DVec3::new(-0.065, -0.065, -0.005), DVec3::new(0.065, 0.065, 0.125)));
     let params = StepParams::new(1.0e-5, 1.0e-3);
     let margin = settle::DIAMETER / 2.0 + params.skin;
     // The peer's meshes are two-sided (their container normals point outwards).
