@@ -56,15 +56,7 @@ pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference
                 for k in 0..x.len() {
                     let d2 = (x[k] - r[k]).length_squared();
                     // NaN compares false: map it to infinity so that it is never missed.
-                    max_d2 = if d2 > max_d2 || d2.is_nan() {
-                        if d2.is_nan() {
-                            f64::INFINITY
-                        } else {
-                            d2
-                        }
-                    } else {
-                        max_d2
-                    };
+                    max_d2 = max_d2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
                 }
             }
             max_d2

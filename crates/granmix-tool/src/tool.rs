@@ -219,16 +219,12 @@ impl Tool {
                 }
             };
         }
-        let accepted: [Candidate; MAX_CANDIDATES] =
-            std::array::from_fn(|k| list.get(k).copied().unwrap_or(Candidate::NONE));
-        let na = nf;
-        // One contact per smooth patch: the closest (accepted is sorted by distance).
+        // One contact per smooth patch: the closest (the list is sorted by distance).
         let mut n = 0usize;
-        for k in 0..na {
+        for (k, a) in list.iter().enumerate() {
             if !keep[k] {
                 continue;
             }
-            let a = accepted[k];
             let patch = self.topology.patch[a.tri as usize];
             if out[..n].iter().any(|c| c.patch == patch) {
                 continue;

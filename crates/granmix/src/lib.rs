@@ -22,3 +22,8 @@ pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
 pub mod stir;
+
+/// The README's code examples, compiled and run as doctests.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
