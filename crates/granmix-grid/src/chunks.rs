@@ -5,7 +5,7 @@
 /// `k + 1`. All even chunks can then run at once, then all odd chunks, each chunk serially; the
 /// order in which any particle receives its contributions is fixed by the list alone, whatever
 /// the number of threads.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ForceChunks {
     bounds: Vec<u32>,
 }

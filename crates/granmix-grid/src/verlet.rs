@@ -3,6 +3,7 @@
 use crate::{CellGrid, ForceChunks};
 use glam::DVec3;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Particles per parallel build block.
@@ -26,12 +27,13 @@ impl fmt::Display for NonFiniteParticle {
 impl std::error::Error for NonFiniteParticle {}
 
 /// Verlet half list: for each `i`, the `j > i` with `|x_i - x_j| < R_i + R_j + skin` at build time.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct NeighborList {
     offsets: Vec<u32>,
     neighbors: Vec<u32>,
     skin: f64,
     reference: Vec<DVec3>,
+    #[serde(skip)]
     blocks: Vec<(Vec<u32>, Vec<u32>)>,
     chunks: ForceChunks,
     builds: u64,

@@ -2,6 +2,8 @@
 //! in the physics kernels.
 //!
 //! * [`stl`]: STL meshes (ASCII and binary read, binary written atomically), converted to
-//!   [`granmix_tool::TriMesh`] in metres and checked on load.
+//!   [`granmix_tool::TriMesh`] in metres and checked on load;
+//! * [`checkpoint`]: versioned, checksummed, atomically written snapshots of a whole `World`.
 
+pub mod checkpoint;
 pub mod stl;

@@ -22,7 +22,7 @@ pub struct CarriedContact {
 }
 
 /// Neighbour list plus contact histories.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ContactState {
     /// Verlet half list over the current particle order.
     pub list: NeighborList,
@@ -38,10 +38,15 @@ pub struct ContactState {
     pub mesh_slots: Vec<MeshSlot>,
     /// `(particle, plane)` pairs closer than `R + skin` at the last build, sorted.
     pub wall_candidates: Vec<(u32, u32)>,
+    #[serde(skip)]
     carried: Vec<CarriedContact>,
+    #[serde(skip)]
     order: Vec<u32>,
+    #[serde(skip)]
     slot_of_id: Vec<u32>,
+    #[serde(skip)]
     wall_scratch: Vec<ContactHistory>,
+    #[serde(skip)]
     mesh_scratch: Vec<MeshSlot>,
 }
 

@@ -9,7 +9,7 @@ use granmix_contact::{ContactLaw, PairTable};
 use granmix_tool::Tool;
 
 /// Everything that defines the state of a run (and goes into a checkpoint).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct World {
     /// The particles.
     pub particles: ParticleSet,
