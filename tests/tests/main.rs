@@ -6,6 +6,7 @@ mod conservation_energy;
 mod determinism_threads;
 mod mixer_stirred;
 mod neighbor_history;
+mod output_vtk;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
