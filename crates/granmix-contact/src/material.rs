@@ -9,6 +9,7 @@ pub struct MaterialId(pub u16);
 
 /// Bulk elastic properties of one solid material (a powder's particles or a wall).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Material {
     /// Young's modulus `E` [Pa].
     pub youngs_modulus: f64,
@@ -27,6 +28,7 @@ impl Material {
 
 /// Interaction coefficients of one material pair, as a user states them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Interaction {
     /// Coefficient of restitution `e` [-], `0.05 < e <= 1`.
     pub restitution: f64,

@@ -4,8 +4,9 @@
 //! spiral SP) and three deflectors (U-shape, curved, fork) mounted at the upper section.
 //!
 //! The paper gives no drawings, so the dimensions are designed here (see `docs/geometry.md`):
-//! the chamber holds 5.74 L above its bottom cone, so 4 kg of SpheroLac 100 at its bulk density of
-//! 758 kg/m³ (5.28 L) nearly fills it and 2 kg (2.64 L) fills it about half, as the paper reports.
+//! the chamber holds 6.18 L above its bottom cone and 6.53 L in all, so 4 kg of SpheroLac 100 at
+//! its bulk density of 758 kg/m³ (5.28 L) nearly fills it (81 %) and 2 kg (2.64 L) fills it about
+//! half (40 %), as the paper reports, and the paper's 4 kg at 50 % API (6.46 L) still fits.
 //! Lengths in metres; the stirrer axis is z through the origin; z = 0 is the top of the bottom
 //! cone. Vessel parts have normals towards the powder, solids (stirrers, stator, deflectors)
 //! outward normals.
@@ -18,9 +19,9 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
 /// Chamber radius at its bottom (z = 0) [m].
 pub const CHAMBER_BOTTOM_RADIUS: f64 = 0.080;
 /// Chamber radius at its top [m].
-pub const CHAMBER_TOP_RADIUS: f64 = 0.120;
+pub const CHAMBER_TOP_RADIUS: f64 = 0.122;
 /// Chamber height [m].
-pub const CHAMBER_HEIGHT: f64 = 0.180;
+pub const CHAMBER_HEIGHT: f64 = 0.190;
 /// Depth of the bottom discharge cone [m].
 pub const CONE_DEPTH: f64 = 0.040;
 /// Outlet radius [m].

@@ -22,6 +22,7 @@ pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
 pub mod powders;
+pub mod scenario;
 pub mod stir;
 
 /// The README's code examples, compiled and run as doctests.

@@ -1,0 +1,54 @@
+//! Every scenario in `scenarios/` passes the check; every bad input in `tests/scenarios/bad/`
+//! fails with the error its first line expects, naming the file.
+
+use granmix::scenario::Scenario;
+use std::path::{Path, PathBuf};
+
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "ron"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_shipped_scenario_passes_the_check() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let all = files(&dir);
+    assert!(all.len() >= 25, "the paper's cases are all there: {}", all.len());
+    for f in all {
+        let s = Scenario::load(&f).unwrap_or_else(|e| panic!("{e}"));
+        let plan = s.plan(&f).unwrap_or_else(|e| panic!("{e}"));
+        assert!(plan.particles.0 > 0 && plan.particles.1 > 0, "{}", f.display());
+        assert!(plan.dt <= 0.2 * plan.rayleigh_time * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn the_quickstart_is_small() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/quickstart.ron");
+    let plan = Scenario::load(&f).unwrap().plan(&f).unwrap();
+    let minutes = plan.estimated_seconds() / 60.0;
+    assert!(minutes < 3.0, "quickstart estimated at {minutes:.1} min");
+}
+
+#[test]
+fn bad_inputs_give_clear_errors_naming_file_and_field() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/bad");
+    let all = files(&dir);
+    assert_eq!(all.len(), 7);
+    for f in all {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let expect = text.lines().next().unwrap().trim_start_matches("// expect:").trim().to_string();
+        let err =
+            Scenario::load(&f).and_then(|s| s.plan(&f).map(|_| ())).expect_err(&format!("{} must fail", f.display()));
+        let msg = err.to_string();
+        eprintln!("{msg}");
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        assert!(msg.contains(&name), "error names the file: {msg}");
+        assert!(msg.contains(&expect), "{name}: expected `{expect}` in: {msg}");
+    }
+}
