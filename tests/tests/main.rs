@@ -10,6 +10,7 @@ mod output_vtk;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
+mod run_scenario;
 mod scenario_files;
 mod timestep_limit;
 mod validation_cohesion;

@@ -4,7 +4,7 @@
 //! from a checkpoint continues bit for bit as the uninterrupted run would have.
 //!
 //! Layout: `GRMXCKPT` (8 bytes), format version (u32 LE), payload length (u64 LE), FNV-1a hash
-//! of the payload (u64 LE), payload (bincode of `World`).
+//! of the payload (u64 LE), payload (bincode of `(World, extra bytes)`).
 
 use granmix_sim::World;
 use std::fmt;
@@ -59,8 +59,14 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// Writes `world` to `path` atomically (temporary file, fsync, rename).
 pub fn write_checkpoint(path: &Path, world: &World) -> Result<(), CheckpointError> {
+    write_checkpoint_with(path, world, &[])
+}
+
+/// As [`write_checkpoint`], with `extra` bytes of the caller's own state (e.g. a run's insertion
+/// counters), stored in the same file so that both are always consistent.
+pub fn write_checkpoint_with(path: &Path, world: &World, extra: &[u8]) -> Result<(), CheckpointError> {
     let io = |e: std::io::Error| CheckpointError::Io { path: path.to_path_buf(), reason: e.to_string() };
-    let payload = bincode::serialize(world).map_err(|e| CheckpointError::Io {
+    let payload = bincode::serialize(&(world, extra)).map_err(|e| CheckpointError::Io {
         path: path.to_path_buf(),
         reason: format!("cannot encode the state: {e}"),
     })?;
@@ -88,6 +94,11 @@ pub fn write_checkpoint(path: &Path, world: &World) -> Result<(), CheckpointErro
 
 /// Reads a checkpoint written by [`write_checkpoint`].
 pub fn read_checkpoint(path: &Path) -> Result<World, CheckpointError> {
+    read_checkpoint_with(path).map(|(w, _)| w)
+}
+
+/// Reads a checkpoint and its extra bytes.
+pub fn read_checkpoint_with(path: &Path) -> Result<(World, Vec<u8>), CheckpointError> {
     let bytes =
         std::fs::read(path).map_err(|e| CheckpointError::Io { path: path.to_path_buf(), reason: e.to_string() })?;
     let invalid = |reason: String| CheckpointError::Invalid { path: path.to_path_buf(), reason };
@@ -112,5 +123,5 @@ pub fn read_checkpoint(path: &Path) -> Result<World, CheckpointError> {
     if fnv1a(payload) != hash {
         return Err(invalid("its checksum does not match (the file is corrupt); use the previous checkpoint".into()));
     }
-    bincode::deserialize(payload).map_err(|e| invalid(format!("cannot decode the state: {e}")))
+    bincode::deserialize::<(World, Vec<u8>)>(payload).map_err(|e| invalid(format!("cannot decode the state: {e}")))
 }

@@ -114,14 +114,12 @@ impl ContactState {
                 );
                 std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
             }
-            if self.mesh_slots.len() == n * MESH_SLOTS {
-                permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
-            }
+            // Particles inserted since the last build sit at the end, with no tool contacts yet.
+            self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+            permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
             grid.bin(&particles.position, cell);
         }
-        if self.mesh_slots.len() != n * MESH_SLOTS {
-            self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
-        }
+        self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
         self.list.build_with(grid, &particles.position, &particles.radius, skin, n > 0 && order.is_none());
         self.wall_candidates.clear();
         for (i, (x, r)) in particles.position.iter().zip(&particles.radius).enumerate() {

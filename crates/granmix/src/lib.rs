@@ -22,6 +22,7 @@ pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
 pub mod powders;
+pub mod run;
 pub mod scenario;
 pub mod stir;
 

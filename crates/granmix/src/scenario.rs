@@ -562,7 +562,7 @@ impl Scenario {
             .map(|(k, p)| load(p, &format!("mixer.fixed[{k}]"), true))
             .collect::<Result<Vec<_>, _>>()?;
         // The powder must fit: bulk volume against the generated vessel's volume.
-        let generated_vessel = self.mixer.vessel.iter().any(|p| *p == PartSpec::Generated(GeneratedPart::Chamber));
+        let generated_vessel = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
         if generated_vessel {
             let bulk = f.total_mass * (1.0 - f.api_fraction) / excipient.bulk_density + api_mass / api.bulk_density;
             let capacity = mixer::chamber_volume() + mixer::cone_volume();

@@ -1,0 +1,434 @@
+//! Running a scenario end to end: the world built from the plan, filling through the two top
+//! inlets (or in layers), settling, mixing on the schedule; ParaView frames, a CSV time series,
+//! a manifest and periodic checkpoints in a run directory; resumable bit for bit.
+
+use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
+use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
+use crate::scenario::{FillMode, Plan, Scenario};
+use crate::sim::{ParticleInit, ParticleSet, Pipeline, StepParams, World};
+use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
+use glam::DVec3;
+use granmix_contact::{ContactLaw, MaterialId, PairTableBuilder};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Material ids of a run.
+pub const EXCIPIENT: MaterialId = MaterialId(0);
+/// API material id.
+pub const API: MaterialId = MaterialId(1);
+/// Wall material id.
+pub const WALL: MaterialId = MaterialId(2);
+
+/// Why a run could not go on.
+#[derive(Debug)]
+pub struct RunError(pub String);
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for RunError {}
+
+fn err(e: impl std::fmt::Display) -> RunError {
+    RunError(e.to_string())
+}
+
+/// Progress of a run besides the world (saved in every checkpoint).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunState {
+    /// Parcels inserted so far (excipient, API).
+    pub inserted: (usize, usize),
+    /// Insertion random-number state.
+    pub rng: u64,
+    /// Frames written.
+    pub frames: Vec<(f64, u32)>,
+    /// Time of the next frame [s].
+    pub next_output: f64,
+    /// Time of the next checkpoint [s].
+    pub next_checkpoint: f64,
+}
+
+/// Where the run is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunPhase {
+    /// Filling through the inlets.
+    Fill,
+    /// Settling.
+    Settle,
+    /// Mixing.
+    Mix,
+    /// Past the end.
+    Done,
+}
+
+impl RunPhase {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            RunPhase::Fill => "fill",
+            RunPhase::Settle => "settle",
+            RunPhase::Mix => "mix",
+            RunPhase::Done => "done",
+        }
+    }
+}
+
+/// A snapshot for progress reports.
+#[derive(Debug, Clone, Copy)]
+pub struct Progress {
+    /// Simulated time [s].
+    pub time: f64,
+    /// End time [s].
+    pub end: f64,
+    /// Phase.
+    pub phase: RunPhase,
+    /// Stirrer speed [rpm].
+    pub rpm: f64,
+    /// Particles in the chamber.
+    pub particles: usize,
+    /// Translational kinetic energy [J].
+    pub kinetic_energy: f64,
+    /// Stirrer torque about its axis [N m].
+    pub torque: f64,
+    /// Wall-clock seconds so far.
+    pub wall_seconds: f64,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// All phases done.
+    Finished,
+    /// Stopped on request (Ctrl-C) after writing a checkpoint.
+    Stopped,
+}
+
+/// A run in progress.
+pub struct Runner {
+    /// The scenario as resolved.
+    pub scenario: Scenario,
+    plan: Plan,
+    /// The simulation state.
+    pub world: World,
+    params: StepParams,
+    pipeline: Pipeline,
+    /// Progress besides the world.
+    pub state: RunState,
+    dir: PathBuf,
+    t_fill: f64,
+    t_mix: f64,
+    t_end: f64,
+    stirrer: usize,
+}
+
+fn splitmix(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+impl Runner {
+    /// Starts a run of the scenario file in `dir` (created; refused if it already holds a run).
+    pub fn start(scenario_path: &Path, dir: &Path) -> Result<Self, RunError> {
+        let scenario = Scenario::load(scenario_path).map_err(err)?;
+        Self::start_scenario(scenario, scenario_path, dir)
+    }
+
+    /// Starts a run of a scenario already in memory; STL paths are relative to `scenario_path`.
+    pub fn start_scenario(scenario: Scenario, scenario_path: &Path, dir: &Path) -> Result<Self, RunError> {
+        let plan = scenario.plan(scenario_path).map_err(err)?;
+        if dir.join("checkpoint.bin").exists() {
+            return Err(RunError(format!(
+                "{} already holds a run; resume it with `granmix resume {}` or choose another directory",
+                dir.display(),
+                dir.display()
+            )));
+        }
+        std::fs::create_dir_all(dir)
+            .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
+        let text = ron::ser::to_string_pretty(&scenario, ron::ser::PrettyConfig::default()).map_err(err)?;
+        write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
+        let (world, params) = build_world(&scenario, &plan)?;
+        let state = RunState { rng: scenario.seed, ..Default::default() };
+        let r = Self::assemble(scenario, plan, world, params, state, dir);
+        std::fs::write(dir.join("timeseries.csv"), CSV_HEADER).map_err(err)?;
+        Ok(r)
+    }
+
+    /// Resumes the run in `dir` from its last checkpoint.
+    pub fn resume(dir: &Path) -> Result<Self, RunError> {
+        let path = dir.join("scenario.ron");
+        let scenario = Scenario::load(&path).map_err(err)?;
+        let plan = scenario.plan(&path).map_err(err)?;
+        let (world, extra) = read_checkpoint_with(&dir.join("checkpoint.bin")).map_err(err)?;
+        let state: RunState = bincode::deserialize(&extra).map_err(err)?;
+        let (_, params) = build_world(&scenario, &plan)?;
+        // Keep one time-series row per frame of the checkpoint; drop rows written after it.
+        let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_else(|_| CSV_HEADER.to_string());
+        let mut kept = String::from(CSV_HEADER);
+        for line in csv.lines().skip(1).take(state.frames.len()) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+        write_atomic(&dir.join("timeseries.csv"), &kept).map_err(err)?;
+        Ok(Self::assemble(scenario, plan, world, params, state, dir))
+    }
+
+    fn assemble(scenario: Scenario, plan: Plan, world: World, params: StepParams, state: RunState, dir: &Path) -> Self {
+        let ph = &scenario.phases;
+        let t_fill = ph.fill;
+        let t_mix = ph.fill + ph.settle;
+        let t_end = t_mix + ph.mix;
+        let stirrer = world.tools.len() - 1 - scenario.mixer.fixed.len();
+        Self {
+            scenario,
+            plan,
+            world,
+            params,
+            pipeline: Pipeline::new(),
+            state,
+            dir: dir.to_path_buf(),
+            t_fill,
+            t_mix,
+            t_end,
+            stirrer,
+        }
+    }
+
+    /// The phase at the current time.
+    pub fn phase(&self) -> RunPhase {
+        let t = self.world.time;
+        if t >= self.t_end - 1e-12 {
+            RunPhase::Done
+        } else if t < self.t_fill {
+            RunPhase::Fill
+        } else if t < self.t_mix {
+            RunPhase::Settle
+        } else {
+            RunPhase::Mix
+        }
+    }
+
+    /// Parcels inserted and planned (excipient + API).
+    pub fn fill_status(&self) -> (usize, usize) {
+        (self.state.inserted.0 + self.state.inserted.1, self.plan.particles.0 + self.plan.particles.1)
+    }
+
+    /// Runs to the end (or until `stop` is set), calling `progress` at every frame.
+    pub fn run(&mut self, stop: &AtomicBool, mut progress: impl FnMut(&Progress)) -> Result<Outcome, RunError> {
+        let started = std::time::Instant::now();
+        let dt = self.params.dt;
+        while self.phase() != RunPhase::Done {
+            if stop.load(Ordering::Relaxed) {
+                self.checkpoint()?;
+                return Ok(Outcome::Stopped);
+            }
+            let filling = self.state.inserted.0 + self.state.inserted.1 < self.plan.particles.0 + self.plan.particles.1;
+            if filling && self.phase() != RunPhase::Mix {
+                self.insert();
+            }
+            // Step up to the next event: a frame, a checkpoint, the end, or one step while filling.
+            let next_event = self.state.next_output.min(self.state.next_checkpoint).min(self.t_end);
+            let mut steps = (((next_event - self.world.time) / dt).ceil() as u64).max(1);
+            if filling && self.phase() != RunPhase::Mix {
+                steps = 1;
+            }
+            steps = steps.min(1000);
+            self.pipeline.run(&mut self.world, &self.params, steps).map_err(err)?;
+            if self.world.time >= self.state.next_output - 1e-12 {
+                self.frame()?;
+                progress(&self.progress(started.elapsed().as_secs_f64()));
+            }
+            if self.world.time >= self.state.next_checkpoint - 1e-12 {
+                self.checkpoint()?;
+                self.state.next_checkpoint += self.scenario.output.checkpoint_every;
+            }
+        }
+        if self.state.frames.last().is_none_or(|&(t, _)| t < self.world.time) {
+            self.frame()?;
+        }
+        self.checkpoint()?;
+        Ok(Outcome::Finished)
+    }
+
+    fn progress(&self, wall: f64) -> Progress {
+        Progress {
+            time: self.world.time,
+            end: self.t_end,
+            phase: self.phase(),
+            rpm: self.world.tools[self.stirrer].motion.rpm(self.world.time),
+            particles: self.world.particles.len(),
+            kinetic_energy: self.world.kinetic_energy(),
+            torque: self.world.tool_loads.get(self.stirrer).map_or(0.0, |l| l.axial_torque),
+            wall_seconds: wall,
+        }
+    }
+
+    /// Inserts the parcels due by the end of this step in the columns under the two inlets
+    /// (60 mm tall, falling at 2 m/s); a crowded column defers the rest to the next step, and
+    /// parcels not in by the end of filling follow during settling.
+    fn insert(&mut self) {
+        let (n_exc, n_api) = self.plan.particles;
+        let total = n_exc + n_api;
+        let due =
+            ((total as f64) * ((self.world.time + self.params.dt) / self.t_fill.max(1e-300)).min(1.0)).round() as usize;
+        let r_max = self.plan.excipient.diameter.max(self.plan.api.diameter) / 2.0;
+        let top = mixer::CHAMBER_HEIGHT - r_max - 0.5e-3;
+        let column = 0.060;
+        while self.state.inserted.0 + self.state.inserted.1 < due {
+            let (ie, ia) = self.state.inserted;
+            let api = match self.scenario.fill.mode {
+                FillMode::Inlets => {
+                    ia < n_api && (ie >= n_exc || (ia + 1) as f64 * n_exc as f64 <= (ie + 1) as f64 * n_api as f64)
+                }
+                FillMode::Layered => ie >= n_exc / 2 && ia < n_api,
+            };
+            let powder = if api { &self.plan.api } else { &self.plan.excipient };
+            let radius = powder.diameter / 2.0;
+            let inlet = if (ie + ia) % 2 == 0 { 1.0 } else { -1.0 };
+            let r_in = (mixer::INLET.0 - radius - 0.5e-3).max(0.0);
+            let mut placed = false;
+            for _ in 0..8 {
+                let (u, v, w) =
+                    (splitmix(&mut self.state.rng), splitmix(&mut self.state.rng), splitmix(&mut self.state.rng));
+                let (rr, a) = (r_in * u.sqrt(), std::f64::consts::TAU * v);
+                let x = DVec3::new(inlet * mixer::INLET.1 + rr * a.cos(), rr * a.sin(), top - column * w);
+                let p = &self.world.particles;
+                let free = p
+                    .position
+                    .iter()
+                    .zip(&p.radius)
+                    .all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq));
+                if free {
+                    self.world.particles.push(ParticleInit {
+                        position: x,
+                        velocity: DVec3::new(0.0, 0.0, -2.0),
+                        omega: DVec3::ZERO,
+                        radius,
+                        density: powder.true_density,
+                        material: if api { API } else { EXCIPIENT },
+                    });
+                    if api {
+                        self.state.inserted.1 += 1;
+                    } else {
+                        self.state.inserted.0 += 1;
+                    }
+                    placed = true;
+                    break;
+                }
+            }
+            if !placed {
+                break; // the inlet is crowded: the rest waits for the next step
+            }
+        }
+    }
+
+    fn frame(&mut self) -> Result<(), RunError> {
+        let k = self.state.frames.len() as u32;
+        write_particles_vtu(&self.dir.join(format!("particles_{k:05}.vtu")), &self.world.particles).map_err(err)?;
+        let tool = &self.world.tools[self.stirrer];
+        write_mesh_vtp(&self.dir.join(format!("stirrer_{k:05}.vtp")), &tool.mesh, &tool.motion.pose(self.world.time))
+            .map_err(err)?;
+        self.state.frames.push((self.world.time, k));
+        let list = |stem: &str, ext: &str| -> Vec<(f64, String)> {
+            self.state.frames.iter().map(|&(t, k)| (t, format!("{stem}_{k:05}.{ext}"))).collect()
+        };
+        write_pvd(&self.dir.join("particles.pvd"), &list("particles", "vtu")).map_err(err)?;
+        write_pvd(&self.dir.join("stirrer.pvd"), &list("stirrer", "vtp")).map_err(err)?;
+        let w = &self.world;
+        let load = w.tool_loads.get(self.stirrer).copied().unwrap_or_default();
+        let n_api = w.particles.material.iter().filter(|m| **m == API).count();
+        let mut row = String::new();
+        let _ = writeln!(
+            row,
+            "{:.6e},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            w.time,
+            self.phase().name(),
+            w.tools[self.stirrer].motion.rpm(w.time),
+            w.particles.len() - n_api,
+            n_api,
+            w.kinetic_energy() + 0.0,
+            w.rotational_energy() + 0.0,
+            load.axial_torque + 0.0,
+            load.power + 0.0,
+            w.contact_count()
+        );
+        use std::io::Write;
+        let mut f =
+            std::fs::OpenOptions::new().append(true).create(true).open(self.dir.join("timeseries.csv")).map_err(err)?;
+        f.write_all(row.as_bytes()).map_err(err)?;
+        self.state.next_output = (self.state.frames.len() as f64) * self.scenario.output.every;
+        Ok(())
+    }
+
+    /// Writes `checkpoint.bin` (world + run state) atomically.
+    pub fn checkpoint(&self) -> Result<(), RunError> {
+        let extra = bincode::serialize(&self.state).map_err(err)?;
+        write_checkpoint_with(&self.dir.join("checkpoint.bin"), &self.world, &extra).map_err(err)
+    }
+}
+
+/// Columns of `timeseries.csv`.
+pub const CSV_HEADER: &str =
+    "time_s,phase,stirrer_rpm,excipient_parcels,api_parcels,kinetic_energy_J,rotational_energy_J,stirrer_torque_Nm,stirrer_power_W,contacts\n";
+
+/// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
+/// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
+pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), RunError> {
+    if scenario.phases.discharge > 0.0 {
+        return Err(RunError(
+            "phases.discharge: simulating the discharge (and the virtual UV/Vis sampling) comes with the mixing-analysis \
+             work; set `discharge: 0.0` to run fill, settle and mix"
+                .into(),
+        ));
+    }
+    let table = PairTableBuilder::new(vec![plan.excipient.material(), plan.api.material(), plan.wall])
+        .pair(EXCIPIENT, EXCIPIENT, plan.excipient.self_interaction)
+        .pair(API, API, plan.api.self_interaction)
+        .pair(EXCIPIENT, API, plan.excipient_api)
+        .pair(EXCIPIENT, WALL, plan.excipient.wall_interaction)
+        .pair(API, WALL, plan.api.wall_interaction)
+        .pair(WALL, WALL, plan.excipient.wall_interaction)
+        .build()
+        .map_err(err)?;
+    let mut world = World::new(ParticleSet::new(), vec![], table, ContactLaw::paper());
+    let r_max = plan.excipient.diameter.max(plan.api.diameter) / 2.0;
+    let r_min = plan.excipient.diameter.min(plan.api.diameter) / 2.0;
+    let skin = 0.5 * r_min;
+    let margin = r_max + skin;
+    for (k, m) in plan.vessel.iter().enumerate() {
+        world.add_tool(Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
+    }
+    let rest = scenario.phases.fill + scenario.phases.settle;
+    let mut phases = vec![Phase { rpm: 0.0, duration: rest }];
+    phases.extend_from_slice(plan.schedule.phase_list());
+    let schedule = SpeedSchedule::phases(phases, plan.schedule.acceleration()).map_err(err)?;
+    world.add_tool(Tool::new(
+        "stirrer",
+        plan.stirrer.clone(),
+        Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
+        WALL.0,
+        margin,
+    ));
+    for (k, m) in plan.fixed.iter().enumerate() {
+        world.add_tool(Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
+    }
+    let reach = mixer::CHAMBER_TOP_RADIUS + 0.02;
+    world.domain = Some((
+        DVec3::new(-reach, -reach, -mixer::CONE_DEPTH - 0.02),
+        DVec3::new(reach, reach, mixer::CHAMBER_HEIGHT + 0.02),
+    ));
+    let params = StepParams {
+        max_rayleigh_fraction: 0.2,
+        force_time_step: scenario.time_step.force,
+        ..StepParams::new(plan.dt, skin)
+    };
+    Ok((world, params))
+}
