@@ -272,7 +272,7 @@ impl Runner {
     }
 
     /// Inserts the parcels due by the end of this step in the columns under the two inlets
-    /// (60 mm tall, falling at 2 m/s); a crowded column defers the rest to the next step, and
+    /// (100 mm tall, falling at 2 m/s); a crowded column defers the rest to the next step, and
     /// parcels not in by the end of filling follow during settling.
     fn insert(&mut self) {
         let (n_exc, n_api) = self.plan.particles;
@@ -281,7 +281,7 @@ impl Runner {
             ((total as f64) * ((self.world.time + self.params.dt) / self.t_fill.max(1e-300)).min(1.0)).round() as usize;
         let r_max = self.plan.excipient.diameter.max(self.plan.api.diameter) / 2.0;
         let top = mixer::CHAMBER_HEIGHT - r_max - 0.5e-3;
-        let column = 0.060;
+        let column = 0.100;
         while self.state.inserted.0 + self.state.inserted.1 < due {
             let (ie, ia) = self.state.inserted;
             let api = match self.scenario.fill.mode {
