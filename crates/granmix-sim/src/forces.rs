@@ -172,6 +172,17 @@ struct RowSum {
     open: bool,
 }
 
+impl RowSum {
+    /// Adds the row's sums to particle `i` (slices start at particle `base`).
+    #[inline(always)]
+    fn commit(&self, base: usize, f: &mut [DVec3], t: &mut [DVec3]) {
+        if self.open {
+            f[self.i - base] += self.force;
+            t[self.i - base] += self.torque;
+        }
+    }
+}
+
 #[inline(always)]
 fn run_chunk_body(
     inp: &PairInputs<'_>,
@@ -211,10 +222,7 @@ fn run_chunk_body(
         }
     }
     flush(inp, &mut lanes, &mut row, base, f, t, h);
-    if row.open {
-        f[row.i - base] += row.force;
-        t[row.i - base] += row.torque;
-    }
+    row.commit(base, f, t);
 }
 
 #[inline(always)]
@@ -297,10 +305,7 @@ fn flush(
             rolling_torque: DVec3::from_array(batch.rolling_torque.get(l)),
         };
         if !row.open || row.i != i {
-            if row.open {
-                f[row.i - base] += row.force;
-                t[row.i - base] += row.torque;
-            }
+            row.commit(base, f, t);
             *row = RowSum { i, force: DVec3::ZERO, torque: DVec3::ZERO, open: true };
         }
         let fo = DVec3::from_array(out.force_on_i.get(l));
