@@ -64,6 +64,7 @@ pub fn mesh_forces(
     slots: &mut [MeshSlot],
     tools: &[Tool],
     poses: &[Pose],
+    time: f64,
     table: &PairTable,
     law: &ContactLaw,
     dt: f64,
@@ -98,6 +99,9 @@ pub fn mesh_forces(
                 let sphere =
                     SphereState { position: x, velocity: velocity[i], omega: omega[i], radius: r, mass: mass[i] };
                 for (tid, (tool, pose)) in tools.iter().zip(poses).enumerate() {
+                    if time < tool.active_from {
+                        continue;
+                    }
                     let nc = tool.contacts(x, r, pose, &mut buf);
                     for c in &buf[..nc] {
                         let key = ((tid as u64) << 32) | c.patch as u64;

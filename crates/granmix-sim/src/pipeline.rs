@@ -247,6 +247,7 @@ impl Pipeline {
                 &mut world.contacts.mesh_slots,
                 &world.tools,
                 &self.poses,
+                time,
                 &world.materials,
                 &world.law,
                 dt,

@@ -90,6 +90,20 @@ pub fn top_cover() -> TriMesh {
     cover_with_holes(CHAMBER_HEIGHT, SHAFT_RADIUS + 0.002, CHAMBER_TOP_RADIUS, 14, SEGMENTS, &holes, true)
 }
 
+/// Caps closing the two feed inlets (the feeders' outlets), normals down; a run puts them in place
+/// once filling is over, so that powder thrown up by the stirrer cannot leave through the inlets.
+pub fn inlet_caps() -> TriMesh {
+    let mut m = TriMesh::default();
+    for side in [1.0, -1.0] {
+        let mut cap = cover_with_holes(CHAMBER_HEIGHT, 0.0, INLET.0 + 0.004, 3, 24, &[], true);
+        for v in &mut cap.vertices {
+            v.x += side * INLET.1;
+        }
+        m.append(&cap);
+    }
+    m
+}
+
 /// The conical bottom cover (discharge cone) down to the outlet, normals inward.
 pub fn bottom_cone() -> TriMesh {
     let rings = 4;

@@ -70,6 +70,10 @@ pub struct Tool {
     pub material: u16,
     /// Which side particles are on.
     pub sidedness: Sidedness,
+    /// Time from which the tool takes part [s] (0: always); e.g. caps closing the feed inlets
+    /// after filling.
+    #[serde(default)]
+    pub active_from: f64,
     grid: TriangleGrid,
 }
 
@@ -107,7 +111,22 @@ impl Tool {
     pub fn new(name: &str, mesh: TriMesh, motion: Motion, material: u16, margin: f64) -> Self {
         let topology = MeshTopology::build(&mesh, DEFAULT_SMOOTH_ANGLE_DEG.to_radians());
         let grid = TriangleGrid::build(&mesh, margin);
-        Self { name: name.to_string(), mesh, topology, motion, material, sidedness: Sidedness::OneSided, grid }
+        Self {
+            name: name.to_string(),
+            mesh,
+            topology,
+            motion,
+            material,
+            sidedness: Sidedness::OneSided,
+            active_from: 0.0,
+            grid,
+        }
+    }
+
+    /// Makes the tool take part only from time `t` [s] on.
+    pub fn with_active_from(mut self, t: f64) -> Self {
+        self.active_from = t;
+        self
     }
 
     /// Sets which side of the surface particles may be on.

@@ -4,7 +4,7 @@
 
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
-use crate::scenario::{FillMode, Plan, Scenario};
+use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, StepParams, World};
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
 use glam::DVec3;
@@ -405,6 +405,11 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     let margin = r_max + skin;
     for (k, m) in plan.vessel.iter().enumerate() {
         world.add_tool(Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
+    }
+    // The feeders close the inlets once filling is over.
+    if scenario.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::TopCover)) {
+        let caps = Tool::new("inlet_caps", mixer::inlet_caps(), Motion::Fixed, WALL.0, margin);
+        world.add_tool(caps.with_active_from(scenario.phases.fill));
     }
     let rest = scenario.phases.fill + scenario.phases.settle;
     let mut phases = vec![Phase { rpm: 0.0, duration: rest }];
