@@ -7,6 +7,16 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The shell command running `input` with `vars` on `ranks` MPI ranks (screen output discarded:
+/// `-screen none` crashes LIGGGHTS 3.8 as soon as a mesh is present).
+fn command(input: &str, vars: &str, ranks: usize) -> String {
+    if ranks == 1 {
+        format!("liggghts -in {input} {vars} >/dev/null")
+    } else {
+        format!("mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in {input} {vars} >/dev/null")
+    }
+}
+
 /// One timed LIGGGHTS run.
 #[derive(Debug, Clone, Serialize)]
 pub struct Timing {
@@ -47,7 +57,8 @@ impl Liggghts {
             }
         }
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-        std::fs::write(dir.join("in.settle"), INPUT).map_err(|e| format!("cannot write the LIGGGHTS input: {e}"))?;
+        std::fs::write(dir.join("in.settle"), settle_input())
+            .map_err(|e| format!("cannot write the LIGGGHTS input: {e}"))?;
         Ok(Self { dir: dir.to_path_buf() })
     }
 
@@ -102,9 +113,7 @@ impl Liggghts {
             meshes.display(),
             log.display()
         );
-        let cmd = format!(
-            "mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.stir_prep {vars} >/dev/null"
-        );
+        let cmd = command("in.stir_prep", &vars, ranks);
         let ok =
             Command::new("sh").args(["-c", &cmd]).current_dir(&self.dir).status().map_err(|e| e.to_string())?.success();
         if !ok || !self.dir.join("stir_settled.restart").exists() {
@@ -117,12 +126,7 @@ impl Liggghts {
     pub fn run_stir(&self, particles: usize, meshes: &Path, ranks: usize, steps: u64) -> Result<Timing, String> {
         let log = self.dir.join(format!("stir_np{ranks}.log"));
         let vars = format!("-var meshes {} -var steps {steps} -log {} -echo none", meshes.display(), log.display());
-        // `-screen none` crashes LIGGGHTS 3.8 with meshes; the screen goes to /dev/null instead.
-        let cmd = if ranks == 1 {
-            format!("liggghts -in in.stir {vars} >/dev/null")
-        } else {
-            format!("mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.stir {vars} >/dev/null")
-        };
+        let cmd = command("in.stir", &vars, ranks);
         self.run_timed(&cmd, &log, particles, ranks, steps)
     }
 
@@ -156,16 +160,9 @@ impl Liggghts {
         let data = self.write_data(particles, n)?;
         let l = (n as f64 + 0.5) * SPACING;
         let log = self.dir.join(format!("settle_{particles}_np{ranks}.log"));
-        let vars = format!(
-            "-var data {} -var L {l:.6} -var steps {steps} -log {} -echo none -screen none",
-            data.display(),
-            log.display()
-        );
-        let cmd = if ranks == 1 {
-            format!("liggghts -in in.settle {vars}")
-        } else {
-            format!("mpirun --allow-run-as-root --oversubscribe -np {ranks} liggghts -in in.settle {vars}")
-        };
+        let vars =
+            format!("-var data {} -var L {l:.6} -var steps {steps} -log {} -echo none", data.display(), log.display());
+        let cmd = command("in.settle", &vars, ranks);
         self.run_timed(&cmd, &log, particles, ranks, steps)
     }
 }
@@ -231,35 +228,17 @@ run             ${{steps}}
 
 /// The settle case in LIGGGHTS syntax: the paper's contact model on particles (type 1) and the
 /// five plane walls (type 2), the material and step of `granmix_sim::settle`.
-const INPUT: &str = "\
-atom_style      granular
-atom_modify     map array
-boundary        f f f
-newton          off
-communicate     single vel yes
-units           si
-read_data       ${data}
-neighbor        0.001 bin
-neigh_modify    delay 0
-fix m1 all property/global youngsModulus peratomtype 2.6e7 2.6e7
-fix m2 all property/global poissonsRatio peratomtype 0.3 0.3
-fix m3 all property/global coefficientRestitution peratomtypepair 2 0.17 0.17 0.17 0.17
-fix m4 all property/global coefficientFriction peratomtypepair 2 0.6 0.4 0.4 0.4
-fix m5 all property/global coefficientRollingFriction peratomtypepair 2 0.2 0.2 0.2 0.2
-fix m6 all property/global cohesionEnergyDensity peratomtypepair 2 4000 4000 4000 4000
-pair_style gran model hertz tangential history cohesion sjkr rolling_friction epsd2
-pair_coeff      * *
-timestep        1.0e-5
-fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
-fix wx0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane 0.0
-fix wx1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane ${L}
+fn settle_input() -> String {
+    format!("{MATERIAL_AND_MODEL}read_data       ${{data}}\n{COEFFICIENTS}fix wx0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane 0.0
+fix wx1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane ${{L}}
 fix wy0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 yplane 0.0
-fix wy1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 yplane ${L}
+fix wy1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 yplane ${{L}}
 fix wz0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 zplane 0.0
 fix integr all nve/sphere
 compute rke all erotate/sphere
 thermo_style    custom step atoms ke c_rke
 thermo          1000
 thermo_modify   lost ignore norm no
-run             ${steps}
-";
+run             ${{steps}}
+")
+}

@@ -8,18 +8,13 @@ use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, StepParams, World};
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
 use glam::DVec3;
-use granmix_contact::{ContactLaw, MaterialId, PairTableBuilder};
+use granmix_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Material ids of a run.
-pub const EXCIPIENT: MaterialId = MaterialId(0);
-/// API material id.
-pub const API: MaterialId = MaterialId(1);
-/// Wall material id.
-pub const WALL: MaterialId = MaterialId(2);
+pub use crate::scenario::{API, EXCIPIENT, WALL};
 
 /// Why a run could not go on.
 #[derive(Debug)]
@@ -389,16 +384,7 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
                 .into(),
         ));
     }
-    let table = PairTableBuilder::new(vec![plan.excipient.material(), plan.api.material(), plan.wall])
-        .pair(EXCIPIENT, EXCIPIENT, plan.excipient.self_interaction)
-        .pair(API, API, plan.api.self_interaction)
-        .pair(EXCIPIENT, API, plan.excipient_api)
-        .pair(EXCIPIENT, WALL, plan.excipient.wall_interaction)
-        .pair(API, WALL, plan.api.wall_interaction)
-        .pair(WALL, WALL, plan.excipient.wall_interaction)
-        .build()
-        .map_err(err)?;
-    let mut world = World::new(ParticleSet::new(), vec![], table, ContactLaw::paper());
+    let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
     let r_max = plan.excipient.diameter.max(plan.api.diameter) / 2.0;
     let r_min = plan.excipient.diameter.min(plan.api.diameter) / 2.0;
     let skin = 0.5 * r_min;

@@ -9,7 +9,7 @@ use crate::io::stl::{load_part, unit_warning, LengthUnit, PartRequirements};
 use crate::powders::{mixed_interaction, stainless_steel, CohesionScaling, Powder};
 use crate::tool::{mixer, Phase, SpeedSchedule, TriMesh};
 use granmix_contact::timestep::rayleigh_time;
-use granmix_contact::{Interaction, Material};
+use granmix_contact::{Interaction, Material, MaterialId, PairTable, PairTableBuilder};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -370,11 +370,16 @@ pub struct Plan {
     pub schedule: SpeedSchedule,
     /// Non-fatal findings.
     pub warnings: Vec<String>,
-    /// Excipient–API interaction used.
-    pub excipient_api: Interaction,
-    /// Wall material used.
-    pub wall: Material,
+    /// Material pair table: [`EXCIPIENT`], [`API`], [`WALL`].
+    pub table: PairTable,
 }
+
+/// Material id of the excipient in a scenario's pair table.
+pub const EXCIPIENT: MaterialId = MaterialId(0);
+/// Material id of the API.
+pub const API: MaterialId = MaterialId(1);
+/// Material id of the walls and tools.
+pub const WALL: MaterialId = MaterialId(2);
 
 /// Measured throughput of a stirred case on this kind of machine (2 threads) [particle-steps/s],
 /// for the cost estimate (`docs/performance.md`).
@@ -448,18 +453,16 @@ impl Scenario {
             .excipient_api
             .unwrap_or_else(|| mixed_interaction(&excipient.self_interaction, &api.self_interaction));
         let wall = self.materials.wall.unwrap_or_else(stainless_steel);
-        // Validate the interactions by building the pair table the run will use.
-        let table = granmix_contact::PairTableBuilder::new(vec![excipient.material(), api.material(), wall])
-            .pair(granmix_contact::MaterialId(0), granmix_contact::MaterialId(0), excipient.self_interaction)
-            .pair(granmix_contact::MaterialId(1), granmix_contact::MaterialId(1), api.self_interaction)
-            .pair(granmix_contact::MaterialId(0), granmix_contact::MaterialId(1), excipient_api)
-            .pair(granmix_contact::MaterialId(0), granmix_contact::MaterialId(2), excipient.wall_interaction)
-            .pair(granmix_contact::MaterialId(1), granmix_contact::MaterialId(2), api.wall_interaction)
-            .pair(granmix_contact::MaterialId(2), granmix_contact::MaterialId(2), excipient.wall_interaction)
-            .build();
-        if let Err(e) = table {
-            return Err(err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")));
-        }
+        // The pair table the run will use; building it validates every interaction.
+        let table = PairTableBuilder::new(vec![excipient.material(), api.material(), wall])
+            .pair(EXCIPIENT, EXCIPIENT, excipient.self_interaction)
+            .pair(API, API, api.self_interaction)
+            .pair(EXCIPIENT, API, excipient_api)
+            .pair(EXCIPIENT, WALL, excipient.wall_interaction)
+            .pair(API, WALL, api.wall_interaction)
+            .pair(WALL, WALL, excipient.wall_interaction)
+            .build()
+            .map_err(|e| err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")))?;
         let api_mass = f.total_mass * f.api_fraction;
         let particles = (excipient.parcels_for_mass(f.total_mass - api_mass, 1.0), api.parcels_for_mass(api_mass, 1.0));
         let rayleigh = rayleigh_time(excipient.diameter / 2.0, &excipient.material())
@@ -546,21 +549,16 @@ impl Scenario {
                 }
             }
         };
-        let vessel = self
-            .mixer
-            .vessel
-            .iter()
-            .enumerate()
-            .map(|(k, p)| load(p, &format!("mixer.vessel[{k}]"), false))
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut load_all = |parts: &[PartSpec], field: &str, closed: bool| {
+            parts
+                .iter()
+                .enumerate()
+                .map(|(k, p)| load(p, &format!("mixer.{field}[{k}]"), closed))
+                .collect::<Result<Vec<_>, _>>()
+        };
+        let vessel = load_all(&self.mixer.vessel, "vessel", false)?;
+        let fixed = load_all(&self.mixer.fixed, "fixed", true)?;
         let stirrer = load(&self.mixer.stirrer, "mixer.stirrer", true)?;
-        let fixed = self
-            .mixer
-            .fixed
-            .iter()
-            .enumerate()
-            .map(|(k, p)| load(p, &format!("mixer.fixed[{k}]"), true))
-            .collect::<Result<Vec<_>, _>>()?;
         // The powder must fit: bulk volume against the generated vessel's volume.
         let generated_vessel = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
         if generated_vessel {
@@ -594,8 +592,7 @@ impl Scenario {
             fixed,
             schedule,
             warnings,
-            excipient_api,
-            wall,
+            table,
         })
     }
 }
