@@ -91,6 +91,8 @@ pub struct Progress {
     pub torque: f64,
     /// Wall-clock seconds so far.
     pub wall_seconds: f64,
+    /// Paper mixing degree (eq. 3) of the last frame, once both powders are in.
+    pub mixing_degree: Option<f64>,
 }
 
 /// How a run ended.
@@ -263,6 +265,7 @@ impl Runner {
             kinetic_energy: self.world.kinetic_energy(),
             torque: self.world.tool_loads.get(self.stirrer).map_or(0.0, |l| l.axial_torque),
             wall_seconds: wall,
+            mixing_degree: None,
         }
     }
 
