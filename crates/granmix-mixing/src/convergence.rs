@@ -1,0 +1,58 @@
+//! The paper's cell-size study: shrink the cells until the mixing degree stops changing.
+//!
+//! The raw index of a random mixture keeps falling as cells shrink (fewer particles per cell,
+//! see [`crate::degree`]), so the plateau is sought in the normalised value, which is 1 for a
+//! random mixture at every cell size and drops once the cells resolve real segregation.
+
+use crate::degree::{mixing_degree, MixingDegree};
+use crate::grid::{AnalysisGrid, CellCounts};
+use crate::Bed;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// One cell size of the study.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CellSizePoint {
+    /// Cell size [m].
+    pub cell: DVec3,
+    /// The mixing degree at that size (`None` if no cell held enough particles).
+    pub degree: Option<MixingDegree>,
+    /// Mean particles per used cell.
+    pub mean_population: f64,
+}
+
+/// The curve and the size chosen from it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CellSizeStudy {
+    /// From the largest cells to the smallest.
+    pub points: Vec<CellSizePoint>,
+    /// Index of the chosen size: the first whose normalised value the next smaller size changes
+    /// by at most `tolerance`.
+    pub chosen: Option<usize>,
+    /// Tolerance on the normalised value [-].
+    pub tolerance: f64,
+}
+
+/// Runs the study on `bed` with cells `base × scale` for each scale (sorted from large to small
+/// here), using cells of at least `min_population` particles.
+pub fn cell_size_study(bed: &Bed, base: DVec3, scales: &[f64], min_population: u32, tolerance: f64) -> CellSizeStudy {
+    let mut scales = scales.to_vec();
+    scales.sort_by(|a, b| b.total_cmp(a));
+    let mut counts = CellCounts::default();
+    let points: Vec<CellSizePoint> = scales
+        .iter()
+        .map(|&s| {
+            let cell = base * s;
+            counts.rebin(&AnalysisGrid::around(bed.position, cell), bed);
+            let degree = mixing_degree(&counts, min_population);
+            let mean_population = degree.map_or(0.0, |d| d.particles as f64 / d.cells as f64);
+            CellSizePoint { cell, degree, mean_population }
+        })
+        .collect();
+    let value = |p: &CellSizePoint| p.degree.map(|d| d.normalised);
+    let chosen = points.windows(2).position(|w| match (value(&w[0]), value(&w[1])) {
+        (Some(a), Some(b)) => (a - b).abs() <= tolerance,
+        _ => false,
+    });
+    CellSizeStudy { points, chosen, tolerance }
+}
