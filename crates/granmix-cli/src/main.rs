@@ -3,13 +3,22 @@
 //! * `granmix run [SCENARIO] [--out DIR]`: run a scenario (default: the built-in quickstart);
 //! * `granmix resume DIR`: continue a run from its last checkpoint;
 //! * `granmix check SCENARIO`: validate a scenario file and print what it resolves to: particles
-//!   per species, Rayleigh time, time step, steps, particle-steps and the estimated run time.
+//!   per species, Rayleigh time, time step, steps, particle-steps and the estimated run time, then
+//!   what coarse graining changed for each powder (real particle against parcel).
+//!
+//! While a run goes on, a progress bar over simulated time shows on a terminal; when stderr is not
+//! a terminal (CI, a pipe, a log file), every frame writes one plain line instead.
 //!
 //! Ctrl-C writes a checkpoint and exits; `granmix resume` continues bit for bit.
 
 use clap::{Parser, Subcommand};
-use granmix::run::{Outcome, Runner};
-use granmix::scenario::Scenario;
+use granmix::contact::timestep::rayleigh_time;
+use granmix::contact::Interaction;
+use granmix::powders::Powder;
+use granmix::run::{Outcome, Progress, Runner};
+use granmix::scenario::{CohesionScalingSpec, Plan, Scenario};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -86,7 +95,115 @@ fn check(path: &Path) -> Result<(), String> {
         plan.particle_steps,
         plan.estimated_seconds() / 60.0
     );
+    coarse_graining_table(&scenario, &plan);
     Ok(())
+}
+
+/// The real powder behind a coarse-grained parcel: diameter `d / s`, cohesion energy density
+/// undone by the factor the scaling applied (`k`); every other property is shared.
+fn real_powder(parcel: &Powder, s: f64, k: f64) -> Powder {
+    let undo = |i: Interaction| Interaction { cohesion_energy_density: i.cohesion_energy_density / k, ..i };
+    Powder {
+        diameter: parcel.diameter / s,
+        self_interaction: undo(parcel.self_interaction),
+        wall_interaction: undo(parcel.wall_interaction),
+        ..parcel.clone()
+    }
+}
+
+/// `v` with four significant digits, without an exponent for everyday magnitudes.
+fn sig4(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if (-3..7).contains(&magnitude) {
+        format!("{v:.*}", (3 - magnitude).max(0) as usize)
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// A mass [kg] in mg, µg or ng, whichever gives a number of at least 1.
+fn mass_text(kg: f64) -> String {
+    let (value, unit) = if kg >= 1e-6 {
+        (kg * 1e6, "mg")
+    } else if kg >= 1e-9 {
+        (kg * 1e9, "µg")
+    } else {
+        (kg * 1e12, "ng")
+    };
+    format!("{} {unit}", sig4(value))
+}
+
+/// A count: in full up to ten million, with an exponent above.
+fn count_text(n: f64) -> String {
+    if n < 1e7 {
+        format!("{n:.0}")
+    } else {
+        format!("{n:.3e}")
+    }
+}
+
+/// The factor from `real` to `parcel`: `×6`, `÷216`, `×1`.
+fn change_text(real: f64, parcel: f64) -> String {
+    let short = |v: f64| {
+        let t = sig4(v);
+        if t.contains('.') && !t.contains('e') {
+            t.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            t
+        }
+    };
+    let r = parcel / real;
+    if (r - 1.0).abs() < 1e-9 {
+        "×1".into()
+    } else if r > 1.0 {
+        format!("×{}", short(r))
+    } else {
+        format!("÷{}", short(1.0 / r))
+    }
+}
+
+/// `granmix check`'s table of what coarse graining changed, powder by powder.
+fn coarse_graining_table(scenario: &Scenario, plan: &Plan) {
+    let f = &scenario.fill;
+    let s = f.coarse_graining;
+    let (k, rule) = match f.cohesion_scaling {
+        CohesionScalingSpec::StressPreserving => (1.0, "StressPreserving: k_c kept"),
+        CohesionScalingSpec::BondPreserving => (s, "BondPreserving: k_c × s"),
+    };
+    let row = |label: &str, real: &str, parcel: &str, change: &str| {
+        println!("  {label:<28}{real:>14}{parcel:>14}{change:>11}");
+    };
+    println!();
+    println!("coarse graining (s = {s}, {rule})");
+    row("", "real", "parcel", "change");
+    let api_mass = f.total_mass * f.api_fraction;
+    for (parcel, parcels, mass) in
+        [(&plan.excipient, plan.particles.0, f.total_mass - api_mass), (&plan.api, plan.particles.1, api_mass)]
+    {
+        let real = real_powder(parcel, s, k);
+        println!("{} ({mass:.3} kg)", parcel.name);
+        let (d_real, d_parcel) = (real.diameter, parcel.diameter);
+        row("diameter [µm]", &sig4(d_real * 1e6), &sig4(d_parcel * 1e6), &change_text(d_real, d_parcel));
+        let (n_parcel, n_real) = (parcels as f64, parcels as f64 * s.powi(3));
+        row("particles in the fill", &count_text(n_real), &count_text(n_parcel), &change_text(n_real, n_parcel));
+        let (m_real, m_parcel) = (real.parcel_mass(1.0), parcel.parcel_mass(1.0));
+        row("mass per particle", &mass_text(m_real), &mass_text(m_parcel), &change_text(m_real, m_parcel));
+        for (label, before, after) in [
+            ("k_c particle–particle [J/m³]", &real.self_interaction, &parcel.self_interaction),
+            ("k_c particle–wall [J/m³]", &real.wall_interaction, &parcel.wall_interaction),
+        ] {
+            let (b, a) = (before.cohesion_energy_density, after.cohesion_energy_density);
+            row(label, &sig4(b), &sig4(a), &change_text(b, a));
+        }
+        let t_real = rayleigh_time(d_real / 2.0, &real.material());
+        let t_parcel = rayleigh_time(d_parcel / 2.0, &parcel.material());
+        row("Rayleigh time [µs]", &sig4(t_real * 1e6), &sig4(t_parcel * 1e6), &change_text(t_real, t_parcel));
+    }
+    println!("kept as they are (Bierwisch et al. 2009; docs/physics.md §7, §9): true density, Young's modulus,");
+    println!("  Poisson's ratio, restitution, friction, rolling friction coefficient");
 }
 
 /// The built-in default scenario.
@@ -102,28 +219,116 @@ fn git_revision() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// Progress bar resolution: the bar runs over the simulated time in this many ticks.
+const BAR_TICKS: u64 = 10_000;
+
+/// The mixing degree as `m 0.873`, or `m –` before both powders are in.
+fn mixing_text(p: &Progress) -> String {
+    match p.mixing_degree {
+        Some(m) => format!("m {m:.3}"),
+        None => "m –".into(),
+    }
+}
+
+/// The bar's message: phase, simulated time, stirrer speed, particles, mixing degree.
+fn bar_message(p: &Progress) -> String {
+    format!(
+        "{:<6} t {:.4} / {:.3} s  {:5.1} rpm  {} particles  {}",
+        p.phase.name(),
+        p.time,
+        p.end,
+        p.rpm,
+        p.particles,
+        mixing_text(p)
+    )
+}
+
+/// A progress bar over simulated time, starting at `time` of `end` (both [s]).
+fn progress_bar(time: f64, end: f64) -> ProgressBar {
+    // `msg`, not `wide_msg`: on a narrow terminal the line wraps instead of cutting off the end of
+    // the message (the mixing degree).
+    let style = ProgressStyle::with_template("{spinner} [{bar:20}] {percent:>3}%  {msg}  ETA {eta}")
+        .expect("valid progress template")
+        .progress_chars("=> ");
+    let bar = ProgressBar::new(BAR_TICKS).with_style(style).with_position(bar_position(time, end));
+    bar.set_message(format!("starting at t {time:.4} / {end:.3} s"));
+    // A resumed run starts part way: the ETA counts only the progress made from here.
+    bar.reset_eta();
+    bar.enable_steady_tick(std::time::Duration::from_millis(250));
+    bar
+}
+
+fn bar_position(time: f64, end: f64) -> u64 {
+    if end > 0.0 {
+        ((time / end).clamp(0.0, 1.0) * BAR_TICKS as f64).round() as u64
+    } else {
+        BAR_TICKS
+    }
+}
+
+/// Whether the terminal on stdin echoes a Ctrl-C as `^C` (`stty` settings `echo` and `echoctl`,
+/// on by default).
+fn ctrl_c_echo_wraps() -> bool {
+    if !std::io::stdin().is_terminal() {
+        return false;
+    }
+    let Ok(out) = std::process::Command::new("stty").arg("-a").stdin(std::process::Stdio::inherit()).output() else {
+        return false;
+    };
+    let text = String::from_utf8_lossy(&out.stdout);
+    let flags: Vec<&str> = text.split(|c: char| c.is_whitespace() || c == ';').collect();
+    out.status.success() && flags.contains(&"echo") && flags.contains(&"echoctl")
+}
+
 fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
+    let ph = &runner.scenario.phases;
+    let end = ph.fill + ph.settle + ph.mix;
+    let bar = std::io::stderr().is_terminal().then(|| progress_bar(runner.world.time, end));
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
-    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let weak_bar = bar.as_ref().map(ProgressBar::downgrade);
+    let _ = ctrlc::set_handler(move || {
+        flag.store(true, Ordering::Relaxed);
+        if let Some(b) = weak_bar.as_ref().and_then(|w| w.upgrade()) {
+            b.set_message("stopping: writing a checkpoint…");
+        }
+    });
     let started = std::time::Instant::now();
     let step0 = runner.world.step;
-    let outcome = runner
-        .run(&stop, |p| {
-            let eta = if p.time > 0.0 { p.wall_seconds / p.time * (p.end - p.time) } else { 0.0 };
+    let result = runner.run(&stop, |p| match &bar {
+        Some(b) => {
+            if !stop.load(Ordering::Relaxed) {
+                b.set_message(bar_message(p));
+            }
+            b.set_position(bar_position(p.time, p.end));
+        }
+        None => {
+            let eta = if p.time > 0.0 { p.wall_seconds / p.time * (p.end - p.time).max(0.0) } else { 0.0 };
             eprintln!(
-                "t {:8.4} / {:.3} s  {:6}  {:6.1} rpm  {:7} particles  KE {:.3e} J  torque {:+.3e} N m  ETA {:.0} s",
+                "t {:8.4} / {:.3} s  {:6}  {:6.1} rpm  {:7} particles  {}  KE {:.3e} J  torque {:+.3e} N m  ETA {:.0} s",
                 p.time,
                 p.end,
                 p.phase.name(),
                 p.rpm,
                 p.particles,
+                mixing_text(p),
                 p.kinetic_energy,
                 p.torque,
                 eta
             );
-        })
-        .map_err(|e| e.to_string())?;
+        }
+    });
+    // Everything printed from here on goes below a cleared bar.
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+        if stop.load(Ordering::Relaxed) && ctrl_c_echo_wraps() {
+            // indicatif pads the bar to the terminal's full width, so the terminal's `^C` echo
+            // wrapped onto a new line, where the bar was redrawn and cleared: the line above still
+            // shows the bar as it stood when Ctrl-C came. Erase it too.
+            eprint!("\x1b[1A\x1b[2K");
+        }
+    }
+    let outcome = result.map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64();
     let steps = runner.world.step - step0;
     let (inserted, planned) = runner.fill_status();

@@ -4,8 +4,23 @@
 //! * [`stl`]: STL meshes (ASCII and binary read, binary written atomically), converted to
 //!   [`granmix_tool::TriMesh`] in metres and checked on load;
 //! * [`checkpoint`]: versioned, checksummed, atomically written snapshots of a whole `World`;
-//! * [`vtk`]: particles (`.vtu`), tool meshes (`.vtp`) and time series (`.pvd`) for ParaView.
+//! * [`vtk`]: particles (`.vtu`), tool meshes (`.vtp`) and time series (`.pvd`) for ParaView;
+//! * [`vti`]: cell maps on a regular grid (concentration, mixing index, …) as VTK image data
+//!   (`.vti`), written and read back;
+//! * [`vtu_read`]: particle files (`.vtu`, binary, ascii or raw appended) and `.pvd` series read
+//!   back for post-processing;
+//! * [`dump`]: LIGGGHTS/LAMMPS `dump custom` text files read, to compare with reference runs;
+//! * [`maps`]: pictures without external tools: map slices as SVG (axes in mm, colour bar) or
+//!   PNG, and line charts as SVG.
+//!
+//! Every file is written atomically (temporary file, fsync, rename); readers never panic on bad
+//! input but return errors naming the file and what is wrong.
 
 pub mod checkpoint;
+pub mod dump;
+pub mod maps;
 pub mod stl;
+pub mod vti;
 pub mod vtk;
+pub mod vtu_read;
+mod xml;

@@ -10,18 +10,24 @@ use std::fmt::Write as _;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// A file that could not be written.
+/// A file that could not be written or read (VTK files, and the pictures of [`crate::maps`]).
 #[derive(Debug)]
 pub struct VtkError {
     /// The file.
     pub path: PathBuf,
-    /// What went wrong.
+    /// What went wrong (for reading: which array or element, and why).
     pub reason: String,
+}
+
+impl VtkError {
+    pub(crate) fn new(path: &Path, reason: impl Into<String>) -> Self {
+        Self { path: path.to_path_buf(), reason: reason.into() }
+    }
 }
 
 impl std::fmt::Display for VtkError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: cannot write VTK output ({})", self.path.display(), self.reason)
+        write!(f, "{}: {}", self.path.display(), self.reason)
     }
 }
 
@@ -29,7 +35,8 @@ impl std::error::Error for VtkError {}
 
 const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
-fn base64(bytes: &[u8], out: &mut String) {
+/// Appends the standard (RFC 4648, padded) base64 encoding of `bytes` to `out`.
+pub(crate) fn base64(bytes: &[u8], out: &mut String) {
     for chunk in bytes.chunks(3) {
         let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
         let n = ((b[0] as u32) << 16) | ((b[1] as u32) << 8) | b[2] as u32;
@@ -40,8 +47,68 @@ fn base64(bytes: &[u8], out: &mut String) {
     }
 }
 
+/// Decodes standard base64, ignoring ASCII white space. Padding may also end any group of four
+/// characters inside the text (VTK encodes the byte-count header and the data as separate blocks
+/// when it writes some files), so concatenated padded blocks decode to their concatenated bytes.
+pub(crate) fn base64_decode(text: &[u8]) -> Result<Vec<u8>, String> {
+    fn value(c: u8) -> Option<u32> {
+        match c {
+            b'A'..=b'Z' => Some((c - b'A') as u32),
+            b'a'..=b'z' => Some((c - b'a') as u32 + 26),
+            b'0'..=b'9' => Some((c - b'0') as u32 + 52),
+            b'+' => Some(62),
+            b'/' => Some(63),
+            _ => None,
+        }
+    }
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    let mut group = [0u8; 4];
+    let mut len = 0;
+    let chars = text.iter().copied().filter(|c| !c.is_ascii_whitespace());
+    for (pos, c) in chars.enumerate() {
+        group[len] = c;
+        len += 1;
+        if len < 4 {
+            continue;
+        }
+        len = 0;
+        let pads = group.iter().rev().take_while(|&&c| c == b'=').count();
+        if pads > 2 {
+            return Err(format!("invalid base64 padding near character {}", pos + 1));
+        }
+        let mut n = 0u32;
+        for (k, &c) in group[..4 - pads].iter().enumerate() {
+            let v = value(c)
+                .ok_or_else(|| format!("invalid base64 character {:?} near character {}", c as char, pos + 1))?;
+            n |= v << (18 - 6 * k);
+        }
+        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&bytes[..3 - pads]);
+    }
+    if len != 0 {
+        return Err("base64 text length is not a multiple of 4".into());
+    }
+    Ok(out)
+}
+
+/// Escapes `&`, `<`, `>` and `"` for use in XML attribute values and text.
+pub(crate) fn xml_escape(text: &str) -> String {
+    let mut s = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => s.push_str("&amp;"),
+            '<' => s.push_str("&lt;"),
+            '>' => s.push_str("&gt;"),
+            '"' => s.push_str("&quot;"),
+            _ => s.push(c),
+        }
+    }
+    s
+}
+
 /// One binary data array: `<DataArray>` with the UInt32 byte-count header, base64 encoded.
-fn data_array(out: &mut String, vtk_type: &str, name: &str, components: usize, bytes: &[u8]) {
+/// `name` is written as given (escape it with [`xml_escape`] if it comes from a user).
+pub(crate) fn data_array(out: &mut String, vtk_type: &str, name: &str, components: usize, bytes: &[u8]) {
     let _ = write!(
         out,
         "<DataArray type=\"{vtk_type}\" Name=\"{name}\" NumberOfComponents=\"{components}\" format=\"binary\">"
@@ -52,7 +119,8 @@ fn data_array(out: &mut String, vtk_type: &str, name: &str, components: usize, b
     out.push_str("</DataArray>\n");
 }
 
-fn f64s(v: impl Iterator<Item = f64>) -> Vec<u8> {
+/// Little-endian bytes of `v`.
+pub(crate) fn f64s(v: impl Iterator<Item = f64>) -> Vec<u8> {
     v.flat_map(|x| x.to_le_bytes()).collect()
 }
 
@@ -60,18 +128,30 @@ fn vec3s<'a>(v: impl Iterator<Item = &'a DVec3>) -> Vec<u8> {
     f64s(v.flat_map(|p| [p.x, p.y, p.z]))
 }
 
-/// Writes `text` to `path` through a temporary file and a rename.
+/// Writes `text` to `path` through a temporary file (`path` + `.tmp`), an fsync and a rename.
 pub fn write_atomic(path: &Path, text: &str) -> Result<(), VtkError> {
-    let err = |e: std::io::Error| VtkError { path: path.to_path_buf(), reason: e.to_string() };
+    write_atomic_bytes(path, text.as_bytes())
+}
+
+/// Writes `bytes` to `path` through a temporary file (`path` + `.tmp`), an fsync and a rename,
+/// so that `path` holds either its old content or all of `bytes`, never a truncated file.
+pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), VtkError> {
+    let err = |e: std::io::Error| VtkError::new(path, format!("cannot write ({e})"));
     let mut tmp_name = path.as_os_str().to_owned();
     tmp_name.push(".tmp");
     let tmp = PathBuf::from(tmp_name);
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(err)?;
-        f.write_all(text.as_bytes()).map_err(err)?;
-        f.sync_all().map_err(err)?;
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        // Best effort: do not leave the partial temporary file behind.
+        let _ = std::fs::remove_file(&tmp);
     }
-    std::fs::rename(&tmp, path).map_err(err)
+    result.map_err(err)
 }
 
 /// Writes the particles as a VTK unstructured grid of vertices with point data `id`, `species`
@@ -136,7 +216,7 @@ pub fn write_mesh_vtp(path: &Path, mesh: &TriMesh, pose: &Pose) -> Result<(), Vt
 pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<(), VtkError> {
     let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\">\n<Collection>\n");
     for (t, file) in entries {
-        let _ = writeln!(s, "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{file}\"/>");
+        let _ = writeln!(s, "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{}\"/>", xml_escape(file));
     }
     s.push_str("</Collection>\n</VTKFile>\n");
     write_atomic(path, &s)
@@ -152,6 +232,40 @@ mod tests {
             let mut s = String::new();
             base64(raw.as_bytes(), &mut s);
             assert_eq!(s, enc);
+            assert_eq!(base64_decode(enc.as_bytes()).unwrap(), raw.as_bytes());
         }
+    }
+
+    #[test]
+    fn base64_round_trips_every_length_and_accepts_padded_blocks_and_white_space() {
+        let raw: Vec<u8> = (0..=255u8).rev().collect();
+        for n in 0..raw.len() {
+            let mut s = String::new();
+            base64(&raw[..n], &mut s);
+            assert_eq!(base64_decode(s.as_bytes()).unwrap(), &raw[..n], "length {n}");
+        }
+        // Two separately padded blocks, with line breaks, as VTK writes header and data.
+        let (mut a, mut b) = (String::new(), String::new());
+        base64(&[1, 2, 3, 4], &mut a);
+        base64(&[5, 6], &mut b);
+        let joined = format!("  {a}\n {b}\n");
+        assert_eq!(base64_decode(joined.as_bytes()).unwrap(), [1, 2, 3, 4, 5, 6]);
+        assert!(base64_decode(b"Zm9").is_err());
+        assert!(base64_decode(b"Zm9*").is_err());
+        assert!(base64_decode(b"Z===").is_err());
+    }
+
+    #[test]
+    fn atomic_write_replaces_the_file_and_leaves_no_temporary() {
+        let dir = std::env::temp_dir().join(format!("granmix-io-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.bin");
+        write_atomic_bytes(&path, &[0, 159, 146, 150]).unwrap();
+        write_atomic_bytes(&path, &[7, 8]).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), [7, 8]);
+        assert!(!dir.join("a.bin.tmp").exists());
+        let e = write_atomic(&dir.join("no-such-folder").join("b.txt"), "x").unwrap_err();
+        assert!(e.to_string().contains("b.txt") && e.reason.contains("cannot write"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
