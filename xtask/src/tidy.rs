@@ -12,6 +12,7 @@ const KERNELS: &[(&str, &[&str])] = &[
     ("granmix-contact", &[]),
     ("granmix-grid", &[]),
     ("granmix-tool", &[]),
+    ("granmix-mixing", &[]),
     ("granmix-sim", &["granmix-contact", "granmix-grid", "granmix-tool"]),
 ];
 

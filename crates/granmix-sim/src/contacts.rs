@@ -6,6 +6,7 @@
 use crate::mesh_walls::{MeshSlot, MESH_SLOTS};
 use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
+use crate::world::RemovedParticle;
 use granmix_contact::ContactHistory;
 use granmix_grid::{CellGrid, NeighborList, NonFiniteParticle};
 use serde::{Deserialize, Serialize};
@@ -83,6 +84,23 @@ impl ContactState {
         scratch: &mut PermuteScratch,
         order: Option<&[u32]>,
     ) {
+        self.rebuild_removing(particles, planes, skin, grid, scratch, order, None, &mut Vec::new());
+    }
+
+    /// [`rebuild`](Self::rebuild) that also takes out every particle whose centre lies below
+    /// `sink.0` [m], appending them to `removed` stamped with time `sink.1` [s] (lowest first,
+    /// then by id, so the record does not depend on the particle order).
+    pub fn rebuild_removing(
+        &mut self,
+        particles: &mut ParticleSet,
+        planes: &[PlaneWall],
+        skin: f64,
+        grid: &mut CellGrid,
+        scratch: &mut PermuteScratch,
+        order: Option<&[u32]>,
+        sink: Option<(f64, f64)>,
+        removed: &mut Vec<RemovedParticle>,
+    ) {
         self.set_plane_count(planes.len(), particles.len());
         let mut carried = std::mem::take(&mut self.carried);
         collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
@@ -102,6 +120,21 @@ impl ContactState {
                 }
                 None => self.order.extend_from_slice(grid.cell_order()),
             }
+            if let Some((z, time)) = sink {
+                let p = &*particles;
+                let mut leaving: Vec<usize> = (0..n).filter(|&i| p.position[i].z < z).collect();
+                if !leaving.is_empty() {
+                    self.order.retain(|&o| p.position[o as usize].z >= z);
+                    leaving.sort_by(|&a, &b| p.position[a].z.total_cmp(&p.position[b].z).then(p.id[a].cmp(&p.id[b])));
+                    removed.extend(leaving.iter().map(|&i| RemovedParticle {
+                        id: p.id[i],
+                        time,
+                        material: p.material[i],
+                        mass: p.mass[i],
+                        radius: p.radius[i],
+                    }));
+                }
+            }
             let order = &self.order;
             particles.permute(order, scratch);
             if self.n_planes > 0 {
@@ -119,6 +152,7 @@ impl ContactState {
             permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
             grid.bin(&particles.position, cell);
         }
+        let n = particles.len();
         self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
         self.list.build_with(grid, &particles.position, &particles.radius, skin, n > 0 && order.is_none());
         self.wall_candidates.clear();

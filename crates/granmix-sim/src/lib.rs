@@ -27,7 +27,7 @@ pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarg
 pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};
 pub use pipeline::{Pipeline, StageTimers, StepError};
 pub use walls::PlaneWall;
-pub use world::World;
+pub use world::{RemovedParticle, World};
 
 pub mod settle;
 

@@ -99,7 +99,7 @@ pub fn mesh_forces(
                 let sphere =
                     SphereState { position: x, velocity: velocity[i], omega: omega[i], radius: r, mass: mass[i] };
                 for (tid, (tool, pose)) in tools.iter().zip(poses).enumerate() {
-                    if time < tool.active_from {
+                    if !tool.is_active(time) {
                         continue;
                     }
                     let nc = tool.contacts(x, r, pose, &mut buf);

@@ -199,23 +199,27 @@ impl Pipeline {
         if let Some(i) = p.position.iter().position(|x| !x.is_finite()) {
             return Err(StepError::NonFinite { id: p.id[i], step: world.step });
         }
+        let sink = world.sink_below;
         if let Some((lo, hi)) = world.domain {
-            if let Some(i) = p.position.iter().position(|x| x.cmplt(lo).any() || x.cmpgt(hi).any()) {
+            let outside = |x: &DVec3| (x.cmplt(lo).any() || x.cmpgt(hi).any()) && sink.is_none_or(|z| x.z >= z);
+            if let Some(i) = p.position.iter().position(outside) {
                 return Err(StepError::LeftDomain { id: p.id[i], position: p.position[i], step: world.step });
             }
         }
         for (w, plane) in world.planes.iter().enumerate() {
-            if let Some(i) = p.position.iter().position(|x| plane.distance(*x) < 0.0) {
+            if let Some(i) = p.position.iter().position(|x| plane.distance(*x) < 0.0 && sink.is_none_or(|z| x.z >= z)) {
                 return Err(StepError::Escaped { id: p.id[i], position: p.position[i], plane: w, step: world.step });
             }
         }
-        world.contacts.rebuild(
+        world.contacts.rebuild_removing(
             &mut world.particles,
             &world.planes,
             params.skin,
             &mut self.grid,
             &mut self.permute,
             order,
+            sink.map(|z| (z, world.time)),
+            &mut world.removed,
         );
         self.timers.rebuilds += 1;
         Ok(())

@@ -2,10 +2,10 @@
 
 use crate::contacts::ContactState;
 use crate::mesh_walls::ToolLoad;
-use crate::particles::ParticleSet;
+use crate::particles::{ParticleId, ParticleSet};
 use crate::walls::PlaneWall;
 use glam::DVec3;
-use granmix_contact::{ContactLaw, PairTable};
+use granmix_contact::{ContactLaw, MaterialId, PairTable};
 use granmix_tool::Tool;
 
 /// Everything that defines the state of a run (and goes into a checkpoint).
@@ -36,6 +36,28 @@ pub struct World {
     /// Box `(min, max)` [m] that every particle centre must stay in (checked at each neighbour
     /// rebuild); a particle outside stops the run with an error instead of flying on unseen.
     pub domain: Option<(DVec3, DVec3)>,
+    /// Height [m] below which particle centres leave the simulation, at the next neighbour
+    /// rebuild (the discharge below an open outlet); `None`: nothing leaves.
+    #[serde(default)]
+    pub sink_below: Option<f64>,
+    /// Particles that left through the sink, in the order they left.
+    #[serde(default)]
+    pub removed: Vec<RemovedParticle>,
+}
+
+/// A particle that left the simulation through the sink.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RemovedParticle {
+    /// Its id.
+    pub id: ParticleId,
+    /// When it was removed [s] (the rebuild after it crossed the sink height).
+    pub time: f64,
+    /// Its material.
+    pub material: MaterialId,
+    /// Its mass [kg].
+    pub mass: f64,
+    /// Its radius [m].
+    pub radius: f64,
 }
 
 impl World {
@@ -57,6 +79,8 @@ impl World {
             contacts,
             forces_valid: false,
             domain: None,
+            sink_below: None,
+            removed: Vec::new(),
         }
     }
 

@@ -74,7 +74,15 @@ pub struct Tool {
     /// after filling.
     #[serde(default)]
     pub active_from: f64,
+    /// Time from which the tool no longer takes part [s] (infinite: never removed); e.g. the
+    /// outlet plate, opened to discharge.
+    #[serde(default = "forever")]
+    pub active_until: f64,
     grid: TriangleGrid,
+}
+
+fn forever() -> f64 {
+    f64::INFINITY
 }
 
 /// Default smoothing angle: neighbouring triangles within 15° of each other form one surface.
@@ -119,6 +127,7 @@ impl Tool {
             material,
             sidedness: Sidedness::OneSided,
             active_from: 0.0,
+            active_until: f64::INFINITY,
             grid,
         }
     }
@@ -127,6 +136,18 @@ impl Tool {
     pub fn with_active_from(mut self, t: f64) -> Self {
         self.active_from = t;
         self
+    }
+
+    /// Removes the tool from time `t` [s] on.
+    pub fn with_active_until(mut self, t: f64) -> Self {
+        self.active_until = t;
+        self
+    }
+
+    /// `true` when the tool takes part at time `t` [s].
+    #[inline]
+    pub fn is_active(&self, t: f64) -> bool {
+        t >= self.active_from && t < self.active_until
     }
 
     /// Sets which side of the surface particles may be on.

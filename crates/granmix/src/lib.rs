@@ -6,7 +6,9 @@
 //! * [`grid`]: cell grid and Verlet neighbour lists;
 //! * [`tool`]: triangle-mesh tools, motions and stirrer speed schedules;
 //! * [`sim`]: the engine (`World`, `StepParams`, `Pipeline`);
-//! * [`io`]: STL meshes.
+//! * [`mixing`]: mixing indices (the paper's mixing degree, Lacey, RSD, virtual sampling, porosity);
+//! * [`io`]: STL meshes, checkpoints, VTK output;
+//! * [`scenario`], [`run`], [`analysis`]: scenario files, running them, analysing the runs.
 //!
 //! ```
 //! use granmix::sim::{settle, Pipeline};
@@ -18,9 +20,11 @@
 pub use granmix_contact as contact;
 pub use granmix_grid as grid;
 pub use granmix_io as io;
+pub use granmix_mixing as mixing;
 pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
+pub mod analysis;
 pub mod powders;
 pub mod run;
 pub mod scenario;

@@ -2,6 +2,7 @@
 //! inlets (or in layers), settling, mixing on the schedule; ParaView frames, a CSV time series,
 //! a manifest and periodic checkpoints in a run directory; resumable bit for bit.
 
+use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
@@ -45,6 +46,8 @@ pub struct RunState {
     pub next_output: f64,
     /// Time of the next checkpoint [s].
     pub next_checkpoint: f64,
+    /// Rows of `discharge.csv` written (parcels that left).
+    pub discharge_rows: usize,
 }
 
 /// Where the run is.
@@ -56,6 +59,8 @@ pub enum RunPhase {
     Settle,
     /// Mixing.
     Mix,
+    /// Discharging through the opened outlet.
+    Discharge,
     /// Past the end.
     Done,
 }
@@ -67,6 +72,7 @@ impl RunPhase {
             RunPhase::Fill => "fill",
             RunPhase::Settle => "settle",
             RunPhase::Mix => "mix",
+            RunPhase::Discharge => "discharge",
             RunPhase::Done => "done",
         }
     }
@@ -118,8 +124,11 @@ pub struct Runner {
     dir: PathBuf,
     t_fill: f64,
     t_mix: f64,
+    t_discharge: f64,
     t_end: f64,
     stirrer: usize,
+    analyzer: Analyzer,
+    last: Option<FrameIndices>,
 }
 
 fn splitmix(state: &mut u64) -> f64 {
@@ -175,15 +184,31 @@ impl Runner {
             kept.push('\n');
         }
         write_atomic(&dir.join("timeseries.csv"), &kept).map_err(err)?;
-        Ok(Self::assemble(scenario, plan, world, params, state, dir))
+        // Likewise keep the discharge rows the checkpoint knows of.
+        let mut discharge = String::new();
+        if state.discharge_rows > 0 {
+            discharge.push_str(DISCHARGE_HEADER);
+            for r in &world.removed[..state.discharge_rows] {
+                let _ = writeln!(discharge, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+            }
+        }
+        if state.discharge_rows > 0 || dir.join("discharge.csv").exists() {
+            write_atomic(&dir.join("discharge.csv"), &discharge).map_err(err)?;
+        }
+        let mut r = Self::assemble(scenario, plan, world, params, state, dir);
+        let p = &r.world.particles;
+        r.last = Some(r.analyzer.frame(r.world.time, &p.position, &p.material, &p.mass, &p.radius));
+        Ok(r)
     }
 
     fn assemble(scenario: Scenario, plan: Plan, world: World, params: StepParams, state: RunState, dir: &Path) -> Self {
         let ph = &scenario.phases;
         let t_fill = ph.fill;
         let t_mix = ph.fill + ph.settle;
-        let t_end = t_mix + ph.mix;
+        let t_discharge = t_mix + ph.mix;
+        let t_end = t_discharge + ph.discharge;
         let stirrer = world.tools.len() - 1 - scenario.mixer.fixed.len();
+        let analyzer = Analyzer::new(&scenario, &plan);
         Self {
             scenario,
             plan,
@@ -194,8 +219,11 @@ impl Runner {
             dir: dir.to_path_buf(),
             t_fill,
             t_mix,
+            t_discharge,
             t_end,
             stirrer,
+            analyzer,
+            last: None,
         }
     }
 
@@ -208,8 +236,10 @@ impl Runner {
             RunPhase::Fill
         } else if t < self.t_mix {
             RunPhase::Settle
-        } else {
+        } else if t < self.t_discharge - 1e-12 {
             RunPhase::Mix
+        } else {
+            RunPhase::Discharge
         }
     }
 
@@ -228,18 +258,25 @@ impl Runner {
                 return Ok(Outcome::Stopped);
             }
             let filling = self.state.inserted.0 + self.state.inserted.1 < self.plan.particles.0 + self.plan.particles.1;
-            if filling && self.phase() != RunPhase::Mix {
+            let feeding = matches!(self.phase(), RunPhase::Fill | RunPhase::Settle);
+            if filling && feeding {
                 self.insert();
             }
             // Step up to the next event: a frame, a checkpoint, the end, or one step while filling.
-            let next_event = self.state.next_output.min(self.state.next_checkpoint).min(self.t_end);
-            let mut steps = (((next_event - self.world.time) / dt).ceil() as u64).max(1);
-            if filling && self.phase() != RunPhase::Mix {
+            let mut next_event = self.state.next_output.min(self.state.next_checkpoint).min(self.t_end);
+            if self.world.time < self.t_discharge - 1e-12 {
+                // Frame the bed as mixing ends, before the outlet opens.
+                next_event = next_event.min(self.t_discharge);
+            }
+            let mut steps = (((next_event - self.world.time) / dt - 1e-9).ceil() as u64).max(1);
+            if filling && feeding {
                 steps = 1;
             }
             steps = steps.min(1000);
             self.pipeline.run(&mut self.world, &self.params, steps).map_err(err)?;
-            if self.world.time >= self.state.next_output - 1e-12 {
+            let mix_end = self.world.time >= self.t_discharge - 1e-12
+                && self.state.frames.last().is_none_or(|&(t, _)| t < self.t_discharge - 1e-12);
+            if self.world.time >= self.state.next_output - 1e-12 || mix_end {
                 self.frame()?;
                 progress(&self.progress(started.elapsed().as_secs_f64()));
             }
@@ -265,7 +302,7 @@ impl Runner {
             kinetic_energy: self.world.kinetic_energy(),
             torque: self.world.tool_loads.get(self.stirrer).map_or(0.0, |l| l.axial_torque),
             wall_seconds: wall,
-            mixing_degree: None,
+            mixing_degree: self.last.and_then(|f| f.mixing).map(|m| m.mean),
         }
     }
 
@@ -340,13 +377,18 @@ impl Runner {
         };
         write_pvd(&self.dir.join("particles.pvd"), &list("particles", "vtu")).map_err(err)?;
         write_pvd(&self.dir.join("stirrer.pvd"), &list("stirrer", "vtp")).map_err(err)?;
+        let p = &self.world.particles;
+        let indices = self.analyzer.frame(self.world.time, &p.position, &p.material, &p.mass, &p.radius);
+        self.last = Some(indices);
+        self.append_discharge()?;
         let w = &self.world;
         let load = w.tool_loads.get(self.stirrer).copied().unwrap_or_default();
         let n_api = w.particles.material.iter().filter(|m| **m == API).count();
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
         let mut row = String::new();
         let _ = writeln!(
             row,
-            "{:.6e},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{}",
+            "{:.6e},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{},{},{},{:.6e}",
             w.time,
             self.phase().name(),
             w.tools[self.stirrer].motion.rpm(w.time),
@@ -356,14 +398,47 @@ impl Runner {
             w.rotational_energy() + 0.0,
             load.axial_torque + 0.0,
             load.power + 0.0,
-            w.contact_count()
+            w.contact_count(),
+            opt(indices.mixing.map(|m| m.mean)),
+            opt(indices.mixing.map(|m| m.normalised)),
+            opt(indices.lacey.map(|l| l.index)),
+            opt(indices.lacey.map(|l| l.rsd)),
+            opt(indices.porosity.map(|p| p.porosity)),
+            w.removed.iter().map(|r| r.mass).sum::<f64>() + 0.0
         );
         use std::io::Write;
         let mut f =
             std::fs::OpenOptions::new().append(true).create(true).open(self.dir.join("timeseries.csv")).map_err(err)?;
         f.write_all(row.as_bytes()).map_err(err)?;
-        self.state.next_output = (self.state.frames.len() as f64) * self.scenario.output.every;
+        let every = self.scenario.output.every;
+        self.state.next_output = ((self.world.time / every + 1e-6).floor() + 1.0) * every;
         Ok(())
+    }
+
+    /// Appends the parcels that left since the last call to `discharge.csv`.
+    fn append_discharge(&mut self) -> Result<(), RunError> {
+        let removed = &self.world.removed;
+        if removed.len() == self.state.discharge_rows {
+            return Ok(());
+        }
+        let mut text = String::new();
+        if self.state.discharge_rows == 0 {
+            text.push_str(DISCHARGE_HEADER);
+        }
+        for r in &removed[self.state.discharge_rows..] {
+            let _ = writeln!(text, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+        }
+        use std::io::Write;
+        let mut f =
+            std::fs::OpenOptions::new().append(true).create(true).open(self.dir.join("discharge.csv")).map_err(err)?;
+        f.write_all(text.as_bytes()).map_err(err)?;
+        self.state.discharge_rows = removed.len();
+        Ok(())
+    }
+
+    /// The indices of the last frame.
+    pub fn last_indices(&self) -> Option<FrameIndices> {
+        self.last
     }
 
     /// Writes `checkpoint.bin` (world + run state) atomically.
@@ -373,36 +448,59 @@ impl Runner {
     }
 }
 
-/// Columns of `timeseries.csv`.
-pub const CSV_HEADER: &str =
-    "time_s,phase,stirrer_rpm,excipient_parcels,api_parcels,kinetic_energy_J,rotational_energy_J,stirrer_torque_Nm,stirrer_power_W,contacts\n";
+/// Columns of `timeseries.csv`: the mixing degree (paper eq. 3, mean over cells), its value
+/// divided by the random-mixture expectation, the Lacey index and the RSD of the cell
+/// concentrations (number basis) and the bed porosity are empty until both powders are in.
+pub const CSV_HEADER: &str = "time_s,phase,stirrer_rpm,excipient_parcels,api_parcels,kinetic_energy_J,rotational_energy_J,\
+stirrer_torque_Nm,stirrer_power_W,contacts,mixing_degree,mixing_degree_normalised,lacey,rsd_cells,porosity,discharged_kg\n";
+
+/// Columns of `discharge.csv`: each parcel that left through the outlet, in order.
+pub const DISCHARGE_HEADER: &str = "time_s,id,species,mass_kg,radius_m\n";
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
 pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), RunError> {
-    if scenario.phases.discharge > 0.0 {
-        return Err(RunError(
-            "phases.discharge: simulating the discharge (and the virtual UV/Vis sampling) comes with the mixing-analysis \
-             work; set `discharge: 0.0` to run fill, settle and mix"
-                .into(),
-        ));
-    }
     let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
     let r_max = plan.excipient.diameter.max(plan.api.diameter) / 2.0;
     let r_min = plan.excipient.diameter.min(plan.api.diameter) / 2.0;
     let skin = 0.5 * r_min;
     let margin = r_max + skin;
-    for (k, m) in plan.vessel.iter().enumerate() {
-        world.add_tool(Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
+    let ph = &scenario.phases;
+    let t_open = ph.fill + ph.settle + ph.mix;
+    for (k, (m, spec)) in plan.vessel.iter().zip(&scenario.mixer.vessel).enumerate() {
+        let mut tool = Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin);
+        if *spec == PartSpec::Generated(GeneratedPart::OutletPlate) && ph.discharge > 0.0 {
+            // The lower cover opens when mixing ends.
+            tool = tool.with_active_until(t_open);
+        }
+        world.add_tool(tool);
     }
     // The feeders close the inlets once filling is over.
     if scenario.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::TopCover)) {
         let caps = Tool::new("inlet_caps", mixer::inlet_caps(), Motion::Fixed, WALL.0, margin);
         world.add_tool(caps.with_active_from(scenario.phases.fill));
     }
-    let rest = scenario.phases.fill + scenario.phases.settle;
+    let rest = ph.fill + ph.settle;
     let mut phases = vec![Phase { rpm: 0.0, duration: rest }];
-    phases.extend_from_slice(plan.schedule.phase_list());
+    match ph.discharge_rpm {
+        None => phases.extend_from_slice(plan.schedule.phase_list()),
+        Some(rpm) => {
+            // The schedule over the mixing time (cut, or its last speed held), then the discharge speed.
+            let mut left = ph.mix;
+            for p in plan.schedule.phase_list() {
+                if left <= 0.0 {
+                    break;
+                }
+                phases.push(Phase { rpm: p.rpm, duration: p.duration.min(left) });
+                left -= p.duration;
+            }
+            if left > 0.0 {
+                let last = phases.last().map_or(0.0, |p| p.rpm);
+                phases.push(Phase { rpm: last, duration: left });
+            }
+            phases.push(Phase { rpm, duration: ph.discharge.max(1e-9) });
+        }
+    }
     let schedule = SpeedSchedule::phases(phases, plan.schedule.acceleration()).map_err(err)?;
     world.add_tool(Tool::new(
         "stirrer",
@@ -416,9 +514,13 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     }
     let reach = mixer::CHAMBER_TOP_RADIUS + 0.02;
     world.domain = Some((
-        DVec3::new(-reach, -reach, -mixer::CONE_DEPTH - 0.02),
+        DVec3::new(-reach, -reach, -mixer::CONE_DEPTH - 0.1),
         DVec3::new(reach, reach, mixer::CHAMBER_HEIGHT + 0.02),
     ));
+    if ph.discharge > 0.0 {
+        // Parcels that fell a parcel diameter below the outlet have left the mixer.
+        world.sink_below = Some(-mixer::CONE_DEPTH - 2.0 * r_max - 1e-3);
+    }
     let params = StepParams {
         max_rayleigh_fraction: 0.2,
         force_time_step: scenario.time_step.force,

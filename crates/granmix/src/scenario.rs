@@ -258,13 +258,43 @@ pub struct PhasesSpec {
     pub settle: f64,
     /// Mixing on the schedule [s].
     pub mix: f64,
-    /// Discharge with the outlet plate removed [s].
+    /// Discharge with the outlet plate removed [s] (0: no discharge, no virtual sampling).
     pub discharge: f64,
+    /// Stirrer speed while discharging [rpm]; none keeps the schedule's last speed.
+    pub discharge_rpm: Option<f64>,
 }
 
 impl Default for PhasesSpec {
     fn default() -> Self {
-        Self { fill: 1.0, settle: 0.5, mix: 60.0, discharge: 5.0 }
+        Self { fill: 1.0, settle: 0.5, mix: 60.0, discharge: 5.0, discharge_rpm: None }
+    }
+}
+
+/// How mixing is scored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnalysisSpec {
+    /// Cell size of the mixing-degree grid (x, y, z up) [m] (paper: 10 × 10 × 8 mm).
+    pub cell: (f64, f64, f64),
+    /// Fewest particles a cell needs to count [-].
+    pub min_population: u32,
+    /// Number of virtual UV/Vis samples taken from the discharge (paper: 10).
+    pub samples: usize,
+    /// Mass of each sample [kg] (paper: 1 g); none takes each whole tenth of the discharge.
+    pub sample_mass: Option<f64>,
+    /// Scales of `cell` for the cell-size study, largest first.
+    pub cell_study: Vec<f64>,
+}
+
+impl Default for AnalysisSpec {
+    fn default() -> Self {
+        Self {
+            cell: (0.010, 0.010, 0.008),
+            min_population: 10,
+            samples: 10,
+            sample_mass: Some(1e-3),
+            cell_study: vec![3.0, 2.0, 1.5, 1.0, 0.75, 0.5],
+        }
     }
 }
 
@@ -304,6 +334,8 @@ pub struct Scenario {
     pub phases: PhasesSpec,
     /// Outputs.
     pub output: OutputSpec,
+    /// Mixing analysis.
+    pub analysis: AnalysisSpec,
     /// Seed of the random insertion.
     pub seed: u64,
 }
@@ -319,6 +351,7 @@ impl Default for Scenario {
             time_step: TimeStepSpec::default(),
             phases: PhasesSpec::default(),
             output: OutputSpec::default(),
+            analysis: AnalysisSpec::default(),
             seed: 1,
         }
     }
@@ -510,7 +543,36 @@ impl Scenario {
                 return Err(err(name, format!("{v} s must be at least 0 s")));
             }
         }
+        if let Some(rpm) = ph.discharge_rpm {
+            if !rpm.is_finite() {
+                return Err(err("phases.discharge_rpm", format!("{rpm} rpm must be finite")));
+            }
+        }
         positive(self.output.every, "output.every", "s")?;
+        let a = &self.analysis;
+        positive(a.cell.0, "analysis.cell", "m")?;
+        positive(a.cell.1, "analysis.cell", "m")?;
+        positive(a.cell.2, "analysis.cell", "m")?;
+        if a.cell.0 > 0.1 || a.cell.1 > 0.1 || a.cell.2 > 0.1 {
+            return Err(err("analysis.cell", format!("{:?} m: cells are given in metres (paper: (0.010, 0.010, 0.008))", a.cell)));
+        }
+        if a.samples < 2 {
+            return Err(err("analysis.samples", format!("{} samples cannot give an RSD; take at least 2 (paper: 10)", a.samples)));
+        }
+        if let Some(m) = a.sample_mass {
+            positive(m, "analysis.sample_mass", "kg")?;
+        }
+        for &s in &a.cell_study {
+            positive(s, "analysis.cell_study", "")?;
+        }
+        if ph.discharge > 0.0 && !self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::OutletPlate)) {
+            return Err(err(
+                "phases.discharge",
+                "the vessel has no generated `OutletPlate` to open; add `Generated(OutletPlate)` to `mixer.vessel` \
+                 or set `discharge: 0.0`"
+                    .into(),
+            ));
+        }
         positive(self.output.checkpoint_every, "output.checkpoint_every", "s")?;
         let schedule = match &self.schedule {
             ScheduleSpec::Constant(rpm) => Ok(SpeedSchedule::constant(*rpm)),
