@@ -3,7 +3,7 @@
 //! uninterrupted run.
 
 use granmix::run::{Outcome, Runner};
-use granmix::scenario::Scenario;
+use granmix::scenario::{GeneratedPart, PartSpec, Scenario};
 use granmix_tests::state_hash;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -86,9 +86,10 @@ fn a_stopped_run_resumes_bit_for_bit() {
 }
 
 #[test]
-fn discharge_is_refused_until_it_is_simulated() {
+fn discharge_needs_an_outlet_to_open() {
     let mut s = Scenario::parse(TINY, Path::new("tiny.ron")).unwrap();
     s.phases.discharge = 1.0;
+    s.mixer.vessel.retain(|p| *p != PartSpec::Generated(GeneratedPart::OutletPlate));
     let e = Runner::start_scenario(s, Path::new("tiny.ron"), &dir("discharge")).err().unwrap().to_string();
-    assert!(e.contains("phases.discharge"), "{e}");
+    assert!(e.contains("phases.discharge") && e.contains("OutletPlate"), "{e}");
 }

@@ -2,6 +2,8 @@
 //!
 //! * `granmix run [SCENARIO] [--out DIR]`: run a scenario (default: the built-in quickstart);
 //! * `granmix resume DIR`: continue a run from its last checkpoint;
+//! * `granmix analyze DIR`: re-run the mixing analysis on a run directory (also done at the end
+//!   of `run`): indices per frame, maps, curves, cell-size study, virtual UV/Vis sampling;
 //! * `granmix check SCENARIO`: validate a scenario file and print what it resolves to: particles
 //!   per species, Rayleigh time, time step, steps, particle-steps and the estimated run time, then
 //!   what coarse graining changed for each powder (real particle against parcel).
@@ -12,8 +14,10 @@
 //! Ctrl-C writes a checkpoint and exits; `granmix resume` continues bit for bit.
 
 use clap::{Parser, Subcommand};
+use granmix::analysis::{analyze_run, RunAnalysis};
 use granmix::contact::timestep::rayleigh_time;
 use granmix::contact::Interaction;
+use granmix::io::vtk::write_atomic;
 use granmix::powders::Powder;
 use granmix::run::{Outcome, Progress, Runner};
 use granmix::scenario::{CohesionScalingSpec, Plan, Scenario};
@@ -50,6 +54,11 @@ enum Command {
     Check {
         /// The scenario file (RON).
         scenario: PathBuf,
+    },
+    /// Re-run the mixing analysis on a run directory's saved frames and discharge.
+    Analyze {
+        /// The run directory.
+        dir: PathBuf,
     },
 }
 
@@ -282,7 +291,7 @@ fn ctrl_c_echo_wraps() -> bool {
 
 fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
     let ph = &runner.scenario.phases;
-    let end = ph.fill + ph.settle + ph.mix;
+    let end = ph.fill + ph.settle + ph.mix + ph.discharge;
     let bar = std::io::stderr().is_terminal().then(|| progress_bar(runner.world.time, end));
     let stop = Arc::new(AtomicBool::new(false));
     let flag = stop.clone();
@@ -337,6 +346,14 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
             "warning: only {inserted} of {planned} parcels were fed in before mixing began; lengthen `phases.fill` or `phases.settle`"
         );
     }
+    let mut analysis_wall = 0.0;
+    if outcome == Outcome::Finished {
+        let t = std::time::Instant::now();
+        let a = analyze_run(dir).map_err(|e| e.to_string())?;
+        analysis_wall = t.elapsed().as_secs_f64();
+        print_analysis(&a, dir);
+        eprintln!("analysis took {analysis_wall:.2} s ({:.2} % of the run)", 100.0 * analysis_wall / wall.max(1e-9));
+    }
     let manifest = serde_json::json!({
         "scenario": runner.scenario.name,
         "granmix_version": env!("CARGO_PKG_VERSION"),
@@ -349,13 +366,81 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
         "wall_time_s": wall,
         "particle_steps_per_s": runner.world.particles.len() as f64 * steps as f64 / wall.max(1e-9),
         "outcome": format!("{outcome:?}"),
+        "analysis_wall_time_s": analysis_wall,
     });
-    std::fs::write(dir.join("manifest.json"), serde_json::to_string_pretty(&manifest).expect("json"))
+    write_atomic(&dir.join("manifest.json"), &serde_json::to_string_pretty(&manifest).expect("json"))
         .map_err(|e| e.to_string())?;
     match outcome {
         Outcome::Finished => eprintln!("done: {} (open particles.pvd in ParaView)", dir.display()),
         Outcome::Stopped => eprintln!("stopped; checkpoint written. Continue with: granmix resume {}", dir.display()),
     }
+    Ok(())
+}
+
+/// Prints what a process engineer reads first: the final mixing degree, its normalised value,
+/// Lacey, and the virtual UV/Vis RSD beside its random-mixture floors.
+fn print_analysis(a: &RunAnalysis, dir: &Path) {
+    let at_map = a.map_time.and_then(|t| a.frames.iter().find(|f| (f.time - t).abs() < 1e-12));
+    if let Some(f) = at_map {
+        if let Some(m) = f.mixing {
+            eprintln!(
+                "mixing degree at t = {:.3} s: {:.3} (paper eq. 3, {} cells of at least {} particles); {:.3} of a random \
+                 mixture's {:.3}",
+                f.time, m.mean, m.cells, m.min_population, m.normalised, m.random
+            );
+        }
+        if let Some(l) = f.lacey {
+            eprintln!(
+                "Lacey index {:.3}, RSD of the cells {:.1} % (random mixture {:.1} %)",
+                l.index,
+                100.0 * l.rsd,
+                100.0 * l.random_rsd
+            );
+        }
+        if let Some(p) = f.porosity {
+            eprintln!("bed porosity {:.3} (bulk density {:.0} kg/m³)", p.porosity, p.bulk_density);
+        }
+    }
+    if let Some(study) = &a.cell_study {
+        if let Some(k) = study.chosen {
+            let c = study.points[k].cell * 1e3;
+            eprintln!("cell-size study: converged at {:.1} × {:.1} × {:.1} mm (cell_size_study.csv)", c.x, c.y, c.z);
+        } else {
+            eprintln!("cell-size study: no plateau within the sizes tried (cell_size_study.csv)");
+        }
+    }
+    match &a.sampling {
+        Some(s) => {
+            eprintln!(
+                "virtual UV/Vis: {} samples of {:.2} g from {:.3} kg discharged: API {:.2} %, RSD {:.1} % (95 % band {:.1}–{:.1} %)",
+                s.samples.len(),
+                1e3 * s.samples.iter().map(|x| x.mass).sum::<f64>() / s.samples.len() as f64,
+                s.discharged_mass,
+                100.0 * s.mean,
+                100.0 * s.rsd,
+                100.0 * s.rsd_band.0,
+                100.0 * s.rsd_band.1
+            );
+            eprintln!(
+                "  random-mixture floor: {:.1} % for these parcels, {:.3} % for the real particles; excess RSD {:.1} %",
+                100.0 * s.floor_rsd_simulated,
+                100.0 * s.floor_rsd_real,
+                100.0 * s.excess_rsd
+            );
+            if s.short_samples > 0 {
+                eprintln!("  {} samples are smaller than planned: too little was discharged", s.short_samples);
+            }
+        }
+        None => eprintln!("no virtual UV/Vis sampling: the run did not discharge enough (phases.discharge)"),
+    }
+    eprintln!("reports: {} (mixing.csv, mixing_map.vti, mixing_slice_*.svg/png, mixing_curve.svg)", dir.display());
+}
+
+fn analyze(dir: &Path) -> Result<(), String> {
+    let t = std::time::Instant::now();
+    let a = analyze_run(dir).map_err(|e| e.to_string())?;
+    print_analysis(&a, dir);
+    eprintln!("analysis took {:.2} s for {} frames", t.elapsed().as_secs_f64(), a.frames.len());
     Ok(())
 }
 
@@ -378,6 +463,7 @@ fn main() -> ExitCode {
         Command::Run { scenario, out } => run(scenario, out),
         Command::Resume { dir } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
+        Command::Analyze { dir } => analyze(dir),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,6 +10,9 @@ use crate::Bed;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+/// Fewest used cells a size needs to take part in the choice.
+pub const MIN_CELLS: usize = 50;
+
 /// One cell size of the study.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CellSizePoint {
@@ -26,8 +29,9 @@ pub struct CellSizePoint {
 pub struct CellSizeStudy {
     /// From the largest cells to the smallest.
     pub points: Vec<CellSizePoint>,
-    /// Index of the chosen size: the first whose normalised value the next smaller size changes
-    /// by at most `tolerance`.
+    /// Index of the chosen size: the first whose normalised value the next two smaller sizes
+    /// change by at most `tolerance` each (sizes with fewer than [`MIN_CELLS`] used cells do not
+    /// count).
     pub chosen: Option<usize>,
     /// Tolerance on the normalised value [-].
     pub tolerance: f64,
@@ -49,10 +53,15 @@ pub fn cell_size_study(bed: &Bed, base: DVec3, scales: &[f64], min_population: u
             CellSizePoint { cell, degree, mean_population }
         })
         .collect();
-    let value = |p: &CellSizePoint| p.degree.map(|d| d.normalised);
-    let chosen = points.windows(2).position(|w| match (value(&w[0]), value(&w[1])) {
-        (Some(a), Some(b)) => (a - b).abs() <= tolerance,
+    // A size counts only with enough used cells to stand for the bed.
+    let value = |p: &CellSizePoint| p.degree.filter(|d| d.cells >= MIN_CELLS).map(|d| d.normalised);
+    let close = |a: usize, b: usize| match (points.get(a).and_then(value), points.get(b).and_then(value)) {
+        (Some(x), Some(y)) => (x - y).abs() <= tolerance,
         _ => false,
-    });
+    };
+    // The plateau: the next smaller size does not change the value, nor the one after it (when
+    // there is one), so that two sizes agreeing by chance are not taken for convergence.
+    let chosen = (0..points.len().saturating_sub(1))
+        .find(|&k| close(k, k + 1) && (k + 2 >= points.len() || points[k + 2].degree.is_none() || close(k + 1, k + 2)));
     CellSizeStudy { points, chosen, tolerance }
 }

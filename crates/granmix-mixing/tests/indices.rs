@@ -121,17 +121,18 @@ proptest! {
 
 #[test]
 fn cell_size_study_finds_the_plateau_of_a_striped_bed() {
-    // Vertical stripes 40 mm wide along x, alternating pure tracer / pure excipient, with many
+    // Vertical stripes 20 mm wide along x, alternating pure tracer / pure excipient, with many
     // particles per cell: cells wider than the stripes average the segregation away; from the
-    // stripe width down, every cell is pure and the value stays at its plateau (0).
-    let (x, t, m) = box_bed(400_000, 3, |p, _| ((p.x / 0.04).floor() as i64) % 2 == 0);
+    // stripe width down, every cell is pure and the value stays at its plateau (0). Sizes with
+    // fewer than 50 used cells (here 40 and 30 mm) do not count.
+    let (x, t, m) = box_bed(400_000, 3, |p, _| ((p.x / 0.02).floor() as i64) % 2 == 0);
     let bed = Bed { position: &x, mass: &m, tracer: &t };
-    let scales = [8.0, 6.0, 4.0, 2.0, 1.0, 0.5];
+    let scales = [4.0, 3.0, 2.0, 1.0, 0.5];
     let study = cell_size_study(&bed, DVec3::new(0.01, 0.01, 0.01), &scales, 10, 0.02);
     let values: Vec<f64> = study.points.iter().map(|p| p.degree.unwrap().normalised).collect();
-    assert!(values[0] > 0.3, "{values:?}");
+    assert!(values[0] > 0.3 && values[1] > 0.3, "{values:?}");
     let k = study.chosen.expect("plateau");
-    assert_eq!(study.points[k].cell.x, 0.04, "{values:?}");
+    assert_eq!(study.points[k].cell.x, 0.02, "{values:?}");
     assert!(values[k..].iter().all(|v| v.abs() < 1e-12));
 }
 

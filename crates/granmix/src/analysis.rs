@@ -1,16 +1,26 @@
 //! Mixing analysis of a run: the indices of one frame for the time series, and the reports of a
 //! whole run directory (`granmix analyze`, also called at the end of `granmix run`).
 
-use crate::mixing::degree::{mixing_degree, MixingDegree};
+use crate::io::maps::{write_curves_svg, write_slice_png, write_slice_svg, ScalarField, SliceAxis};
+use crate::io::vti::write_cell_map_vti;
+use crate::io::vtk::write_atomic;
+use crate::io::vtu_read::{read_particles_vtu, read_pvd, ParticleFrame};
+use crate::mixing::convergence::{cell_size_study, CellSizeStudy};
+use crate::mixing::degree::{mixing_degree, mixing_degree_map, MixingDegree};
 use crate::mixing::grid::{AnalysisGrid, CellCounts};
 use crate::mixing::lacey::{lacey, Basis, Lacey};
 use crate::mixing::porosity::{bed_porosity, Porosity};
+use crate::mixing::sampling::{virtual_sampling, Discharged, SamplingPlan, SamplingResult};
 use crate::mixing::{Bed, SpeciesMass};
+use crate::run::RunError;
 use crate::scenario::{Plan, Scenario, API};
 use crate::tool::mixer;
 use glam::DVec3;
 use granmix_contact::MaterialId;
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
 
 /// The indices of one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -98,4 +108,227 @@ impl Analyzer {
     pub fn counts(&self) -> &CellCounts {
         &self.counts
     }
+}
+
+/// What `granmix analyze` found in a run directory.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunAnalysis {
+    /// The indices of every frame.
+    pub frames: Vec<FrameIndices>,
+    /// Time of the frame the maps show: the last one before the outlet opened [s].
+    pub map_time: Option<f64>,
+    /// The cell-size study on that frame.
+    pub cell_study: Option<CellSizeStudy>,
+    /// Virtual UV/Vis sampling of the discharge (when the run discharged).
+    pub sampling: Option<SamplingResult>,
+    /// Real particle masses used for the real-particle floor (API, excipient) [kg].
+    pub real_masses: (f64, f64),
+    /// Files written, relative to the run directory.
+    pub files: Vec<String>,
+}
+
+fn run_err(e: impl std::fmt::Display) -> RunError {
+    RunError(e.to_string())
+}
+
+/// Analyses the frames and the discharge of the run in `dir` and writes the reports there:
+/// `mixing.csv` (indices per frame), `mixing_map.vti` (cell values of the last frame before the
+/// discharge, for ParaView), `mixing_slice_xz.{svg,png}` and `mixing_slice_xy.{svg,png}` (a
+/// vertical section through the axis and a horizontal one through the fullest layer, like the
+/// paper's Fig. 3 and 7), `mixing_curve.svg` (like its Fig. 6), `cell_size_study.csv`,
+/// `sampling.csv` (when the run discharged) and `analysis.json`.
+pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
+    let scenario_path = dir.join("scenario.ron");
+    let scenario = Scenario::load(&scenario_path).map_err(run_err)?;
+    let plan = scenario.plan(&scenario_path).map_err(run_err)?;
+    let mut analyzer = Analyzer::new(&scenario, &plan);
+    let pvd = dir.join("particles.pvd");
+    let list = read_pvd(&pvd).map_err(|e| RunError(format!("{e}; is {} a granmix run directory?", dir.display())))?;
+    let t_open = scenario.phases.fill + scenario.phases.settle + scenario.phases.mix;
+    let density =
+        |species: i32| if species == API.0 as i32 { plan.api.true_density } else { plan.excipient.true_density };
+    let mut frames = Vec::with_capacity(list.len());
+    let mut map_frame: Option<(f64, ParticleFrame)> = None;
+    let (mut material, mut mass) = (Vec::new(), Vec::new());
+    for (t, path) in &list {
+        let f = read_particles_vtu(path).map_err(run_err)?;
+        material.clear();
+        material.extend(f.species.iter().map(|&s| MaterialId(s as u16)));
+        mass.clear();
+        mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
+        frames.push(analyzer.frame(*t, &f.position, &material, &mass, &f.radius));
+        // The frame written as mixing ends lands within a step of the opening.
+        if *t < t_open + 1.5 * plan.dt {
+            map_frame = Some((*t, f));
+        }
+    }
+    let mut files = Vec::new();
+    let mut out = |name: &str| {
+        files.push(name.to_string());
+        dir.join(name)
+    };
+    // Indices per frame.
+    let mut csv = String::from(
+        "time_s,mixing_degree,mixing_degree_normalised,mixing_degree_weighted,random_expectation,cells,\
+         lacey_number,lacey_mass,rsd_cells,rsd_cells_random,porosity,bulk_density_kg_m3\n",
+    );
+    let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+    for f in &frames {
+        let _ = writeln!(
+            csv,
+            "{:.6e},{},{},{},{},{},{},{},{},{},{},{}",
+            f.time,
+            o(f.mixing.map(|m| m.mean)),
+            o(f.mixing.map(|m| m.normalised)),
+            o(f.mixing.map(|m| m.weighted)),
+            o(f.mixing.map(|m| m.random)),
+            f.mixing.map_or(String::new(), |m| m.cells.to_string()),
+            o(f.lacey.map(|l| l.index)),
+            o(f.lacey_mass.map(|l| l.index)),
+            o(f.lacey.map(|l| l.rsd)),
+            o(f.lacey.map(|l| l.random_rsd)),
+            o(f.porosity.map(|p| p.porosity)),
+            o(f.porosity.map(|p| p.bulk_density)),
+        );
+    }
+    write_atomic(&out("mixing.csv"), &csv).map_err(run_err)?;
+    // Curves.
+    let curve = |g: &dyn Fn(&FrameIndices) -> Option<f64>| -> Vec<(f64, f64)> {
+        frames.iter().map(|f| (f.time, g(f).unwrap_or(f64::NAN))).collect()
+    };
+    let (m, mn, l) = (
+        curve(&|f| f.mixing.map(|m| m.mean)),
+        curve(&|f| f.mixing.map(|m| m.normalised)),
+        curve(&|f| f.lacey.map(|l| l.index)),
+    );
+    write_curves_svg(
+        &out("mixing_curve.svg"),
+        &format!("{}: mixing over time", scenario.name),
+        "time [s]",
+        "index [-]",
+        &[("mixing degree (paper eq. 3)", &m), ("mixing degree / random expectation", &mn), ("Lacey (number)", &l)],
+    )
+    .map_err(run_err)?;
+    // Maps and the cell-size study of the bed as mixing ended.
+    let mut cell_study = None;
+    let map_time = map_frame.as_ref().map(|(t, _)| *t);
+    if let Some((t, f)) = &map_frame {
+        material.clear();
+        material.extend(f.species.iter().map(|&s| MaterialId(s as u16)));
+        mass.clear();
+        mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
+        analyzer.frame(*t, &f.position, &material, &mass, &f.radius);
+        let counts = analyzer.counts();
+        let g = analyzer.grid;
+        let nan = vec![f64::NAN; g.len()];
+        let degree = mixing_degree_map(counts, analyzer.min_population).unwrap_or_else(|| nan.clone());
+        let fraction = counts.tracer_fraction_map(analyzer.min_population);
+        let population = counts.population_map();
+        let (origin, spacing) = (g.origin.to_array(), g.cell.to_array());
+        write_cell_map_vti(
+            &out("mixing_map.vti"),
+            origin,
+            spacing,
+            g.dims,
+            &[("mixing_degree", &degree), ("api_fraction", &fraction), ("particles", &population)],
+        )
+        .map_err(run_err)?;
+        let field = ScalarField { origin, spacing, dims: g.dims, values: &degree };
+        let iy = g.cell_of(DVec3::new(g.centre(0).x, 0.0, g.centre(0).z)).map_or(0, |c| g.coords(c)[1]);
+        // The horizontal section through the layer holding most particles.
+        let layer = g.dims[0] * g.dims[1];
+        let iz = (0..g.dims[2])
+            .max_by_key(|&k| (0..layer).map(|c| counts.population(c + k * layer) as u64).sum::<u64>())
+            .unwrap_or(0);
+        let title = |what: &str| format!("{}: mixing degree, {what}, t = {t:.3} s", scenario.name);
+        write_slice_svg(
+            &out("mixing_slice_xz.svg"),
+            &field,
+            SliceAxis::Y,
+            iy,
+            (0.0, 1.0),
+            &title("vertical section y = 0"),
+        )
+        .map_err(run_err)?;
+        write_slice_png(&out("mixing_slice_xz.png"), &field, SliceAxis::Y, iy, (0.0, 1.0), 12).map_err(run_err)?;
+        let z = g.origin.z + (iz as f64 + 0.5) * g.cell.z;
+        write_slice_svg(
+            &out("mixing_slice_xy.svg"),
+            &field,
+            SliceAxis::Z,
+            iz,
+            (0.0, 1.0),
+            &title(&format!("horizontal section z = {:.0} mm", z * 1e3)),
+        )
+        .map_err(run_err)?;
+        write_slice_png(&out("mixing_slice_xy.png"), &field, SliceAxis::Z, iz, (0.0, 1.0), 12).map_err(run_err)?;
+        let tracer: Vec<bool> = material.iter().map(|m| *m == API).collect();
+        let bed = Bed { position: &f.position, mass: &mass, tracer: &tracer };
+        let a = &scenario.analysis;
+        let study = cell_size_study(&bed, analyzer.grid.cell, &a.cell_study, a.min_population, 0.02);
+        let mut csv = String::from(
+            "cell_x_mm,cell_y_mm,cell_z_mm,mean_population,cells,mixing_degree,mixing_degree_normalised,chosen\n",
+        );
+        for (k, p) in study.points.iter().enumerate() {
+            let _ = writeln!(
+                csv,
+                "{:.3},{:.3},{:.3},{:.2},{},{},{},{}",
+                p.cell.x * 1e3,
+                p.cell.y * 1e3,
+                p.cell.z * 1e3,
+                p.mean_population,
+                p.degree.map_or(0, |d| d.cells),
+                o(p.degree.map(|d| d.mean)),
+                o(p.degree.map(|d| d.normalised)),
+                study.chosen == Some(k)
+            );
+        }
+        write_atomic(&out("cell_size_study.csv"), &csv).map_err(run_err)?;
+        cell_study = Some(study);
+    }
+    // Virtual sampling of the discharge.
+    let real_mass = |p: &crate::powders::Powder| {
+        let d = p.diameter / scenario.fill.coarse_graining;
+        p.true_density * PI / 6.0 * d * d * d
+    };
+    let real_masses = (real_mass(&plan.api), real_mass(&plan.excipient));
+    let stream = read_discharge(&dir.join("discharge.csv"))?;
+    let plan_s = SamplingPlan { samples: scenario.analysis.samples, sample_mass: scenario.analysis.sample_mass };
+    let sampling =
+        virtual_sampling(&stream, &plan_s, (SpeciesMass::uniform(real_masses.0), SpeciesMass::uniform(real_masses.1)));
+    if let Some(s) = &sampling {
+        let mut csv = String::from("sample,time_s,mass_kg,parcels,api_mass_fraction\n");
+        for (k, x) in s.samples.iter().enumerate() {
+            let _ = writeln!(csv, "{},{:.6e},{:.6e},{},{:.6}", k + 1, x.time, x.mass, x.parcels, x.tracer_fraction);
+        }
+        write_atomic(&out("sampling.csv"), &csv).map_err(run_err)?;
+    }
+    files.push("analysis.json".into());
+    let result = RunAnalysis { frames, map_time, cell_study, sampling, real_masses, files };
+    let json = serde_json::to_string_pretty(&result).map_err(run_err)?;
+    write_atomic(&dir.join("analysis.json"), &json).map_err(run_err)?;
+    Ok(result)
+}
+
+/// Reads a run's `discharge.csv` (empty when the run did not discharge).
+pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(RunError(format!("{}: cannot read it ({e})", path.display()))),
+    };
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let bad =
+            || RunError(format!("{}: line {}: expected `time_s,id,species,mass_kg,radius_m`", path.display(), k + 1));
+        let v: Vec<&str> = line.split(',').collect();
+        if v.len() != 5 {
+            return Err(bad());
+        }
+        let time: f64 = v[0].parse().map_err(|_| bad())?;
+        let species: u16 = v[2].parse().map_err(|_| bad())?;
+        let mass: f64 = v[3].parse().map_err(|_| bad())?;
+        out.push(Discharged { time, mass, tracer: species == API.0 });
+    }
+    Ok(out)
 }

@@ -129,6 +129,7 @@ pub struct Runner {
     stirrer: usize,
     analyzer: Analyzer,
     last: Option<FrameIndices>,
+    near_inlets: Vec<(DVec3, f64)>,
 }
 
 fn splitmix(state: &mut u64) -> f64 {
@@ -159,12 +160,31 @@ impl Runner {
         }
         std::fs::create_dir_all(dir)
             .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
-        let text = ron::ser::to_string_pretty(&scenario, ron::ser::PrettyConfig::default()).map_err(err)?;
+        // The run directory's copy names STL files by absolute path, so that `resume` and
+        // `analyze` find them from there.
+        let mut saved = scenario.clone();
+        let base = scenario_path.parent().unwrap_or(Path::new("."));
+        for part in saved.mixer.vessel.iter_mut().chain(saved.mixer.fixed.iter_mut()).chain([&mut saved.mixer.stirrer])
+        {
+            if let PartSpec::Stl { file, .. } = part {
+                let full = base.join(&*file);
+                *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
+            }
+        }
+        let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(err)?;
         write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
         let (world, params) = build_world(&scenario, &plan)?;
         let state = RunState { rng: scenario.seed, ..Default::default() };
+        // The fixed parts once, at their place (the stirrer is written with every frame).
+        for (k, tool) in world.tools.iter().enumerate() {
+            if !matches!(tool.motion, Motion::Fixed) {
+                continue;
+            }
+            write_mesh_vtp(&dir.join(format!("{}.vtp", tool.name)), &tool.mesh, &tool.motion.pose(0.0))
+                .map_err(|e| RunError(format!("tool {k}: {e}")))?;
+        }
         let r = Self::assemble(scenario, plan, world, params, state, dir);
-        std::fs::write(dir.join("timeseries.csv"), CSV_HEADER).map_err(err)?;
+        write_atomic(&dir.join("timeseries.csv"), CSV_HEADER).map_err(err)?;
         Ok(r)
     }
 
@@ -189,7 +209,8 @@ impl Runner {
         if state.discharge_rows > 0 {
             discharge.push_str(DISCHARGE_HEADER);
             for r in &world.removed[..state.discharge_rows] {
-                let _ = writeln!(discharge, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+                let _ =
+                    writeln!(discharge, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
             }
         }
         if state.discharge_rows > 0 || dir.join("discharge.csv").exists() {
@@ -224,6 +245,7 @@ impl Runner {
             stirrer,
             analyzer,
             last: None,
+            near_inlets: Vec::new(),
         }
     }
 
@@ -317,6 +339,22 @@ impl Runner {
         let r_max = self.plan.excipient.diameter.max(self.plan.api.diameter) / 2.0;
         let top = mixer::CHAMBER_HEIGHT - r_max - 0.5e-3;
         let column = 0.100;
+        if self.state.inserted.0 + self.state.inserted.1 >= due {
+            return;
+        }
+        // Only particles within reach of the two insertion columns can overlap a new parcel:
+        // gather them once per step instead of testing every particle for every insertion.
+        let reach = mixer::INLET.0 + 2.0 * r_max + 1e-6;
+        let near = &mut self.near_inlets;
+        near.clear();
+        let p = &self.world.particles;
+        for (q, rq) in p.position.iter().zip(&p.radius) {
+            let in_height = q.z > top - column - 2.0 * r_max - 1e-6 && q.z < top + 2.0 * r_max + 1e-6;
+            let dx = q.x.abs() - mixer::INLET.1;
+            if in_height && dx * dx + q.y * q.y < reach * reach {
+                near.push((*q, *rq));
+            }
+        }
         while self.state.inserted.0 + self.state.inserted.1 < due {
             let (ie, ia) = self.state.inserted;
             let api = match self.scenario.fill.mode {
@@ -335,13 +373,10 @@ impl Runner {
                     (splitmix(&mut self.state.rng), splitmix(&mut self.state.rng), splitmix(&mut self.state.rng));
                 let (rr, a) = (r_in * u.sqrt(), std::f64::consts::TAU * v);
                 let x = DVec3::new(inlet * mixer::INLET.1 + rr * a.cos(), rr * a.sin(), top - column * w);
-                let p = &self.world.particles;
-                let free = p
-                    .position
-                    .iter()
-                    .zip(&p.radius)
-                    .all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq));
+                let free =
+                    self.near_inlets.iter().all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq));
                 if free {
+                    self.near_inlets.push((x, radius));
                     self.world.particles.push(ParticleInit {
                         position: x,
                         velocity: DVec3::new(0.0, 0.0, -2.0),

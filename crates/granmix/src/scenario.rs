@@ -554,10 +554,16 @@ impl Scenario {
         positive(a.cell.1, "analysis.cell", "m")?;
         positive(a.cell.2, "analysis.cell", "m")?;
         if a.cell.0 > 0.1 || a.cell.1 > 0.1 || a.cell.2 > 0.1 {
-            return Err(err("analysis.cell", format!("{:?} m: cells are given in metres (paper: (0.010, 0.010, 0.008))", a.cell)));
+            return Err(err(
+                "analysis.cell",
+                format!("{:?} m: cells are given in metres (paper: (0.010, 0.010, 0.008))", a.cell),
+            ));
         }
         if a.samples < 2 {
-            return Err(err("analysis.samples", format!("{} samples cannot give an RSD; take at least 2 (paper: 10)", a.samples)));
+            return Err(err(
+                "analysis.samples",
+                format!("{} samples cannot give an RSD; take at least 2 (paper: 10)", a.samples),
+            ));
         }
         if let Some(m) = a.sample_mass {
             positive(m, "analysis.sample_mass", "kg")?;
