@@ -50,7 +50,7 @@ fn funnel(layers: usize) -> (World, StepParams) {
                     omega: DVec3::ZERO,
                     radius: [1.6e-3, 2.0e-3, 2.4e-3][(k % 3) as usize],
                     density: MATERIAL.density,
-                    material: MaterialId(if k % 5 == 0 { 2 } else { 0 }),
+                    material: MaterialId(if k % 5 == 4 { 2 } else { 0 }),
                 });
             }
         }
@@ -328,7 +328,8 @@ fn contact_histories_of_the_remaining_particles_survive_a_removal() {
     }
     assert_eq!(w.particles.len(), 2);
 
-    // And the two spheres go on exactly as if the fallers had never been there.
+    // And the two spheres go on as if the fallers had never been there (up to rounding: the
+    // pair may be seen from the other side after a reorder).
     let total = w.step + 3000;
     pipe.run(&mut w, &params, 3000).unwrap();
     let (mut c, _) = resting_pair(0);
@@ -337,9 +338,8 @@ fn contact_histories_of_the_remaining_particles_survive_a_removal() {
         let i = w.particles.id.iter().position(|x| x.0 == id).unwrap();
         let k = c.particles.id.iter().position(|x| x.0 == id).unwrap();
         let (p, q) = (&w.particles, &c.particles);
-        let scale = 1e-9;
         assert!(
-            (p.position[i] - q.position[k]).length() < scale * 1e-2,
+            (p.position[i] - q.position[k]).length() < 1e-11,
             "position of {id}: {:?} vs {:?}",
             p.position[i],
             q.position[k]
@@ -429,8 +429,11 @@ fn read(d: &Path, f: &str) -> String {
     std::fs::read_to_string(d.join(f)).unwrap_or_else(|e| panic!("{}: {e}", d.join(f).display()))
 }
 
-/// What must match bit for bit between an uninterrupted and a resumed run.
-fn fingerprint(r: &Runner, d: &Path) -> (u64, u64, Vec<RemovedParticle>, String, String) {
+/// What must match bit for bit between an uninterrupted and a resumed run: state hash, time,
+/// removal record, `discharge.csv`, `timeseries.csv`.
+type Fingerprint = (u64, u64, Vec<RemovedParticle>, String, String);
+
+fn fingerprint(r: &Runner, d: &Path) -> Fingerprint {
     (
         state_hash(&r.world),
         r.world.time.to_bits(),
@@ -440,62 +443,82 @@ fn fingerprint(r: &Runner, d: &Path) -> (u64, u64, Vec<RemovedParticle>, String,
     )
 }
 
+/// The uninterrupted run, shared by the tests below (run once).
+pub(crate) struct Reference {
+    pub(crate) dir: PathBuf,
+    /// Copy of the run directory taken at the first frame after the checkpoint of 0.25 s.
+    copy: PathBuf,
+    inserted: usize,
+    remaining: Vec<ParticleId>,
+    fingerprint: Fingerprint,
+}
+
+pub(crate) fn reference() -> &'static Reference {
+    static REFERENCE: std::sync::OnceLock<Reference> = std::sync::OnceLock::new();
+    REFERENCE.get_or_init(|| {
+        let dir = run_dir("straight");
+        let copy = run_dir("copied");
+        let mut a = start(&dir);
+        let mut copied = false;
+        let out = a
+            .run(&AtomicBool::new(false), |p| {
+                // The checkpoint of t = 0.25 s (in the discharge) is written after the frame of
+                // 0.25 s; the next frame finds it on disk together with later rows of both CSVs,
+                // as a crash at that point would leave them.
+                if !copied && p.time > 0.255 {
+                    assert_eq!(p.phase, RunPhase::Discharge);
+                    copy_dir(&dir, &copy);
+                    copied = true;
+                }
+            })
+            .unwrap();
+        assert_eq!(out, Outcome::Finished);
+        assert!(copied);
+        let (inserted, planned) = a.fill_status();
+        assert_eq!(inserted, planned, "every parcel was fed in");
+        let fingerprint = fingerprint(&a, &dir);
+        Reference { dir, copy, inserted, remaining: a.world.particles.id.clone(), fingerprint }
+    })
+}
+
+const T_OPEN: f64 = 0.1 + 0.05 + 0.05;
+
 #[test]
-fn the_run_driver_discharges_logs_the_parcels_and_resumes_bit_for_bit() {
-    let t_open = 0.1 + 0.05 + 0.05;
-    let d1 = run_dir("straight");
-    let copy = run_dir("copied");
-    let mut a = start(&d1);
-    let mut copied_at = None;
-    let mut frames_seen = 0;
-    let out = a
-        .run(&AtomicBool::new(false), |p| {
-            frames_seen += 1;
-            // The checkpoint of t = 0.25 s (in the discharge) is written after the frame of
-            // 0.25 s; the next frame finds it on disk together with later rows of both CSVs, as
-            // a crash at that point would leave them.
-            if copied_at.is_none() && p.time > 0.255 {
-                assert_eq!(p.phase, RunPhase::Discharge);
-                copy_dir(&d1, &copy);
-                copied_at = Some(p.time);
-            }
-        })
-        .unwrap();
-    assert_eq!(out, Outcome::Finished);
-    assert!(copied_at.is_some());
-    let (inserted, planned) = a.fill_status();
-    assert_eq!(inserted, planned);
-    let w = &a.world;
-    let removed = w.removed.clone();
-    eprintln!("{} of {planned} parcels left; {frames_seen} frames", removed.len());
+fn the_run_driver_discharges_and_logs_every_parcel_that_left() {
+    let r = reference();
+    let removed = &r.fingerprint.2;
+    eprintln!("{} of {} parcels left", removed.len(), r.inserted);
     assert!(!removed.is_empty(), "parcels left through the opened outlet");
-    assert_eq!(w.particles.len() + removed.len(), inserted, "every parcel is in the mixer or in the record");
+    assert_eq!(r.remaining.len() + removed.len(), r.inserted, "every parcel is in the mixer or in the record");
     assert!(
-        removed.iter().all(|r| r.time >= t_open - 1e-9),
+        removed.iter().all(|p| p.time >= T_OPEN - 1e-9),
         "nothing leaves before the outlet opens: {:?}",
         removed[0]
     );
-    let mut ids: Vec<_> = removed.iter().map(|r| r.id).chain(w.particles.id.iter().copied()).collect();
+    assert!(removed.windows(2).all(|p| p[0].time <= p[1].time), "removal times go back");
+    let mut ids: Vec<_> = removed.iter().map(|p| p.id).chain(r.remaining.iter().copied()).collect();
     ids.sort_unstable();
     ids.dedup();
-    assert_eq!(ids.len(), inserted, "no parcel twice");
+    assert_eq!(ids.len(), r.inserted, "no parcel twice");
 
     // discharge.csv: a row per parcel that left, in the order of the record.
-    let csv = read(&d1, "discharge.csv");
+    let csv = &r.fingerprint.3;
     assert!(csv.starts_with(DISCHARGE_HEADER), "{csv:.200}");
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert_eq!(rows.len(), removed.len(), "discharge.csv rows");
-    for (row, r) in rows.iter().zip(&removed) {
+    for (row, p) in rows.iter().zip(removed) {
         let f: Vec<&str> = row.split(',').collect();
         assert_eq!(f.len(), 5, "{row}");
-        assert_eq!(f[1].parse::<u32>().unwrap(), r.id.0, "{row}");
-        assert_eq!(f[2].parse::<u16>().unwrap(), r.material.0, "{row}");
+        assert_eq!(f[1].parse::<u32>().unwrap(), p.id.0, "{row}");
+        assert_eq!(f[2].parse::<u16>().unwrap(), p.material.0, "{row}");
         let t: f64 = f[0].parse().unwrap();
         let m: f64 = f[3].parse().unwrap();
-        assert!((t - r.time).abs() <= 1e-6 * r.time && (m - r.mass).abs() <= 1e-6 * r.mass, "{row} vs {r:?}");
+        let rad: f64 = f[4].parse().unwrap();
+        assert!((t - p.time).abs() <= 1e-6 * p.time, "{row} vs {p:?}");
+        assert!((m - p.mass).abs() <= 1e-6 * p.mass && (rad - p.radius).abs() <= 1e-6 * p.radius, "{row} vs {p:?}");
     }
     // The time series: a discharge phase whose parcel counts fall, and the discharged mass.
-    let ts = read(&d1, "timeseries.csv");
+    let ts = &r.fingerprint.4;
     let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
     let table: Vec<Vec<&str>> = ts.lines().skip(1).map(|l| l.split(',').collect()).collect();
@@ -506,28 +529,42 @@ fn the_run_driver_discharges_logs_the_parcels_and_resumes_bit_for_bit() {
     };
     assert!(count(discharge.last().unwrap()) < count(discharge[0]), "the mixer empties");
     let last = table.last().unwrap();
-    assert_eq!(count(last), w.particles.len());
+    assert_eq!(count(last), r.remaining.len());
     let kg: f64 = last[col("discharged_kg")].parse().unwrap();
-    let left: f64 = removed.iter().map(|r| r.mass).sum();
+    let left: f64 = removed.iter().map(|p| p.mass).sum();
     assert!((kg - left).abs() <= 1e-6 * left, "discharged_kg {kg} vs {left}");
-    let mix_rows = table.iter().filter(|r| r[col("phase")] == "mix").count();
-    assert!(mix_rows >= 4, "{mix_rows} mix rows");
-    for r in &table {
-        if !["discharge", "done"].contains(&r[col("phase")]) {
-            assert_eq!(r[col("discharged_kg")].parse::<f64>().unwrap(), 0.0, "nothing leaves before: {r:?}");
+    assert!(table.iter().filter(|r| r[col("phase")] == "mix").count() >= 4, "mix rows");
+    for row in &table {
+        let t: f64 = row[col("time_s")].parse().unwrap();
+        let kg: f64 = row[col("discharged_kg")].parse().unwrap();
+        if t < T_OPEN - 1e-9 {
+            assert_eq!(kg, 0.0, "nothing leaves before the outlet opens: {row:?}");
+        }
+        if t >= T_OPEN - 1e-9 {
+            // All parcels are in: those not in the mixer are the first records, whose masses
+            // make up the discharged mass, and which left by the time of the row.
+            let k = r.inserted - count(row);
+            let m: f64 = removed[..k].iter().map(|p| p.mass).sum();
+            assert!((kg - m).abs() <= 1e-6 * m, "{row:?}: {k} parcels out, {m} kg");
+            assert!(removed[..k].iter().all(|p| p.time <= t) && removed[k..].iter().all(|p| p.time >= t), "{row:?}");
         }
     }
-    let reference = fingerprint(&a, &d1);
-    drop(a);
+    assert_eq!(read(&r.dir, "discharge.csv"), *csv);
+}
 
+#[test]
+fn a_run_resumed_from_a_checkpoint_in_the_discharge_ends_bit_for_bit() {
+    let r = reference();
+    let removed = &r.fingerprint.2;
     // Resumed from the copy (checkpoint at 0.25 s, CSVs a frame ahead of it).
-    let mut c = Runner::resume(&copy).unwrap();
+    let mut c = Runner::resume(&r.copy).unwrap();
     let at = c.world.removed.len();
     assert!(at > 0 && at < removed.len(), "the checkpoint lies inside the discharge: {at} of {} out", removed.len());
-    assert!(c.world.time > t_open && c.world.time < 0.26, "checkpoint at t = {}", c.world.time);
+    assert!(c.world.time > T_OPEN && c.world.time < 0.26, "checkpoint at t = {}", c.world.time);
     assert_eq!(c.world.removed[..], removed[..at]);
     assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);
-    let again = fingerprint(&c, &copy);
+    let again = fingerprint(&c, &r.copy);
+    let reference = &r.fingerprint;
     assert_eq!(again.2, reference.2, "removal records after the resume");
     assert_eq!(again.3, reference.3, "discharge.csv after the resume");
     assert_eq!(again.4, reference.4, "timeseries.csv after the resume");
@@ -536,15 +573,8 @@ fn the_run_driver_discharges_logs_the_parcels_and_resumes_bit_for_bit() {
 
 #[test]
 fn a_run_stopped_during_the_discharge_resumes_bit_for_bit() {
-    let d1 = run_dir("straight2");
-    let mut a = start(&d1);
-    a.run(&AtomicBool::new(false), |_| {}).unwrap();
-    let reference = fingerprint(&a, &d1);
-    let total = a.world.removed.len();
-    drop(a);
-
-    let d2 = run_dir("stopped");
-    let mut b = start(&d2);
+    let d = run_dir("stopped");
+    let mut b = start(&d);
     let stop = AtomicBool::new(false);
     let out = b
         .run(&stop, |p| {
@@ -555,12 +585,14 @@ fn a_run_stopped_during_the_discharge_resumes_bit_for_bit() {
         .unwrap();
     assert_eq!(out, Outcome::Stopped);
     let at = b.world.removed.len();
-    assert!(at > 0 && at < total, "stopped mid-discharge: {at} of {total} out");
     drop(b);
-    let mut c = Runner::resume(&d2).unwrap();
+    let reference = &reference().fingerprint;
+    let total = reference.2.len();
+    assert!(at > 0 && at < total, "stopped mid-discharge: {at} of {total} out");
+    let mut c = Runner::resume(&d).unwrap();
     assert_eq!(c.world.removed.len(), at);
     assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);
-    let again = fingerprint(&c, &d2);
+    let again = fingerprint(&c, &d);
     assert_eq!(again.2, reference.2, "removal records after the resume");
     assert_eq!(again.3, reference.3, "discharge.csv after the resume");
     assert_eq!(again.4, reference.4, "timeseries.csv after the resume");

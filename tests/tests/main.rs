@@ -1,6 +1,7 @@
 //! End-to-end validation of granmix: contact laws against theory, the whole engine against
 //! conservation laws, thread-count independence and LIGGGHTS reference figures.
 
+mod analyze_run;
 mod checkpoint_resume;
 mod conservation_energy;
 mod determinism_threads;

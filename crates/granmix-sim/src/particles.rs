@@ -89,9 +89,10 @@ impl ParticleSet {
         id
     }
 
-    /// Reorders every field so that new slot `k` holds old slot `order[k]`.
+    /// Reorders every field so that new slot `k` holds old slot `order[k]`; slots not named in
+    /// `order` are dropped (how particles leave the simulation).
     pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
-        debug_assert_eq!(order.len(), self.len());
+        debug_assert!(order.len() <= self.len());
         permute_vec(&mut self.id, order, &mut scratch.ids);
         permute_vec(&mut self.position, order, &mut scratch.vectors);
         permute_vec(&mut self.velocity, order, &mut scratch.vectors);

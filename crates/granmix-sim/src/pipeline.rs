@@ -176,7 +176,7 @@ impl Pipeline {
             }
         }
         if max_d2 > half_skin * half_skin || world.contacts.is_stale(&world.particles) {
-            self.rebuild(world, params)?;
+            self.rebuild_at(world, params, None, world.time + params.dt)?;
         }
         self.timers.neighbors += t1.elapsed();
         self.compute_contact_forces(world, params.dt, world.time + params.dt);
@@ -184,7 +184,7 @@ impl Pipeline {
     }
 
     fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
-        self.rebuild_with_order(world, params, None)
+        self.rebuild_at(world, params, None, world.time)
     }
 
     /// Rebuilds the neighbour list now, reordering the particles into cell order or into `order`
@@ -194,6 +194,18 @@ impl Pipeline {
         world: &mut World,
         params: &StepParams,
         order: Option<&[u32]>,
+    ) -> Result<(), StepError> {
+        self.rebuild_at(world, params, order, world.time)
+    }
+
+    /// The rebuild, with `time` [s] the time of the positions (particles leaving through the
+    /// sink are stamped with it): inside a step the drift has already reached `t + dt`.
+    fn rebuild_at(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        order: Option<&[u32]>,
+        time: f64,
     ) -> Result<(), StepError> {
         let p = &world.particles;
         if let Some(i) = p.position.iter().position(|x| !x.is_finite()) {
@@ -218,7 +230,7 @@ impl Pipeline {
             &mut self.grid,
             &mut self.permute,
             order,
-            sink.map(|z| (z, world.time)),
+            sink.map(|z| (z, time)),
             &mut world.removed,
         );
         self.timers.rebuilds += 1;

@@ -1,0 +1,53 @@
+//! `granmix analyze` on a run directory: the indices re-derived from the saved frames equal the
+//! ones the run computed live, the map is the bed as mixing ended, and the discharge is sampled.
+
+use granmix::analysis::analyze_run;
+use granmix::io::vti::read_cell_map_vti;
+use granmix::io::vtu_read::read_pvd;
+
+/// Column `name` of a CSV text, one string per row.
+fn column(text: &str, name: &str) -> Vec<String> {
+    let mut lines = text.lines();
+    let k = lines.next().unwrap().split(',').position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    lines.map(|l| l.split(',').nth(k).unwrap().to_string()).collect()
+}
+
+#[test]
+fn analysis_of_the_saved_frames_matches_the_live_run() {
+    let r = crate::discharge::reference();
+    let a = analyze_run(&r.dir).expect("the run directory is complete");
+    let frames = read_pvd(&r.dir.join("particles.pvd")).unwrap();
+    assert_eq!(a.frames.len(), frames.len());
+    for f in &a.files {
+        let len = std::fs::metadata(r.dir.join(f)).map(|m| m.len()).unwrap_or(0);
+        assert!(len > 0, "{f} written");
+    }
+    // The live time series and the re-analysis agree value for value (number basis: exact).
+    let live = std::fs::read_to_string(r.dir.join("timeseries.csv")).unwrap();
+    let again = std::fs::read_to_string(r.dir.join("mixing.csv")).unwrap();
+    assert_eq!(column(&live, "mixing_degree"), column(&again, "mixing_degree"));
+    assert_eq!(column(&live, "mixing_degree_normalised"), column(&again, "mixing_degree_normalised"));
+    assert_eq!(column(&live, "lacey"), column(&again, "lacey_number"));
+    assert!(column(&again, "mixing_degree").iter().any(|v| !v.is_empty()), "both powders were in");
+    // The map shows the last frame before the outlet opened, and its cells are the index's cells.
+    let t_open = 0.1 + 0.05 + 0.05;
+    let t = a.map_time.expect("a frame before the discharge");
+    assert!(t <= t_open + 1e-4 && t > t_open - 0.011, "map at {t} s");
+    let at = a.frames.iter().find(|f| f.time == t).unwrap();
+    let m = at.mixing.expect("mixing degree at the end of mixing");
+    let map = read_cell_map_vti(&r.dir.join("mixing_map.vti")).unwrap();
+    let cells: Vec<f64> = map.field("mixing_degree").unwrap().iter().copied().filter(|v| !v.is_nan()).collect();
+    assert_eq!(cells.len(), m.cells);
+    let mean = cells.iter().sum::<f64>() / cells.len() as f64;
+    assert!((mean - m.mean).abs() < 1e-12, "{mean} vs {}", m.mean);
+    // The discharge was sampled: ten samples, most of them a whole tenth of the few grams that left.
+    let s = a.sampling.clone().expect("virtual sampling");
+    assert_eq!(s.samples.len(), 10);
+    let total: f64 = s.samples.iter().map(|x| x.mass).sum();
+    assert!(total <= s.discharged_mass * (1.0 + 1e-12) && s.rsd.is_finite());
+    assert!(s.short_samples >= 8, "the tenths of a few grams are lighter than the 1 g sample: {s:?}");
+    assert!(s.floor_rsd_simulated > s.floor_rsd_real, "coarse parcels have the higher random floor");
+    // Analysing again gives the same reports.
+    let b = analyze_run(&r.dir).unwrap();
+    assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
+}
