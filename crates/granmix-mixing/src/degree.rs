@@ -175,6 +175,42 @@ mod tests {
     }
 
     #[test]
+    fn sparse_and_empty_cells_are_left_out_and_weighting_is_by_population() {
+        use crate::grid::AnalysisGrid;
+        use glam::DVec3;
+        // Three 10 mm cells along x: 30 particles at the global ratio (m = 1), 10 particles of
+        // excipient only (m = 0), 2 tracer particles (too few to count); the fourth is empty.
+        let mut x = Vec::new();
+        let mut tracer = Vec::new();
+        let mut put = |cell: f64, n: usize, t: usize| {
+            for k in 0..n {
+                x.push(DVec3::new(0.01 * cell + 0.005, 0.005, 0.004 + 1e-5 * k as f64));
+                tracer.push(k < t);
+            }
+        };
+        put(0.0, 30, 9);
+        put(1.0, 10, 0);
+        put(2.0, 2, 2);
+        let mass = vec![1.0; x.len()];
+        let grid = AnalysisGrid::covering(DVec3::ZERO, DVec3::new(0.0399, 0.0099, 0.0079), crate::grid::PAPER_CELL);
+        assert_eq!(grid.len(), 4);
+        let counts = CellCounts::bin(&grid, &crate::Bed { position: &x, mass: &mass, tracer: &tracer });
+        // Global P = 11/42 from every particle binned; the first cell holds 9/30 = 0.3, not P.
+        let p = 11.0 / 42.0;
+        let m0 = cell_value(9, 30, p);
+        let d = mixing_degree(&counts, 10).unwrap();
+        assert_eq!((d.cells, d.particles), (2, 40));
+        assert!((d.mean - 0.5 * m0).abs() < 1e-15);
+        assert!((d.weighted - 30.0 * m0 / 40.0).abs() < 1e-15);
+        // With every non-empty cell counted, the 2-particle cell (pure tracer) adds a 0.
+        let all = mixing_degree(&counts, 1).unwrap();
+        assert_eq!(all.cells, 3);
+        assert!((all.mean - m0 / 3.0).abs() < 1e-15);
+        let map = mixing_degree_map(&counts, 10).unwrap();
+        assert!(map[2].is_nan() && map[3].is_nan() && map[1] == 0.0);
+    }
+
+    #[test]
     fn random_expectation_at_half_follows_the_asymptote() {
         let mut e = RandomExpectation::new(0.5);
         for n in [200u32, 1000, 5000] {
