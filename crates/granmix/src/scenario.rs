@@ -414,9 +414,10 @@ pub const API: MaterialId = MaterialId(1);
 /// Material id of the walls and tools.
 pub const WALL: MaterialId = MaterialId(2);
 
-/// Measured throughput of a stirred case on this kind of machine (2 threads) [particle-steps/s],
-/// for the cost estimate (`docs/performance.md`).
-pub const ESTIMATE_PARTICLE_STEPS_PER_S: f64 = 8.0e6;
+/// Measured throughput of a whole run on this kind of machine (2 threads), filling, mixing,
+/// discharge and output included (the quickstart: 6.3e8 particle-steps in 116 s)
+/// [particle-steps/s], for the cost estimate (`docs/performance.md`).
+pub const ESTIMATE_PARTICLE_STEPS_PER_S: f64 = 5.5e6;
 
 impl Scenario {
     /// Parses `text` as the contents of `file`.
