@@ -152,10 +152,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     let (mut material, mut mass) = (Vec::new(), Vec::new());
     for (t, path) in &list {
         let f = read_particles_vtu(path).map_err(run_err)?;
-        material.clear();
-        material.extend(f.species.iter().map(|&s| MaterialId(s as u16)));
-        mass.clear();
-        mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
+        species_and_mass(&f, &density, &mut material, &mut mass);
         frames.push(analyzer.frame(*t, &f.position, &material, &mass, &f.radius));
         // The frame written as mixing ends lands within a step of the opening.
         if *t < t_open + 1.5 * plan.dt {
@@ -213,10 +210,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     let mut cell_study = None;
     let map_time = map_frame.as_ref().map(|(t, _)| *t);
     if let Some((t, f)) = &map_frame {
-        material.clear();
-        material.extend(f.species.iter().map(|&s| MaterialId(s as u16)));
-        mass.clear();
-        mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
+        species_and_mass(f, &density, &mut material, &mut mass);
         analyzer.frame(*t, &f.position, &material, &mass, &f.radius);
         let counts = analyzer.counts();
         let g = analyzer.grid;
@@ -308,6 +302,20 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     let json = serde_json::to_string_pretty(&result).map_err(run_err)?;
     write_atomic(&dir.join("analysis.json"), &json).map_err(run_err)?;
     Ok(result)
+}
+
+/// Materials and masses [kg] of a frame read back from disk, from its species and radii and the
+/// true density of each species [kg/m³].
+fn species_and_mass(
+    f: &ParticleFrame,
+    density: &dyn Fn(i32) -> f64,
+    material: &mut Vec<MaterialId>,
+    mass: &mut Vec<f64>,
+) {
+    material.clear();
+    material.extend(f.species.iter().map(|&s| MaterialId(s as u16)));
+    mass.clear();
+    mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
 }
 
 /// Reads a run's `discharge.csv` (empty when the run did not discharge).

@@ -6,7 +6,7 @@ use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
-use crate::sim::{ParticleInit, ParticleSet, Pipeline, StepParams, World};
+use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
 use glam::DVec3;
 use granmix_contact::ContactLaw;
@@ -209,8 +209,7 @@ impl Runner {
         if state.discharge_rows > 0 {
             discharge.push_str(DISCHARGE_HEADER);
             for r in &world.removed[..state.discharge_rows] {
-                let _ =
-                    writeln!(discharge, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+                discharge_row(&mut discharge, r);
             }
         }
         if state.discharge_rows > 0 || dir.join("discharge.csv").exists() {
@@ -461,7 +460,7 @@ impl Runner {
             text.push_str(DISCHARGE_HEADER);
         }
         for r in &removed[self.state.discharge_rows..] {
-            let _ = writeln!(text, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+            discharge_row(&mut text, r);
         }
         use std::io::Write;
         let mut f =
@@ -491,6 +490,10 @@ stirrer_torque_Nm,stirrer_power_W,contacts,mixing_degree,mixing_degree_normalise
 
 /// Columns of `discharge.csv`: each parcel that left through the outlet, in order.
 pub const DISCHARGE_HEADER: &str = "time_s,id,species,mass_kg,radius_m\n";
+
+fn discharge_row(out: &mut String, r: &RemovedParticle) {
+    let _ = writeln!(out, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+}
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
