@@ -47,8 +47,11 @@ pub fn cell_size_study(bed: &Bed, base: DVec3, scales: &[f64], min_population: u
         .iter()
         .map(|&s| {
             let cell = base * s;
-            counts.rebin(&AnalysisGrid::around(bed.position, cell), bed);
-            let degree = mixing_degree(&counts, min_population);
+            // A size too fine for a grid in memory is reported without a value.
+            let degree = AnalysisGrid::try_around(bed.position, cell).and_then(|g| {
+                counts.rebin(&g, bed);
+                mixing_degree(&counts, min_population)
+            });
             let mean_population = degree.map_or(0.0, |d| d.particles as f64 / d.cells as f64);
             CellSizePoint { cell, degree, mean_population }
         })
@@ -61,7 +64,8 @@ pub fn cell_size_study(bed: &Bed, base: DVec3, scales: &[f64], min_population: u
     };
     // The plateau: the next smaller size does not change the value, nor the one after it (when
     // there is one), so that two sizes agreeing by chance are not taken for convergence.
-    let chosen = (0..points.len().saturating_sub(1))
-        .find(|&k| close(k, k + 1) && (k + 2 >= points.len() || points[k + 2].degree.is_none() || close(k + 1, k + 2)));
+    let chosen = (0..points.len().saturating_sub(1)).find(|&k| {
+        close(k, k + 1) && (k + 2 >= points.len() || value(&points[k + 2]).is_none() || close(k + 1, k + 2))
+    });
     CellSizeStudy { points, chosen, tolerance }
 }

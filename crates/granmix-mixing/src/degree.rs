@@ -88,7 +88,8 @@ impl RandomExpectation {
 }
 
 /// The mixing degree over the cells holding at least `min_population` particles (at least 1);
-/// `None` when the bed lacks one of the species or no cell qualifies.
+/// `None` when the bed lacks one of the species, no cell qualifies, or the cells are so small
+/// that even a random mixture scores 0 (single particles).
 pub fn mixing_degree(counts: &CellCounts, min_population: u32) -> Option<MixingDegree> {
     let (nt, no) = counts.totals();
     if nt == 0 || no == 0 {
@@ -113,7 +114,9 @@ pub fn mixing_degree(counts: &CellCounts, min_population: u32) -> Option<MixingD
         cells += 1;
         particles += n as u64;
     }
-    if cells == 0 {
+    // Without a used cell, or with cells so small that a random mixture scores 0 on average
+    // (single particles), the index says nothing.
+    if cells == 0 || esum <= 0.0 {
         return None;
     }
     let (mean, random) = (sum / cells as f64, esum / cells as f64);

@@ -23,25 +23,38 @@ pub struct AnalysisGrid {
 }
 
 impl AnalysisGrid {
+    /// Most cells a grid may have (about 0.5 GB of counts); callers check [`Self::cell_count`]
+    /// first.
+    pub const MAX_CELLS: f64 = 2.0e7;
+
+    /// Number of cells of the grid that [`Self::covering`] would build (as a float, so that
+    /// absurd inputs do not overflow).
+    pub fn cell_count(lo: DVec3, hi: DVec3, cell: DVec3) -> f64 {
+        let d = ((hi / cell).floor() - (lo / cell).floor() + DVec3::ONE).max(DVec3::ONE);
+        d.x * d.y * d.z
+    }
+
     /// The lattice-aligned grid covering the box `[lo, hi]` [m] with cells of size `cell` [m].
+    /// Panics beyond [`Self::MAX_CELLS`] cells.
     pub fn covering(lo: DVec3, hi: DVec3, cell: DVec3) -> Self {
         assert!(cell.min_element() > 0.0, "cell size must be positive");
+        assert!(Self::cell_count(lo, hi, cell) <= Self::MAX_CELLS, "{cell:?} m cells are too small for the box");
         let a = (lo / cell).floor();
         let b = (hi / cell).floor() + DVec3::ONE;
         let d = (b - a).max(DVec3::ONE);
         Self { origin: a * cell, cell, dims: [d.x as usize, d.y as usize, d.z as usize] }
     }
 
+    /// The lattice-aligned grid covering every position (one cell for an empty set); `None`
+    /// beyond [`Self::MAX_CELLS`] cells.
+    pub fn try_around(positions: &[DVec3], cell: DVec3) -> Option<Self> {
+        let (lo, hi) = bounds(positions);
+        (Self::cell_count(lo, hi, cell) <= Self::MAX_CELLS).then(|| Self::covering(lo, hi, cell))
+    }
+
     /// The lattice-aligned grid covering every position (one cell for an empty set).
     pub fn around(positions: &[DVec3], cell: DVec3) -> Self {
-        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
-        for x in positions {
-            lo = lo.min(*x);
-            hi = hi.max(*x);
-        }
-        if positions.is_empty() || !lo.is_finite() || !hi.is_finite() {
-            (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
-        }
+        let (lo, hi) = bounds(positions);
         Self::covering(lo, hi, cell)
     }
 
@@ -86,6 +99,19 @@ impl AnalysisGrid {
         let [i, j, k] = self.coords(c);
         self.origin + (DVec3::new(i as f64, j as f64, k as f64) + DVec3::splat(0.5)) * self.cell
     }
+}
+
+/// Bounding box of the finite positions (the origin for none).
+fn bounds(positions: &[DVec3]) -> (DVec3, DVec3) {
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for x in positions.iter().filter(|x| x.is_finite()) {
+        lo = lo.min(*x);
+        hi = hi.max(*x);
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        (lo, hi) = (DVec3::ZERO, DVec3::ZERO);
+    }
+    (lo, hi)
 }
 
 /// Populations and masses of the two species in every cell of a grid.

@@ -46,7 +46,8 @@ pub struct Lacey {
 
 /// The Lacey index over the cells with at least `min_population` particles; on the mass basis
 /// `masses` gives each species' particle-mass statistics (tracer, other). `None` without both
-/// species or without a usable cell.
+/// species, without a usable cell, or when the cells are so small that a random mixture's
+/// variance reaches the segregated one.
 pub fn lacey(
     counts: &CellCounts,
     min_population: u32,
@@ -87,6 +88,10 @@ pub fn lacey(
         Basis::Number => s0 * cells as f64 / total,
         Basis::Mass => r2,
     };
+    if !(s0 - random > 1e-12 * s0) {
+        // Cells too small to tell a random mixture from a segregated one.
+        return None;
+    }
     Some(Lacey {
         index: (s0 - s2) / (s0 - random),
         variance: s2,

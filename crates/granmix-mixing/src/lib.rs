@@ -105,3 +105,26 @@ pub fn random_mixture_variance(p: f64, sample_mass: f64, tracer: SpeciesMass, ot
     p * q / sample_mass
         * (p * other.mean * (1.0 + other.cv * other.cv) + q * tracer.mean * (1.0 + tracer.cv * tracer.cv))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stange_variance_by_hand() {
+        // p = 0.2 tracer of mean particle mass 2 mg (CoV 0.5), excipient 5 mg (CoV 0.2), 1 g sample:
+        // σ² = 0.2·0.8/1e-3 · [0.2·5e-6·(1 + 0.04) + 0.8·2e-6·(1 + 0.25)] = 160 · 3.04e-6 = 4.864e-4.
+        let v = random_mixture_variance(
+            0.2,
+            1e-3,
+            SpeciesMass { mean: 2e-6, cv: 0.5 },
+            SpeciesMass { mean: 5e-6, cv: 0.2 },
+        );
+        assert!((v / 4.864e-4 - 1.0).abs() < 1e-12, "{v}");
+        // Equal single-size particles: the binomial p q / n.
+        let u = random_mixture_variance(0.1, 100.0 * 3e-6, SpeciesMass::uniform(3e-6), SpeciesMass::uniform(3e-6));
+        assert!((u / (0.09 / 100.0) - 1.0).abs() < 1e-12);
+        let m = SpeciesMass::of([1.0, 2.0, 3.0].into_iter());
+        assert!((m.mean - 2.0).abs() < 1e-15 && (m.cv - (2.0f64 / 3.0).sqrt() / 2.0).abs() < 1e-15);
+    }
+}

@@ -30,10 +30,11 @@ pub struct Porosity {
 }
 
 /// Porosity of the bed of particles with centres `position` [m], volumes `volume` [m³] and masses
-/// `mass` [kg], binned into cubes of edge `cell` [m] (about three particle diameters). `None` if
-/// no interior cell exists (a bed thinner than three cells).
+/// `mass` [kg], binned into cubes of edge `cell` [m] (two to three particle diameters). `None` if
+/// no interior cell exists (a bed thinner than three cells) or the cells are too small for a
+/// grid in memory.
 pub fn bed_porosity(position: &[DVec3], volume: &[f64], mass: &[f64], cell: f64) -> Option<Porosity> {
-    let grid = crate::grid::AnalysisGrid::around(position, DVec3::splat(cell));
+    let grid = crate::grid::AnalysisGrid::try_around(position, DVec3::splat(cell))?;
     let n = grid.len();
     let (mut solid, mut m) = (vec![0.0; n], vec![0.0; n]);
     for ((x, v), w) in position.iter().zip(volume).zip(mass) {

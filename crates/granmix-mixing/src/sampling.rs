@@ -68,7 +68,8 @@ pub struct SamplingResult {
     pub rsd: f64,
     /// 95 % band of the true RSD given ten samples (χ², physics reference C.1) [-].
     pub rsd_band: (f64, f64),
-    /// Random-mixture RSD for samples of this mass made of the simulated parcels [-].
+    /// Random-mixture RSD for samples of this mass made of the simulated parcels [-] (all RSDs
+    /// here are relative to the sample mean `x̄`).
     pub floor_rsd_simulated: f64,
     /// Random-mixture RSD for samples of this mass made of the real particles [-].
     pub floor_rsd_real: f64,
@@ -111,7 +112,7 @@ pub fn virtual_sampling(
         let fraction = &stream[from..start];
         let fraction_mass = acc - from_mass;
         let picked: &[Discharged] = match plan.sample_mass {
-            Some(m) if m < fraction_mass => {
+            Some(m) if m <= fraction_mass * (1.0 + 1e-12) => {
                 // Centre the sample in the fraction.
                 let skip_mass = 0.5 * (fraction_mass - m);
                 let (mut a, mut skipped) = (0usize, 0.0);
@@ -162,8 +163,8 @@ pub fn virtual_sampling(
         std_dev,
         rsd: std_dev / mean,
         rsd_band: (lo / mean, hi / mean),
-        floor_rsd_simulated: floor_sim.sqrt() / p,
-        floor_rsd_real: floor_real.sqrt() / p,
+        floor_rsd_simulated: floor_sim.sqrt() / mean,
+        floor_rsd_real: floor_real.sqrt() / mean,
         excess_variance: excess,
         excess_rsd: excess.max(0.0).sqrt() / mean,
         discharged_mass: total,

@@ -112,6 +112,16 @@ proptest! {
         x.reverse(); t.reverse(); m.reverse();
         let b = CellCounts::bin(&grid, &Bed { position: &x, mass: &m, tracer: &t });
         prop_assert_eq!(&a.tracer, &b.tracer);
+        // Against an independent count: each cell's bounds tested for every particle.
+        let g = a.grid.unwrap();
+        for c in (0..g.len()).step_by(7) {
+            let lo = g.origin + DVec3::from_array(g.coords(c).map(|v| v as f64)) * g.cell;
+            let hi = lo + g.cell;
+            let inside = |p: &DVec3| p.cmpge(lo).all() && p.cmplt(hi).all();
+            let n_t = x.iter().zip(&t).filter(|(p, &tt)| tt && inside(p)).count() as u32;
+            let n_o = x.iter().zip(&t).filter(|(p, &tt)| !tt && inside(p)).count() as u32;
+            prop_assert_eq!((a.tracer[c], a.other[c]), (n_t, n_o));
+        }
         prop_assert_eq!(&a.other, &b.other);
         prop_assert_eq!(mixing_degree(&a, 5), mixing_degree(&b, 5));
         let (la, lb) = (lacey(&a, 5, Basis::Mass, masses()).unwrap(), lacey(&b, 5, Basis::Mass, masses()).unwrap());
@@ -165,7 +175,8 @@ fn sampling_a_random_stream_gives_the_binomial_rsd() {
         let res = virtual_sampling(&s, &plan, real).unwrap();
         assert_eq!(res.samples.len(), 10);
         assert!(res.samples.iter().all(|x| x.parcels == 200));
-        assert!((res.floor_rsd_simulated - 0.212).abs() < 0.01, "{}", res.floor_rsd_simulated);
+        // Relative to the sample mean, which itself scatters by about 7 % here.
+        assert!((res.floor_rsd_simulated - 0.212).abs() < 0.05, "{}", res.floor_rsd_simulated);
         var_ratio += (res.std_dev / res.mean).powi(2) / res.floor_rsd_simulated.powi(2);
         // Real particles of 0.1 µg make a 20 g sample of 2e8 particles: floor 0.02 %.
         assert!(res.floor_rsd_real < 3e-4);
@@ -190,4 +201,40 @@ fn sampling_a_segregated_stream_gives_a_large_rsd() {
     // Whole fractions instead of 20 g samples.
     let whole = virtual_sampling(&s, &SamplingPlan { samples: 10, sample_mass: None }, real).unwrap();
     assert!(whole.samples.iter().all(|x| x.parcels == 2000), "{:?}", whole.samples);
+}
+
+#[test]
+fn samples_come_from_the_middle_of_each_tenth_and_the_floor_follows_the_parcel_masses() {
+    // Each tenth (2000 parcels) holds no tracer in its first half and only tracer in its second:
+    // a 200-parcel sample from the middle straddles the change and is exactly half tracer; one
+    // from the start of the tenth would hold none.
+    let s: Vec<Discharged> =
+        (0..20_000).map(|i| Discharged { time: i as f64 * 1e-3, mass: 1e-4, tracer: i % 2000 >= 1000 }).collect();
+    let plan = SamplingPlan { samples: 10, sample_mass: Some(0.02) };
+    let real = (SpeciesMass::uniform(1e-10), SpeciesMass::uniform(1e-10));
+    let res = virtual_sampling(&s, &plan, real).unwrap();
+    for (k, x) in res.samples.iter().enumerate() {
+        assert_eq!(x.parcels, 200);
+        assert!((x.tracer_fraction - 0.5).abs() < 1e-12, "sample {k}: {}", x.tracer_fraction);
+        assert!((x.time - (k as f64 * 2.0 + 0.9)).abs() < 1e-9, "sample {k} starts at {}", x.time);
+    }
+    assert!(res.rsd < 1e-12);
+    // Unequal parcels: tracer 1 mg, excipient 4 mg, random; the Stange floor for 0.5 g samples.
+    let mut r = Rng(11);
+    let mut ratio = 0.0;
+    let runs = 200;
+    for _ in 0..runs {
+        let s: Vec<Discharged> = (0..30_000)
+            .map(|i| {
+                let tracer = r.uniform() < 0.3;
+                Discharged { time: i as f64, mass: if tracer { 1e-6 } else { 4e-6 }, tracer }
+            })
+            .collect();
+        let res = virtual_sampling(&s, &SamplingPlan { samples: 10, sample_mass: Some(5e-4) }, real).unwrap();
+        ratio += (res.std_dev / res.mean).powi(2) / res.floor_rsd_simulated.powi(2);
+    }
+    // The sample variance matches the Stange variance of the parcel masses (with the masses
+    // swapped in the formula it would be off by a factor of about 2.6).
+    let ratio = ratio / runs as f64;
+    assert!((ratio - 1.0).abs() < 0.12, "{ratio}");
 }
