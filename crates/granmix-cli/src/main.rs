@@ -303,7 +303,6 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
         }
     });
     let started = std::time::Instant::now();
-    let step0 = runner.world.step;
     let result = runner.run(&stop, |p| match &bar {
         Some(b) => {
             if !stop.load(Ordering::Relaxed) {
@@ -339,37 +338,43 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
     }
     let outcome = result.map_err(|e| e.to_string())?;
     let wall = started.elapsed().as_secs_f64();
-    let steps = runner.world.step - step0;
     let (inserted, planned) = runner.fill_status();
     if inserted < planned {
         eprintln!(
             "warning: only {inserted} of {planned} parcels were fed in before mixing began; lengthen `phases.fill` or `phases.settle`"
         );
     }
-    let mut analysis_wall = 0.0;
-    if outcome == Outcome::Finished {
-        let t = std::time::Instant::now();
-        let a = analyze_run(dir).map_err(|e| e.to_string())?;
-        analysis_wall = t.elapsed().as_secs_f64();
-        print_analysis(&a, dir);
-        eprintln!("analysis took {analysis_wall:.2} s ({:.2} % of the run)", 100.0 * analysis_wall / wall.max(1e-9));
-    }
-    let manifest = serde_json::json!({
+    let mut manifest = serde_json::json!({
         "scenario": runner.scenario.name,
         "granmix_version": env!("CARGO_PKG_VERSION"),
         "git_revision": git_revision(),
         "seed": runner.scenario.seed,
         "particles": runner.world.particles.len(),
         "parcels_planned": planned,
+        "parcels_discharged": runner.world.removed.len(),
         "simulated_time_s": runner.world.time,
         "steps": runner.world.step,
         "wall_time_s": wall,
-        "particle_steps_per_s": runner.world.particles.len() as f64 * steps as f64 / wall.max(1e-9),
+        "particle_steps_per_s": runner.particle_steps() / wall.max(1e-9),
         "outcome": format!("{outcome:?}"),
-        "analysis_wall_time_s": analysis_wall,
     });
-    write_atomic(&dir.join("manifest.json"), &serde_json::to_string_pretty(&manifest).expect("json"))
-        .map_err(|e| e.to_string())?;
+    let write_manifest = |m: &serde_json::Value| {
+        write_atomic(&dir.join("manifest.json"), &serde_json::to_string_pretty(m).expect("json"))
+            .map_err(|e| e.to_string())
+    };
+    // The manifest of the finished simulation comes first, so that a failing analysis cannot
+    // lose it; `granmix analyze` can be run again later.
+    write_manifest(&manifest)?;
+    if outcome == Outcome::Finished {
+        let t = std::time::Instant::now();
+        let a = analyze_run(dir)
+            .map_err(|e| format!("the run finished, but its analysis failed: {e}; fix and run `granmix analyze`"))?;
+        let analysis_wall = t.elapsed().as_secs_f64();
+        print_analysis(&a, dir);
+        eprintln!("analysis took {analysis_wall:.2} s ({:.2} % of the run)", 100.0 * analysis_wall / wall.max(1e-9));
+        manifest["analysis_wall_time_s"] = serde_json::json!(analysis_wall);
+        write_manifest(&manifest)?;
+    }
     match outcome {
         Outcome::Finished => eprintln!("done: {} (open particles.pvd in ParaView)", dir.display()),
         Outcome::Stopped => eprintln!("stopped; checkpoint written. Continue with: granmix resume {}", dir.display()),

@@ -88,7 +88,7 @@ pub fn lacey(
         Basis::Number => s0 * cells as f64 / total,
         Basis::Mass => r2,
     };
-    if !(s0 - random > 1e-12 * s0) {
+    if s0 - random <= 1e-12 * s0 || random.is_nan() {
         // Cells too small to tell a random mixture from a segregated one.
         return None;
     }

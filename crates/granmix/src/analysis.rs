@@ -13,7 +13,8 @@ use crate::mixing::porosity::{bed_porosity, Porosity};
 use crate::mixing::sampling::{virtual_sampling, Discharged, SamplingPlan, SamplingResult};
 use crate::mixing::{Bed, SpeciesMass};
 use crate::run::RunError;
-use crate::scenario::{Plan, Scenario, API};
+use crate::run::DISCHARGE_HEADER;
+use crate::scenario::{Plan, Scenario, API, EXCIPIENT};
 use crate::tool::mixer;
 use glam::DVec3;
 use granmix_contact::MaterialId;
@@ -152,6 +153,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     let (mut material, mut mass) = (Vec::new(), Vec::new());
     for (t, path) in &list {
         let f = read_particles_vtu(path).map_err(run_err)?;
+        check_frame(&f, path)?;
         species_and_mass(&f, &density, &mut material, &mut mass);
         frames.push(analyzer.frame(*t, &f.position, &material, &mass, &f.radius));
         // The frame written as mixing ends lands within a step of the opening.
@@ -198,14 +200,17 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         curve(&|f| f.mixing.map(|m| m.normalised)),
         curve(&|f| f.lacey.map(|l| l.index)),
     );
-    write_curves_svg(
-        &out("mixing_curve.svg"),
-        &format!("{}: mixing over time", scenario.name),
-        "time [s]",
-        "index [-]",
-        &[("mixing degree (paper eq. 3)", &m), ("mixing degree / random expectation", &mn), ("Lacey (number)", &l)],
-    )
-    .map_err(run_err)?;
+    // No curve before both powders are in (a run stopped early).
+    if [&m, &mn, &l].iter().any(|c| c.iter().any(|p| p.1.is_finite())) {
+        write_curves_svg(
+            &out("mixing_curve.svg"),
+            &format!("{}: mixing over time", scenario.name),
+            "time [s]",
+            "index [-]",
+            &[("mixing degree (paper eq. 3)", &m), ("mixing degree / random expectation", &mn), ("Lacey (number)", &l)],
+        )
+        .map_err(run_err)?;
+    }
     // Maps and the cell-size study of the bed as mixing ended.
     let mut cell_study = None;
     let map_time = map_frame.as_ref().map(|(t, _)| *t);
@@ -241,7 +246,10 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
             SliceAxis::Y,
             iy,
             (0.0, 1.0),
-            &title("vertical section y = 0"),
+            &title(&format!(
+                "vertical section y = {:.0} mm, next to the axis",
+                (g.origin.y + (iy as f64 + 0.5) * g.cell.y) * 1e3
+            )),
         )
         .map_err(run_err)?;
         write_slice_png(&out("mixing_slice_xz.png"), &field, SliceAxis::Y, iy, (0.0, 1.0), 12).map_err(run_err)?;
@@ -318,6 +326,26 @@ fn species_and_mass(
     mass.extend(f.species.iter().zip(&f.radius).map(|(&s, r)| density(s) * 4.0 / 3.0 * PI * r * r * r));
 }
 
+/// Refuses a frame whose species are not the excipient (0) or the API (1), or whose radii are
+/// not finite and positive, naming the file and the particle.
+fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
+    for (i, (&s, &r)) in f.species.iter().zip(&f.radius).enumerate() {
+        if s != EXCIPIENT.0 as i32 && s != API.0 as i32 {
+            return Err(RunError(format!(
+                "{}: particle {i} has species {s}; granmix frames hold 0 (excipient) and 1 (API)",
+                path.display()
+            )));
+        }
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(RunError(format!(
+                "{}: particle {i} has radius {r} m; radii must be finite and positive",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Reads a run's `discharge.csv` (empty when the run did not discharge).
 pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
     let text = match std::fs::read_to_string(path) {
@@ -326,9 +354,21 @@ pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
         Err(e) => return Err(RunError(format!("{}: cannot read it ({e})", path.display()))),
     };
     let mut out = Vec::new();
+    if text.lines().next().is_some_and(|h| format!("{h}\n") != DISCHARGE_HEADER) {
+        return Err(RunError(format!(
+            "{}: line 1: the header must read `{}`",
+            path.display(),
+            DISCHARGE_HEADER.trim_end()
+        )));
+    }
     for (k, line) in text.lines().enumerate().skip(1) {
-        let bad =
-            || RunError(format!("{}: line {}: expected `time_s,id,species,mass_kg,radius_m`", path.display(), k + 1));
+        let bad = || {
+            RunError(format!(
+                "{}: line {}: expected `time_s,id,species,mass_kg,radius_m` with species 0 or 1 and a positive mass",
+                path.display(),
+                k + 1
+            ))
+        };
         let v: Vec<&str> = line.split(',').collect();
         if v.len() != 5 {
             return Err(bad());
@@ -336,6 +376,9 @@ pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
         let time: f64 = v[0].parse().map_err(|_| bad())?;
         let species: u16 = v[2].parse().map_err(|_| bad())?;
         let mass: f64 = v[3].parse().map_err(|_| bad())?;
+        if !(mass > 0.0 && mass.is_finite() && time.is_finite()) || (species != API.0 && species != EXCIPIENT.0) {
+            return Err(bad());
+        }
         out.push(Discharged { time, mass, tracer: species == API.0 });
     }
     Ok(out)

@@ -130,6 +130,7 @@ pub struct Runner {
     analyzer: Analyzer,
     last: Option<FrameIndices>,
     near_inlets: Vec<(DVec3, f64)>,
+    particle_steps: f64,
 }
 
 fn splitmix(state: &mut u64) -> f64 {
@@ -245,12 +246,17 @@ impl Runner {
             analyzer,
             last: None,
             near_inlets: Vec::new(),
+            particle_steps: 0.0,
         }
     }
 
     /// The phase at the current time.
     pub fn phase(&self) -> RunPhase {
-        let t = self.world.time;
+        self.phase_at(self.world.time)
+    }
+
+    /// The phase at time `t` [s].
+    pub fn phase_at(&self, t: f64) -> RunPhase {
         if t >= self.t_end - 1e-12 {
             RunPhase::Done
         } else if t < self.t_fill {
@@ -279,6 +285,9 @@ impl Runner {
                 return Ok(Outcome::Stopped);
             }
             let filling = self.state.inserted.0 + self.state.inserted.1 < self.plan.particles.0 + self.plan.particles.1;
+            if self.phase() == RunPhase::Discharge && self.world.sink_below.is_none() {
+                self.world.sink_below = Some(sink_height(&self.plan));
+            }
             let feeding = matches!(self.phase(), RunPhase::Fill | RunPhase::Settle);
             if filling && feeding {
                 self.insert();
@@ -294,6 +303,7 @@ impl Runner {
                 steps = 1;
             }
             steps = steps.min(1000);
+            self.particle_steps += self.world.particles.len() as f64 * steps as f64;
             self.pipeline.run(&mut self.world, &self.params, steps).map_err(err)?;
             let mix_end = self.world.time >= self.t_discharge - 1e-12
                 && self.state.frames.last().is_none_or(|&(t, _)| t < self.t_discharge - 1e-12);
@@ -424,7 +434,9 @@ impl Runner {
             row,
             "{:.6e},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{},{},{},{:.6e}",
             w.time,
-            self.phase().name(),
+            // A frame belongs to the phase of the step that led to it (the frame as mixing ends
+            // is a mixing frame).
+            self.phase_at(self.world.time - 0.5 * self.params.dt).name(),
             w.tools[self.stirrer].motion.rpm(w.time),
             w.particles.len() - n_api,
             n_api,
@@ -470,6 +482,11 @@ impl Runner {
         Ok(())
     }
 
+    /// Particle-steps simulated by this runner (since it was started or resumed).
+    pub fn particle_steps(&self) -> f64 {
+        self.particle_steps
+    }
+
     /// The indices of the last frame.
     pub fn last_indices(&self) -> Option<FrameIndices> {
         self.last
@@ -493,6 +510,11 @@ pub const DISCHARGE_HEADER: &str = "time_s,id,species,mass_kg,radius_m\n";
 
 fn discharge_row(out: &mut String, r: &RemovedParticle) {
     let _ = writeln!(out, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+}
+
+/// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.
+fn sink_height(plan: &Plan) -> f64 {
+    -mixer::CONE_DEPTH - plan.excipient.diameter.max(plan.api.diameter) - 1e-3
 }
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
@@ -520,25 +542,22 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     }
     let rest = ph.fill + ph.settle;
     let mut phases = vec![Phase { rpm: 0.0, duration: rest }];
-    match ph.discharge_rpm {
-        None => phases.extend_from_slice(plan.schedule.phase_list()),
-        Some(rpm) => {
-            // The schedule over the mixing time (cut, or its last speed held), then the discharge speed.
-            let mut left = ph.mix;
-            for p in plan.schedule.phase_list() {
-                if left <= 0.0 {
-                    break;
-                }
-                phases.push(Phase { rpm: p.rpm, duration: p.duration.min(left) });
-                left -= p.duration;
-            }
-            if left > 0.0 {
-                let last = phases.last().map_or(0.0, |p| p.rpm);
-                phases.push(Phase { rpm: last, duration: left });
-            }
-            phases.push(Phase { rpm, duration: ph.discharge.max(1e-9) });
+    // The schedule over the mixing time (cut there, or its last speed held), then the discharge
+    // speed: the one given, or the speed the stirrer had as mixing ended.
+    let mut left = ph.mix;
+    for p in plan.schedule.phase_list() {
+        if left <= 0.0 {
+            break;
         }
+        phases.push(Phase { rpm: p.rpm, duration: p.duration.min(left) });
+        left -= p.duration;
     }
+    if left > 0.0 {
+        let last = phases.last().map_or(0.0, |p| p.rpm);
+        phases.push(Phase { rpm: last, duration: left });
+    }
+    let rpm = ph.discharge_rpm.unwrap_or_else(|| plan.schedule.rpm(ph.mix));
+    phases.push(Phase { rpm, duration: ph.discharge.max(1e-9) });
     let schedule = SpeedSchedule::phases(phases, plan.schedule.acceleration()).map_err(err)?;
     world.add_tool(Tool::new(
         "stirrer",
@@ -552,13 +571,11 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     }
     let reach = mixer::CHAMBER_TOP_RADIUS + 0.02;
     world.domain = Some((
-        DVec3::new(-reach, -reach, -mixer::CONE_DEPTH - 0.1),
+        DVec3::new(-reach, -reach, (-mixer::CONE_DEPTH - 0.02).min(sink_height(plan) - 0.01)),
         DVec3::new(reach, reach, mixer::CHAMBER_HEIGHT + 0.02),
     ));
-    if ph.discharge > 0.0 {
-        // Parcels that fell a parcel diameter below the outlet have left the mixer.
-        world.sink_below = Some(-mixer::CONE_DEPTH - 2.0 * r_max - 1e-3);
-    }
+    // The sink opens with the outlet (`Runner::run`): before that a parcel below the cone is a
+    // leak and stops the run.
     let params = StepParams {
         max_rayleigh_fraction: 0.2,
         force_time_step: scenario.time_step.force,

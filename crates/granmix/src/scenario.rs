@@ -260,7 +260,8 @@ pub struct PhasesSpec {
     pub mix: f64,
     /// Discharge with the outlet plate removed [s] (0: no discharge, no virtual sampling).
     pub discharge: f64,
-    /// Stirrer speed while discharging [rpm]; none keeps the schedule's last speed.
+    /// Stirrer speed while discharging [rpm]; none keeps the speed the stirrer had as mixing
+    /// ended.
     pub discharge_rpm: Option<f64>,
 }
 
@@ -572,6 +573,31 @@ impl Scenario {
         for &s in &a.cell_study {
             positive(s, "analysis.cell_study", "")?;
         }
+        if a.min_population < 2 {
+            return Err(err(
+                "analysis.min_population",
+                format!("{}: a cell needs at least 2 particles to have a composition (default 10)", a.min_population),
+            ));
+        }
+        // The finest grid of the analysis must fit in memory.
+        let finest = a.cell_study.iter().copied().fold(1.0, f64::min);
+        let r = mixer::CHAMBER_TOP_RADIUS;
+        let cells = crate::mixing::grid::AnalysisGrid::cell_count(
+            glam::DVec3::new(-r, -r, -mixer::CONE_DEPTH),
+            glam::DVec3::new(r, r, mixer::CHAMBER_HEIGHT),
+            glam::DVec3::new(a.cell.0, a.cell.1, a.cell.2) * finest,
+        );
+        if cells > crate::mixing::grid::AnalysisGrid::MAX_CELLS {
+            return Err(err(
+                "analysis.cell",
+                format!(
+                    "{:?} m cells scaled down to {finest} in `cell_study` give {cells:.2e} cells over the chamber; \
+                     the analysis holds at most {:.0e}: use larger cells (paper: (0.010, 0.010, 0.008))",
+                    a.cell,
+                    crate::mixing::grid::AnalysisGrid::MAX_CELLS
+                ),
+            ));
+        }
         if ph.discharge > 0.0 && !self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::OutletPlate)) {
             return Err(err(
                 "phases.discharge",
@@ -594,6 +620,12 @@ impl Scenario {
         }
         .map_err(|e| err("schedule", e.to_string()))?;
         let mut warnings = Vec::new();
+        if ph.discharge_rpm.is_some() && ph.discharge == 0.0 {
+            warnings.push(format!(
+                "{}: phases.discharge_rpm is set but phases.discharge is 0 s: there is no discharge to stir",
+                file.display()
+            ));
+        }
         let dir = file.parent().unwrap_or(Path::new("."));
         let mut load = |spec: &PartSpec, location: &str, closed: bool| -> Result<TriMesh, ScenarioError> {
             match spec {
