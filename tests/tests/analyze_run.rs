@@ -51,3 +51,49 @@ fn analysis_of_the_saved_frames_matches_the_live_run() {
     let b = analyze_run(&r.dir).unwrap();
     assert_eq!(serde_json::to_string(&a).unwrap(), serde_json::to_string(&b).unwrap());
 }
+
+#[test]
+fn a_run_stopped_before_the_api_came_in_is_analysed_without_indices() {
+    // Layered filling feeds lactose first: stopped after 10 ms, no frame holds both powders.
+    let text = r#"(
+        name: "early",
+        fill: (total_mass: 0.08, api_fraction: 0.1, coarse_graining: 60.0, mode: Layered),
+        phases: (fill: 0.05, settle: 0.04, mix: 0.03, discharge: 0.0),
+        output: (every: 0.005, checkpoint_every: 1.0),
+    )"#;
+    let d = std::env::temp_dir().join(format!("granmix-analyze-{}-early", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let s = granmix::scenario::Scenario::parse(text, std::path::Path::new("early.ron")).unwrap();
+    let mut r = granmix::run::Runner::start_scenario(s, std::path::Path::new("early.ron"), &d).unwrap();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let out = r.run(&stop, |p| stop.store(p.time >= 0.01, std::sync::atomic::Ordering::Relaxed)).unwrap();
+    assert_eq!(out, granmix::run::Outcome::Stopped);
+    let a = analyze_run(&d).expect("an early run is analysed too");
+    assert!(!a.frames.is_empty());
+    assert!(a.frames.iter().all(|f| f.mixing.is_none() && f.lacey.is_none()), "no API yet");
+    assert!(a.sampling.is_none());
+    assert!(!a.files.iter().any(|f| f == "mixing_curve.svg"), "no curve without values");
+    assert!(d.join("analysis.json").exists());
+}
+
+#[test]
+fn bad_frames_and_discharge_records_are_refused_with_the_file_named() {
+    let r = crate::discharge::reference();
+    let d = std::env::temp_dir().join(format!("granmix-analyze-{}-bad", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    // The frames, the scenario and the discharge (reports another test may be rewriting are
+    // not needed).
+    for e in std::fs::read_dir(&r.dir).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        if name.ends_with(".vtu") || ["particles.pvd", "scenario.ron", "discharge.csv"].contains(&name.as_str()) {
+            std::fs::copy(r.dir.join(&name), d.join(&name)).unwrap();
+        }
+    }
+    let csv = std::fs::read_to_string(d.join("discharge.csv")).unwrap();
+    let mut lines: Vec<String> = csv.lines().map(String::from).collect();
+    lines[1] = lines[1].replacen(",0,", ",7,", 1).replacen(",1,", ",7,", 1);
+    std::fs::write(d.join("discharge.csv"), lines.join("\n") + "\n").unwrap();
+    let e = analyze_run(&d).unwrap_err().to_string();
+    assert!(e.contains("discharge.csv") && e.contains("line 2"), "{e}");
+}
