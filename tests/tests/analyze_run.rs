@@ -97,3 +97,32 @@ fn bad_frames_and_discharge_records_are_refused_with_the_file_named() {
     let e = analyze_run(&d).unwrap_err().to_string();
     assert!(e.contains("discharge.csv") && e.contains("line 2"), "{e}");
 }
+
+#[test]
+fn a_liggghts_dump_is_scored_by_the_same_functions() {
+    use granmix::io::dump::read_dump;
+    use granmix::mixing::degree::mixing_degree;
+    use granmix::mixing::grid::{AnalysisGrid, CellCounts, PAPER_CELL};
+    use granmix::mixing::Bed;
+    // Two paper cells side by side: the first holds 3 type-1 and 1 type-2 atoms, the second 1 and
+    // 3, so the global ratio is 1:1 and each cell scores 1 - |3 - 1| / 4 = 0.5.
+    let mut text = String::from("ITEM: TIMESTEP\n1000\nITEM: NUMBER OF ATOMS\n8\nITEM: BOX BOUNDS ff ff ff\n");
+    text.push_str("0 0.02\n0 0.01\n0 0.008\nITEM: ATOMS id type x y z radius\n");
+    for (k, (ty, x)) in [(1, 0.001), (1, 0.003), (1, 0.005), (2, 0.007), (1, 0.011), (2, 0.013), (2, 0.015), (2, 0.017)]
+        .iter()
+        .enumerate()
+    {
+        text.push_str(&format!("{} {ty} {x} 0.005 0.004 0.0005\n", k + 1));
+    }
+    let path = std::env::temp_dir().join(format!("granmix-dump-{}.liggghts", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    let frames = read_dump(&path).unwrap();
+    let f = &frames[0];
+    let tracer: Vec<bool> = f.species.iter().map(|&t| t == 2).collect();
+    let mass = vec![1.0; f.position.len()];
+    let bed = Bed { position: &f.position, mass: &mass, tracer: &tracer };
+    let counts = CellCounts::bin(&AnalysisGrid::around(&f.position, PAPER_CELL), &bed);
+    let m = mixing_degree(&counts, 2).unwrap();
+    assert_eq!(m.cells, 2);
+    assert!((m.mean - 0.5).abs() < 1e-15, "{m:?}");
+}
