@@ -17,9 +17,8 @@ use clap::{Parser, Subcommand};
 use granmix::analysis::{analyze_run, RunAnalysis};
 use granmix::contact::timestep::rayleigh_time;
 use granmix::contact::Interaction;
-use granmix::io::vtk::write_atomic;
 use granmix::powders::Powder;
-use granmix::run::{Outcome, Progress, Runner};
+use granmix::run::{write_summary, Outcome, Progress, RunOptions, Runner, MANIFEST};
 use granmix::scenario::{CohesionScalingSpec, Plan, Scenario};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -44,11 +43,17 @@ enum Command {
         /// Run directory (default: `runs/` followed by the scenario name).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Worker threads (default: one per core); results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Continue a run from its last checkpoint.
     Resume {
         /// The run directory.
         dir: PathBuf,
+        /// Worker threads (default: one per core); results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Validate a scenario and print the derived quantities.
     Check {
@@ -289,7 +294,7 @@ fn ctrl_c_echo_wraps() -> bool {
     out.status.success() && flags.contains(&"echo") && flags.contains(&"echoctl")
 }
 
-fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
+fn drive(runner: Runner, dir: &Path) -> Result<(), String> {
     let ph = &runner.scenario.phases;
     let end = ph.fill + ph.settle + ph.mix + ph.discharge;
     let bar = std::io::stderr().is_terminal().then(|| progress_bar(runner.world.time, end));
@@ -302,8 +307,7 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
             b.set_message("stopping: writing a checkpoint…");
         }
     });
-    let started = std::time::Instant::now();
-    let result = runner.run(&stop, |p| match &bar {
+    let mut show = |p: &Progress| match &bar {
         Some(b) => {
             if !stop.load(Ordering::Relaxed) {
                 b.set_message(bar_message(p));
@@ -325,7 +329,9 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
                 eta
             );
         }
-    });
+    };
+    let options = RunOptions { stop: Some(&stop), progress: Some(&mut show), revision: Some(git_revision()) };
+    let result = runner.run_to_completion(options);
     // Everything printed from here on goes below a cleared bar.
     if let Some(b) = &bar {
         b.finish_and_clear();
@@ -336,46 +342,21 @@ fn drive(mut runner: Runner, dir: &Path) -> Result<(), String> {
             eprint!("\x1b[1A\x1b[2K");
         }
     }
-    let outcome = result.map_err(|e| e.to_string())?;
-    let wall = started.elapsed().as_secs_f64();
-    let (inserted, planned) = runner.fill_status();
-    if inserted < planned {
+    let report = result.map_err(|e| e.to_string())?;
+    if let Some((inserted, planned)) = report.fill_shortfall {
         eprintln!(
             "warning: only {inserted} of {planned} parcels were fed in before mixing began; lengthen `phases.fill` or `phases.settle`"
         );
     }
-    let mut manifest = serde_json::json!({
-        "scenario": runner.scenario.name,
-        "granmix_version": env!("CARGO_PKG_VERSION"),
-        "git_revision": git_revision(),
-        "seed": runner.scenario.seed,
-        "particles": runner.world.particles.len(),
-        "parcels_planned": planned,
-        "parcels_discharged": runner.world.removed.len(),
-        "simulated_time_s": runner.world.time,
-        "steps": runner.world.step,
-        "wall_time_s": wall,
-        "particle_steps_per_s": runner.particle_steps() / wall.max(1e-9),
-        "outcome": format!("{outcome:?}"),
-    });
-    let write_manifest = |m: &serde_json::Value| {
-        write_atomic(&dir.join("manifest.json"), &serde_json::to_string_pretty(m).expect("json"))
-            .map_err(|e| e.to_string())
-    };
-    // The manifest of the finished simulation comes first, so that a failing analysis cannot
-    // lose it; `granmix analyze` can be run again later.
-    write_manifest(&manifest)?;
-    if outcome == Outcome::Finished {
-        let t = std::time::Instant::now();
-        let a = analyze_run(dir)
-            .map_err(|e| format!("the run finished, but its analysis failed: {e}; fix and run `granmix analyze`"))?;
-        let analysis_wall = t.elapsed().as_secs_f64();
-        print_analysis(&a, dir);
-        eprintln!("analysis took {analysis_wall:.2} s ({:.2} % of the run)", 100.0 * analysis_wall / wall.max(1e-9));
-        manifest["analysis_wall_time_s"] = serde_json::json!(analysis_wall);
-        write_manifest(&manifest)?;
+    if let Some(a) = &report.analysis {
+        print_analysis(a, dir);
+        eprintln!(
+            "analysis took {:.2} s ({:.2} % of the run)",
+            report.analysis_wall_time_s,
+            100.0 * report.analysis_wall_time_s / report.wall_time_s.max(1e-9)
+        );
     }
-    match outcome {
+    match report.outcome {
         Outcome::Finished => eprintln!("done: {} (open particles.pvd in ParaView)", dir.display()),
         Outcome::Stopped => eprintln!("stopped; checkpoint written. Continue with: granmix resume {}", dir.display()),
     }
@@ -444,6 +425,11 @@ fn print_analysis(a: &RunAnalysis, dir: &Path) {
 fn analyze(dir: &Path) -> Result<(), String> {
     let t = std::time::Instant::now();
     let a = analyze_run(dir).map_err(|e| e.to_string())?;
+    if dir.join(MANIFEST).exists() {
+        let path = dir.join("scenario.ron");
+        let scenario = Scenario::load(&path).map_err(|e| e.to_string())?;
+        write_summary(dir, &scenario, &a).map_err(|e| e.to_string())?;
+    }
     print_analysis(&a, dir);
     eprintln!("analysis took {:.2} s for {} frames", t.elapsed().as_secs_f64(), a.frames.len());
     Ok(())
@@ -464,9 +450,17 @@ fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>) -> Result<(), String> 
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Command::Run { threads: Some(n), .. } | Command::Resume { threads: Some(n), .. } = &cli.command {
+        if *n == 0 {
+            eprintln!("error: --threads must be at least 1");
+            return ExitCode::FAILURE;
+        }
+        // The first and only configuration of the global pool, before any parallel work.
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(*n).build_global();
+    }
     let result = match &cli.command {
-        Command::Run { scenario, out } => run(scenario, out),
-        Command::Resume { dir } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
+        Command::Run { scenario, out, .. } => run(scenario, out),
+        Command::Resume { dir, .. } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),
     };

@@ -14,8 +14,7 @@ use crate::mixing::sampling::{virtual_sampling, Discharged, SamplingPlan, Sampli
 use crate::mixing::{Bed, SpeciesMass};
 use crate::run::RunError;
 use crate::run::DISCHARGE_HEADER;
-use crate::scenario::{Plan, Scenario, API, EXCIPIENT};
-use crate::tool::mixer;
+use crate::scenario::{MixerGeometry, Plan, SamplingSource, Scenario, API, EXCIPIENT};
 use glam::DVec3;
 use granmix_contact::MaterialId;
 use serde::{Deserialize, Serialize};
@@ -59,12 +58,8 @@ impl Analyzer {
     pub fn new(scenario: &Scenario, plan: &Plan) -> Self {
         let a = &scenario.analysis;
         let cell = DVec3::new(a.cell.0, a.cell.1, a.cell.2);
-        let r = mixer::CHAMBER_TOP_RADIUS;
-        let grid = AnalysisGrid::covering(
-            DVec3::new(-r, -r, -mixer::CONE_DEPTH),
-            DVec3::new(r, r, mixer::CHAMBER_HEIGHT) - cell * 1e-9,
-            cell,
-        );
+        let g = plan.geometry;
+        let grid = AnalysisGrid::covering(g.lower(), g.upper() - cell * 1e-9, cell);
         let parcel_mass = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
         Self {
             grid,
@@ -111,6 +106,77 @@ impl Analyzer {
     }
 }
 
+/// Where the powder lies in the vessel: the measures behind the paper's remarks on the low-powder
+/// region around the axis (its Fig. 9), on deflectors spreading the powder (Fig. 12) and on the
+/// lighter powder gathering at the top (Fig. 7).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BedShape {
+    /// Share of the particle volume whose centre lies within 30 % of the wall radius of its height,
+    /// over the 9 % a uniformly filled section puts there [-]: below 1, the axis holds less
+    /// powder than the rest of the bed.
+    pub axis_fill_ratio: f64,
+    /// Height below which 95 % of the particle volume lies [m] (z = 0 at the top of the cone).
+    pub bed_top: f64,
+    /// Share of the vessel's volume in analysis cells that hold at least one particle [-].
+    pub occupied_fraction: f64,
+    /// Mean height of the API parcels minus that of the excipient parcels [m]: positive when the
+    /// API rides on top.
+    pub api_height_excess: f64,
+}
+
+impl BedShape {
+    /// The shape of the bed of particles at `position` [m] with volumes `volume` [m³] and API
+    /// flags `tracer`, in the vessel `g`, binned on `grid`.
+    pub fn measure(position: &[DVec3], volume: &[f64], tracer: &[bool], g: &MixerGeometry, grid: &AnalysisGrid) -> Option<Self> {
+        let total: f64 = volume.iter().sum();
+        if position.is_empty() || total <= 0.0 {
+            return None;
+        }
+        let wall = |z: f64| {
+            if z >= 0.0 {
+                g.bottom_radius + (g.top_radius - g.bottom_radius) * (z / g.height).min(1.0)
+            } else {
+                g.outlet_radius + (g.bottom_radius - g.outlet_radius) * ((z + g.cone_depth) / g.cone_depth).max(0.0)
+            }
+        };
+        let mut core = 0.0;
+        let mut by_height: Vec<(f64, f64)> = Vec::with_capacity(position.len());
+        let (mut z_api, mut n_api, mut z_exc, mut n_exc) = (0.0, 0usize, 0.0, 0usize);
+        let mut occupied = vec![false; grid.len()];
+        for ((p, v), t) in position.iter().zip(volume).zip(tracer) {
+            let r = (p.x * p.x + p.y * p.y).sqrt();
+            if r < 0.3 * wall(p.z) {
+                core += v;
+            }
+            by_height.push((p.z, *v));
+            if *t {
+                z_api += p.z;
+                n_api += 1;
+            } else {
+                z_exc += p.z;
+                n_exc += 1;
+            }
+            if let Some(c) = grid.cell_of(*p) {
+                occupied[c] = true;
+            }
+        }
+        by_height.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut acc = 0.0;
+        let mut bed_top = by_height.last().map_or(0.0, |h| h.0);
+        for (z, v) in &by_height {
+            acc += v;
+            if acc >= 0.95 * total {
+                bed_top = *z;
+                break;
+            }
+        }
+        let cell_volume = grid.cell.x * grid.cell.y * grid.cell.z;
+        let occupied_fraction = occupied.iter().filter(|o| **o).count() as f64 * cell_volume / g.capacity;
+        let api_height_excess = if n_api > 0 && n_exc > 0 { z_api / n_api as f64 - z_exc / n_exc as f64 } else { 0.0 };
+        Some(Self { axis_fill_ratio: core / total / 0.09, bed_top, occupied_fraction, api_height_excess })
+    }
+}
+
 /// What `granmix analyze` found in a run directory.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunAnalysis {
@@ -122,6 +188,13 @@ pub struct RunAnalysis {
     pub cell_study: Option<CellSizeStudy>,
     /// Virtual UV/Vis sampling of the discharge (when the run discharged).
     pub sampling: Option<SamplingResult>,
+    /// Where the samples came from.
+    pub sampling_source: SamplingSource,
+    /// Share of the batch's mass the samples were taken from [-] (the discharged mass over the
+    /// filled mass; 1 for [`SamplingSource::BedLayers`]).
+    pub sampled_fraction: f64,
+    /// The shape of the bed as mixing ended.
+    pub bed: Option<BedShape>,
     /// Real particle masses used for the real-particle floor (API, excipient) [kg].
     pub real_masses: (f64, f64),
     /// Files written, relative to the run directory.
@@ -213,6 +286,8 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     }
     // Maps and the cell-size study of the bed as mixing ended.
     let mut cell_study = None;
+    let mut bed_shape = None;
+    let mut layers: Vec<Discharged> = Vec::new();
     let map_time = map_frame.as_ref().map(|(t, _)| *t);
     if let Some((t, f)) = &map_frame {
         species_and_mass(f, &density, &mut material, &mut mass);
@@ -265,6 +340,12 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         .map_err(run_err)?;
         write_slice_png(&out("mixing_slice_xy.png"), &field, SliceAxis::Z, iz, (0.0, 1.0), 12).map_err(run_err)?;
         let tracer: Vec<bool> = material.iter().map(|m| *m == API).collect();
+        let volume: Vec<f64> = f.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).collect();
+        bed_shape = BedShape::measure(&f.position, &volume, &tracer, &plan.geometry, &analyzer.grid);
+        // The bed from the bottom up, for sampling in layers (height in place of exit time).
+        let mut order: Vec<usize> = (0..f.position.len()).collect();
+        order.sort_by(|&a, &b| f.position[a].z.total_cmp(&f.position[b].z).then(a.cmp(&b)));
+        layers = order.iter().map(|&i| Discharged { time: f.position[i].z, mass: mass[i], tracer: tracer[i] }).collect();
         let bed = Bed { position: &f.position, mass: &mass, tracer: &tracer };
         let a = &scenario.analysis;
         let study = cell_size_study(&bed, analyzer.grid.cell, &a.cell_study, a.min_population, 0.02);
@@ -294,7 +375,17 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         p.true_density * PI / 6.0 * d * d * d
     };
     let real_masses = (real_mass(&plan.api), real_mass(&plan.excipient));
-    let stream = read_discharge(&dir.join("discharge.csv"))?;
+    let source = scenario.analysis.sampling;
+    let filled: f64 = {
+        let p = plan.particles;
+        let m = |pw: &crate::powders::Powder| pw.true_density * PI / 6.0 * pw.diameter.powi(3);
+        p.0 as f64 * m(&plan.excipient) + p.1 as f64 * m(&plan.api)
+    };
+    let stream = match source {
+        SamplingSource::Discharge => read_discharge(&dir.join("discharge.csv"))?,
+        SamplingSource::BedLayers => layers,
+    };
+    let sampled_fraction = (stream.iter().map(|d| d.mass).sum::<f64>() / filled.max(1e-300)).min(1.0);
     let plan_s = SamplingPlan { samples: scenario.analysis.samples, sample_mass: scenario.analysis.sample_mass };
     let sampling =
         virtual_sampling(&stream, &plan_s, (SpeciesMass::uniform(real_masses.0), SpeciesMass::uniform(real_masses.1)));
@@ -306,7 +397,17 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         write_atomic(&out("sampling.csv"), &csv).map_err(run_err)?;
     }
     files.push("analysis.json".into());
-    let result = RunAnalysis { frames, map_time, cell_study, sampling, real_masses, files };
+    let result = RunAnalysis {
+        frames,
+        map_time,
+        cell_study,
+        sampling,
+        sampling_source: source,
+        sampled_fraction,
+        bed: bed_shape,
+        real_masses,
+        files,
+    };
     let json = serde_json::to_string_pretty(&result).map_err(run_err)?;
     write_atomic(&dir.join("analysis.json"), &json).map_err(run_err)?;
     Ok(result)

@@ -25,10 +25,13 @@ pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
 pub mod analysis;
+pub mod findings;
 pub mod powders;
 pub mod run;
 pub mod scenario;
 pub mod stir;
+pub mod study;
+pub mod summary;
 
 /// The README's code examples, compiled and run as doctests.
 #[doc = include_str!("../../../README.md")]

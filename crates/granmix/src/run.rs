@@ -6,6 +6,7 @@ use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
+pub use crate::summary::RunSummary;
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
 use glam::DVec3;
@@ -346,20 +347,21 @@ impl Runner {
         let due =
             ((total as f64) * ((self.world.time + self.params.dt) / self.t_fill.max(1e-300)).min(1.0)).round() as usize;
         let r_max = self.plan.excipient.diameter.max(self.plan.api.diameter) / 2.0;
-        let top = mixer::CHAMBER_HEIGHT - r_max - 0.5e-3;
-        let column = 0.100;
+        let g = self.plan.geometry;
+        let top = g.height - r_max - 0.5e-3;
+        let column = 0.100 * g.scale;
         if self.state.inserted.0 + self.state.inserted.1 >= due {
             return;
         }
         // Only particles within reach of the two insertion columns can overlap a new parcel:
         // gather them once per step instead of testing every particle for every insertion.
-        let reach = mixer::INLET.0 + 2.0 * r_max + 1e-6;
+        let reach = g.inlet_radius + 2.0 * r_max + 1e-6;
         let near = &mut self.near_inlets;
         near.clear();
         let p = &self.world.particles;
         for (q, rq) in p.position.iter().zip(&p.radius) {
             let in_height = q.z > top - column - 2.0 * r_max - 1e-6 && q.z < top + 2.0 * r_max + 1e-6;
-            let dx = q.x.abs() - mixer::INLET.1;
+            let dx = q.x.abs() - g.inlet_offset;
             if in_height && dx * dx + q.y * q.y < reach * reach {
                 near.push((*q, *rq));
             }
@@ -375,13 +377,13 @@ impl Runner {
             let powder = if api { &self.plan.api } else { &self.plan.excipient };
             let radius = powder.diameter / 2.0;
             let inlet = if (ie + ia) % 2 == 0 { 1.0 } else { -1.0 };
-            let r_in = (mixer::INLET.0 - radius - 0.5e-3).max(0.0);
+            let r_in = (g.inlet_radius - radius - 0.5e-3).max(0.0);
             let mut placed = false;
             for _ in 0..8 {
                 let (u, v, w) =
                     (splitmix(&mut self.state.rng), splitmix(&mut self.state.rng), splitmix(&mut self.state.rng));
                 let (rr, a) = (r_in * u.sqrt(), std::f64::consts::TAU * v);
-                let x = DVec3::new(inlet * mixer::INLET.1 + rr * a.cos(), rr * a.sin(), top - column * w);
+                let x = DVec3::new(inlet * g.inlet_offset + rr * a.cos(), rr * a.sin(), top - column * w);
                 let free =
                     self.near_inlets.iter().all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq));
                 if free {
@@ -499,6 +501,131 @@ impl Runner {
     }
 }
 
+/// Options of [`run_to_completion`] and [`Runner::run_to_completion`].
+#[derive(Default)]
+pub struct RunOptions<'a> {
+    /// Set (e.g. by Ctrl-C) to stop the run after writing a checkpoint.
+    pub stop: Option<&'a AtomicBool>,
+    /// Called at every frame.
+    pub progress: Option<&'a mut dyn FnMut(&Progress)>,
+    /// Revision of the code that runs, recorded in the manifest.
+    pub revision: Option<String>,
+}
+
+/// What [`run_to_completion`] did.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// How the simulation ended.
+    pub outcome: Outcome,
+    /// The run directory.
+    pub dir: PathBuf,
+    /// Wall-clock time of the simulation [s].
+    pub wall_time_s: f64,
+    /// Parcels fed in and planned, when fewer went in than planned before mixing began.
+    pub fill_shortfall: Option<(usize, usize)>,
+    /// The analysis of the finished run.
+    pub analysis: Option<crate::analysis::RunAnalysis>,
+    /// Wall-clock time of the analysis [s].
+    pub analysis_wall_time_s: f64,
+    /// The figures a study compares (also in `summary.json`).
+    pub summary: Option<RunSummary>,
+}
+
+/// Starts the run of `scenario` (STL paths relative to `scenario_path`) in `dir` and takes it to
+/// the end: the simulation with its frames, time series and checkpoints, then `manifest.json`,
+/// the mixing analysis (`granmix analyze`'s reports) and `summary.json`, written last, so that
+/// its presence marks a run that finished with all its reports.
+pub fn run_to_completion(
+    scenario: Scenario,
+    scenario_path: &Path,
+    dir: &Path,
+    options: RunOptions,
+) -> Result<RunReport, RunError> {
+    Runner::start_scenario(scenario, scenario_path, dir)?.run_to_completion(options)
+}
+
+/// Resumes the run in `dir` from its checkpoint and takes it to the end like [`run_to_completion`].
+pub fn resume_to_completion(dir: &Path, options: RunOptions) -> Result<RunReport, RunError> {
+    Runner::resume(dir)?.run_to_completion(options)
+}
+
+/// The manifest of a run directory.
+pub const MANIFEST: &str = "manifest.json";
+/// The summary of a finished run directory.
+pub const SUMMARY: &str = "summary.json";
+
+impl Runner {
+    /// Runs to the end like [`run_to_completion`].
+    pub fn run_to_completion(mut self, options: RunOptions) -> Result<RunReport, RunError> {
+        let never = AtomicBool::new(false);
+        let stop = options.stop.unwrap_or(&never);
+        let mut no_progress = |_: &Progress| {};
+        let progress: &mut dyn FnMut(&Progress) = match options.progress {
+            Some(p) => p,
+            None => &mut no_progress,
+        };
+        let started = std::time::Instant::now();
+        let outcome = self.run(stop, progress)?;
+        let wall = started.elapsed().as_secs_f64();
+        let (inserted, planned) = self.fill_status();
+        let dir = self.dir.clone();
+        let mut manifest = serde_json::json!({
+            "scenario": self.scenario.name,
+            "granmix_version": env!("CARGO_PKG_VERSION"),
+            "git_revision": options.revision.unwrap_or_else(|| "unknown".into()),
+            "seed": self.scenario.seed,
+            "particles": self.world.particles.len(),
+            "parcels_planned": planned,
+            "parcels_inserted": inserted,
+            "parcels_discharged": self.world.removed.len(),
+            "simulated_time_s": self.world.time,
+            "steps": self.world.step,
+            "wall_time_s": wall,
+            "particle_steps_per_s": self.particle_steps() / wall.max(1e-9),
+            "outcome": format!("{outcome:?}"),
+        });
+        let write_manifest = |m: &serde_json::Value| {
+            write_atomic(&dir.join(MANIFEST), &serde_json::to_string_pretty(m).map_err(err)?).map_err(err)
+        };
+        // The manifest of the finished simulation comes first, so that a failing analysis cannot
+        // lose it; `granmix analyze` can be run again later.
+        write_manifest(&manifest)?;
+        let mut report = RunReport {
+            outcome,
+            dir: dir.clone(),
+            wall_time_s: wall,
+            fill_shortfall: (inserted < planned).then_some((inserted, planned)),
+            analysis: None,
+            analysis_wall_time_s: 0.0,
+            summary: None,
+        };
+        if outcome == Outcome::Finished {
+            let t = std::time::Instant::now();
+            let analysis = crate::analysis::analyze_run(&dir).map_err(|e| {
+                RunError(format!("the run finished, but its analysis failed: {e}; fix and run `granmix analyze`"))
+            })?;
+            report.analysis_wall_time_s = t.elapsed().as_secs_f64();
+            manifest["analysis_wall_time_s"] = serde_json::json!(report.analysis_wall_time_s);
+            write_manifest(&manifest)?;
+            let summary = write_summary(&dir, &self.scenario, &analysis)?;
+            report.analysis = Some(analysis);
+            report.summary = Some(summary);
+        }
+        Ok(report)
+    }
+}
+
+/// Makes the summary of the finished run in `dir` from its `analysis` and writes `summary.json`.
+pub fn write_summary(
+    dir: &Path,
+    scenario: &Scenario,
+    analysis: &crate::analysis::RunAnalysis,
+) -> Result<RunSummary, RunError> {
+    let summary = RunSummary::from_run_dir(dir, scenario, analysis)?;
+    write_atomic(&dir.join(SUMMARY), &serde_json::to_string_pretty(&summary).map_err(err)?).map_err(err)?;
+    Ok(summary)
+}
+
 /// Columns of `timeseries.csv`: the mixing degree (paper eq. 3, mean over cells), its value
 /// divided by the random-mixture expectation, the Lacey index and the RSD of the cell
 /// concentrations (number basis) and the bed porosity are empty until both powders are in.
@@ -514,7 +641,7 @@ fn discharge_row(out: &mut String, r: &RemovedParticle) {
 
 /// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.
 fn sink_height(plan: &Plan) -> f64 {
-    -mixer::CONE_DEPTH - plan.excipient.diameter.max(plan.api.diameter) - 1e-3
+    -plan.geometry.cone_depth - plan.excipient.diameter.max(plan.api.diameter) - 1e-3
 }
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
@@ -537,7 +664,7 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     }
     // The feeders close the inlets once filling is over.
     if scenario.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::TopCover)) {
-        let caps = Tool::new("inlet_caps", mixer::inlet_caps(), Motion::Fixed, WALL.0, margin);
+        let caps = Tool::new("inlet_caps", mixer::inlet_caps().scaled(plan.geometry.scale), Motion::Fixed, WALL.0, margin);
         world.add_tool(caps.with_active_from(scenario.phases.fill));
     }
     let rest = ph.fill + ph.settle;
@@ -569,10 +696,11 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     for (k, m) in plan.fixed.iter().enumerate() {
         world.add_tool(Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
     }
-    let reach = mixer::CHAMBER_TOP_RADIUS + 0.02;
+    let g = plan.geometry;
+    let reach = g.top_radius + 0.02;
     world.domain = Some((
-        DVec3::new(-reach, -reach, (-mixer::CONE_DEPTH - 0.02).min(sink_height(plan) - 0.01)),
-        DVec3::new(reach, reach, mixer::CHAMBER_HEIGHT + 0.02),
+        DVec3::new(-reach, -reach, (-g.cone_depth - 0.02).min(sink_height(plan) - 0.01)),
+        DVec3::new(reach, reach, g.height + 0.02),
     ));
     // The sink opens with the outlet (`Runner::run`): before that a parcel below the cone is a
     // leak and stops the run.

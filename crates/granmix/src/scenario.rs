@@ -88,6 +88,10 @@ pub struct MixerSpec {
     pub stirrer: PartSpec,
     /// Fixed parts inside the vessel (stator, deflector).
     pub fixed: Vec<PartSpec>,
+    /// Geometric scale λ of the generated parts [-] (1 = the paper-sized chamber of
+    /// `docs/geometry.md`); STL parts are not scaled. A study scales the fill by λ³ and the speed
+    /// by λ^(-1/2) with it (`docs/study.md`).
+    pub scale: f64,
 }
 
 impl Default for MixerSpec {
@@ -101,6 +105,7 @@ impl Default for MixerSpec {
             ],
             stirrer: PartSpec::Generated(GeneratedPart::Paddle),
             fixed: Vec::new(),
+            scale: 1.0,
         }
     }
 }
@@ -150,6 +155,11 @@ pub struct PowderSpec {
     pub self_interaction: Option<Interaction>,
     /// Particle–wall interaction.
     pub wall_interaction: Option<Interaction>,
+    /// Cohesion energy density k_c of the particle–particle contact [J/m³], before coarse
+    /// graining; overrides the one in `self_interaction` (a scalar a study axis can set).
+    pub cohesion_energy_density: Option<f64>,
+    /// Cohesion energy density k_c of the particle–wall contact [J/m³], before coarse graining.
+    pub wall_cohesion_energy_density: Option<f64>,
 }
 
 impl PowderSpec {
@@ -161,12 +171,18 @@ impl PowderSpec {
         p.poisson_ratio = self.poisson_ratio.unwrap_or(p.poisson_ratio);
         p.self_interaction = self.self_interaction.unwrap_or(p.self_interaction);
         p.wall_interaction = self.wall_interaction.unwrap_or(p.wall_interaction);
+        if let Some(k) = self.cohesion_energy_density {
+            p.self_interaction.cohesion_energy_density = k;
+        }
+        if let Some(k) = self.wall_cohesion_energy_density {
+            p.wall_interaction.cohesion_energy_density = k;
+        }
         p
     }
 }
 
 /// The two powders and the walls.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MaterialsSpec {
     /// Overrides of SpheroLac 100 (the excipient).
@@ -177,6 +193,22 @@ pub struct MaterialsSpec {
     pub excipient_api: Option<Interaction>,
     /// Wall material; default: softened stainless steel.
     pub wall: Option<Material>,
+    /// Factor on every cohesion energy density (particle–particle, excipient–API and
+    /// particle–wall) after the overrides above [-] (1 = the paper's powders; the paper's
+    /// "higher cohesivity" cases raise it).
+    pub cohesion_factor: f64,
+}
+
+impl Default for MaterialsSpec {
+    fn default() -> Self {
+        Self {
+            excipient: PowderSpec::default(),
+            api: PowderSpec::default(),
+            excipient_api: None,
+            wall: None,
+            cohesion_factor: 1.0,
+        }
+    }
 }
 
 /// How the powders enter the chamber.
@@ -271,6 +303,29 @@ impl Default for PhasesSpec {
     }
 }
 
+/// Where the virtual UV/Vis samples come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SamplingSource {
+    /// The discharged stream in the order the parcels left (the paper's protocol); covers only
+    /// what `phases.discharge` let out.
+    #[default]
+    Discharge,
+    /// The bed as mixing ended, taken from the bottom up in layers of equal mass, as a mass-flow
+    /// discharge would empty it: covers the whole batch at no simulation cost, but assumes the
+    /// outflow order instead of simulating it.
+    BedLayers,
+}
+
+impl SamplingSource {
+    /// Short description for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            SamplingSource::Discharge => "the simulated discharge stream",
+            SamplingSource::BedLayers => "the bed as mixing ended, bottom-up in equal-mass layers (mass-flow order)",
+        }
+    }
+}
+
 /// How mixing is scored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -285,6 +340,8 @@ pub struct AnalysisSpec {
     pub sample_mass: Option<f64>,
     /// Scales of `cell` for the cell-size study, largest first.
     pub cell_study: Vec<f64>,
+    /// Where the virtual UV/Vis samples come from.
+    pub sampling: SamplingSource,
 }
 
 impl Default for AnalysisSpec {
@@ -295,6 +352,7 @@ impl Default for AnalysisSpec {
             samples: 10,
             sample_mass: Some(1e-3),
             cell_study: vec![3.0, 2.0, 1.5, 1.0, 0.75, 0.5],
+            sampling: SamplingSource::Discharge,
         }
     }
 }
@@ -406,6 +464,59 @@ pub struct Plan {
     pub warnings: Vec<String>,
     /// Material pair table: [`EXCIPIENT`], [`API`], [`WALL`].
     pub table: PairTable,
+    /// The vessel's dimensions.
+    pub geometry: MixerGeometry,
+}
+
+/// The dimensions of the vessel that the run driver and the analysis need [m]: the generated
+/// chamber's, times the scenario's `mixer.scale`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MixerGeometry {
+    /// Geometric scale λ against the paper-sized chamber [-].
+    pub scale: f64,
+    /// Chamber radius at its top [m].
+    pub top_radius: f64,
+    /// Chamber radius at its bottom (z = 0) [m].
+    pub bottom_radius: f64,
+    /// Chamber height above z = 0 [m].
+    pub height: f64,
+    /// Depth of the bottom cone below z = 0 [m].
+    pub cone_depth: f64,
+    /// Outlet radius [m].
+    pub outlet_radius: f64,
+    /// Feed inlet radius [m].
+    pub inlet_radius: f64,
+    /// Distance of the two inlets from the axis [m].
+    pub inlet_offset: f64,
+    /// Volume of chamber and cone [m³].
+    pub capacity: f64,
+}
+
+impl MixerGeometry {
+    /// The generated chamber scaled by `scale`.
+    pub fn generated(scale: f64) -> Self {
+        Self {
+            scale,
+            top_radius: mixer::CHAMBER_TOP_RADIUS * scale,
+            bottom_radius: mixer::CHAMBER_BOTTOM_RADIUS * scale,
+            height: mixer::CHAMBER_HEIGHT * scale,
+            cone_depth: mixer::CONE_DEPTH * scale,
+            outlet_radius: mixer::OUTLET_RADIUS * scale,
+            inlet_radius: mixer::INLET.0 * scale,
+            inlet_offset: mixer::INLET.1 * scale,
+            capacity: (mixer::chamber_volume() + mixer::cone_volume()) * scale.powi(3),
+        }
+    }
+
+    /// Lower corner of the box holding the vessel's inside [m].
+    pub fn lower(&self) -> glam::DVec3 {
+        glam::DVec3::new(-self.top_radius, -self.top_radius, -self.cone_depth)
+    }
+
+    /// Upper corner of the box holding the vessel's inside [m].
+    pub fn upper(&self) -> glam::DVec3 {
+        glam::DVec3::new(self.top_radius, self.top_radius, self.height)
+    }
 }
 
 /// Material id of the excipient in a scenario's pair table.
@@ -470,8 +581,41 @@ impl Scenario {
             CohesionScalingSpec::StressPreserving => CohesionScaling::StressPreserving,
             CohesionScalingSpec::BondPreserving => CohesionScaling::BondPreserving,
         };
-        let excipient = self.materials.excipient.apply(Powder::spherolac_100());
-        let mut api = self.materials.api.apply(Powder::ascorbic_acid());
+        let scale = self.mixer.scale;
+        if !(scale.is_finite() && (0.2..=5.0).contains(&scale)) {
+            return Err(err(
+                "mixer.scale",
+                format!("{scale} must lie between 0.2 and 5 (1 = the paper-sized chamber of docs/geometry.md)"),
+            ));
+        }
+        let factor = self.materials.cohesion_factor;
+        if !(factor.is_finite() && factor >= 0.0) {
+            return Err(err(
+                "materials.cohesion_factor",
+                format!("{factor} must be a finite factor of at least 0 (1 = the paper's powders)"),
+            ));
+        }
+        for (spec, field) in [(&self.materials.excipient, "materials.excipient"), (&self.materials.api, "materials.api")] {
+            for (v, name) in
+                [(spec.cohesion_energy_density, "cohesion_energy_density"), (spec.wall_cohesion_energy_density, "wall_cohesion_energy_density")]
+            {
+                if let Some(v) = v {
+                    if !(v.is_finite() && v >= 0.0) {
+                        return Err(err(
+                            &format!("{field}.{name}"),
+                            format!("{v} J/m³ must be finite and at least 0 (0 = no cohesion)"),
+                        ));
+                    }
+                }
+            }
+        }
+        let with_factor = |mut p: Powder| {
+            p.self_interaction.cohesion_energy_density *= factor;
+            p.wall_interaction.cohesion_energy_density *= factor;
+            p
+        };
+        let excipient = with_factor(self.materials.excipient.apply(Powder::spherolac_100()));
+        let mut api = with_factor(self.materials.api.apply(Powder::ascorbic_acid()));
         if let Some(r) = f.density_ratio {
             api.true_density = r * excipient.true_density;
         }
@@ -483,10 +627,10 @@ impl Scenario {
         }
         let excipient = excipient.coarse_grained(f.coarse_graining, scaling);
         let api = api.coarse_grained(f.coarse_graining, scaling);
-        let excipient_api = self
-            .materials
-            .excipient_api
-            .unwrap_or_else(|| mixed_interaction(&excipient.self_interaction, &api.self_interaction));
+        let excipient_api = match self.materials.excipient_api {
+            Some(i) => Interaction { cohesion_energy_density: i.cohesion_energy_density * factor, ..i },
+            None => mixed_interaction(&excipient.self_interaction, &api.self_interaction),
+        };
         let wall = self.materials.wall.unwrap_or_else(stainless_steel);
         // The pair table the run will use; building it validates every interaction.
         let table = PairTableBuilder::new(vec![excipient.material(), api.material(), wall])
@@ -581,10 +725,10 @@ impl Scenario {
         }
         // The finest grid of the analysis must fit in memory.
         let finest = a.cell_study.iter().copied().fold(1.0, f64::min);
-        let r = mixer::CHAMBER_TOP_RADIUS;
+        let geometry = MixerGeometry::generated(scale);
         let cells = crate::mixing::grid::AnalysisGrid::cell_count(
-            glam::DVec3::new(-r, -r, -mixer::CONE_DEPTH),
-            glam::DVec3::new(r, r, mixer::CHAMBER_HEIGHT),
+            geometry.lower(),
+            geometry.upper(),
             glam::DVec3::new(a.cell.0, a.cell.1, a.cell.2) * finest,
         );
         if cells > crate::mixing::grid::AnalysisGrid::MAX_CELLS {
@@ -629,7 +773,8 @@ impl Scenario {
         let dir = file.parent().unwrap_or(Path::new("."));
         let mut load = |spec: &PartSpec, location: &str, closed: bool| -> Result<TriMesh, ScenarioError> {
             match spec {
-                PartSpec::Generated(g) => Ok(g.mesh()),
+                PartSpec::Generated(g) if scale == 1.0 => Ok(g.mesh()),
+                PartSpec::Generated(g) => Ok(g.mesh().scaled(scale)),
                 PartSpec::Stl { file: f, unit } => {
                     let path = dir.join(f);
                     let part = load_part(&path, *unit, PartRequirements { closed })
@@ -664,12 +809,13 @@ impl Scenario {
         let generated_vessel = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
         if generated_vessel {
             let bulk = f.total_mass * (1.0 - f.api_fraction) / excipient.bulk_density + api_mass / api.bulk_density;
-            let capacity = mixer::chamber_volume() + mixer::cone_volume();
+            let capacity = geometry.capacity;
             if bulk > capacity {
                 return Err(err(
                     "fill.total_mass",
                     format!(
-                        "{} kg occupies {:.2} L at bulk density but the chamber holds {:.2} L; lower the mass (4 kg nearly fills it)",
+                        "{} kg occupies {:.2} L at bulk density but the chamber (scale {scale}) holds {:.2} L; lower the mass \
+                         (4 kg nearly fills the paper-sized chamber)",
                         f.total_mass,
                         bulk * 1e3,
                         capacity * 1e3
@@ -694,6 +840,7 @@ impl Scenario {
             schedule,
             warnings,
             table,
+            geometry,
         })
     }
 }

@@ -1,0 +1,192 @@
+//! The figures of one finished run that a parameter study compares: the final mixing degree and
+//! how fast it was reached, Lacey, the RSD of the cells and of the virtual UV/Vis samples, the
+//! porosity, the stirrer's torque, power and energy input, the bed's shape and the cost.
+//!
+//! [`RunSummary::from_run_dir`] reads them from a run directory (its `manifest.json`,
+//! `timeseries.csv` and the analysis), so a summary can be made again from any finished run,
+//! including runs made elsewhere (a cluster) and copied back.
+
+use crate::analysis::{BedShape, FrameIndices, RunAnalysis};
+use crate::run::RunError;
+use crate::scenario::{SamplingSource, Scenario};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The virtual UV/Vis figures of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SamplingSummary {
+    /// Where the samples came from.
+    pub source: SamplingSource,
+    /// Share of the batch's mass the samples were taken from [-].
+    pub sampled_fraction: f64,
+    /// Number of samples [-].
+    pub samples: usize,
+    /// RSD of the samples' API mass fractions [-].
+    pub rsd: f64,
+    /// 95 % band of the true RSD given this many samples [-].
+    pub rsd_band: (f64, f64),
+    /// Random-mixture RSD of samples of this mass made of the simulated parcels [-].
+    pub floor_rsd: f64,
+    /// Random-mixture RSD of samples of this mass made of the real particles [-].
+    pub floor_rsd_real: f64,
+    /// RSD of the structured variance above the parcel floor [-].
+    pub excess_rsd: f64,
+}
+
+/// The figures of one finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// granmix version that made the run.
+    pub granmix_version: String,
+    /// Seed of the random insertion.
+    pub seed: u64,
+    /// Parcels planned for the fill [-].
+    pub parcels: usize,
+    /// Mass filled [kg].
+    pub filled_mass: f64,
+    /// Start of mixing [s] (end of filling and settling).
+    pub mix_start: f64,
+    /// End of mixing [s] (the outlet opens).
+    pub mix_end: f64,
+    /// Time of the frame the final indices come from [s].
+    pub final_time: Option<f64>,
+    /// The paper's mixing degree (eq. 3) as mixing ended [-].
+    pub mixing_degree: Option<f64>,
+    /// The mixing degree over its random-mixture expectation [-].
+    pub mixing_degree_normalised: Option<f64>,
+    /// Lacey index, number basis [-].
+    pub lacey: Option<f64>,
+    /// RSD of the cell API fractions, number basis [-].
+    pub rsd_cells: Option<f64>,
+    /// Bed porosity [-].
+    pub porosity: Option<f64>,
+    /// Time after the start of mixing at which the mixing degree first reached 90 % of its final
+    /// value [s].
+    pub t90: Option<f64>,
+    /// The mixing degree during mixing: (time since mixing began [s], mixing degree [-]), from the
+    /// frame at the start of mixing to the one as it ended.
+    pub mixing_curve: Vec<(f64, f64)>,
+    /// Mean stirrer torque about its axis over the mixing frames [N m].
+    pub torque_mean: Option<f64>,
+    /// Mean stirrer power over the mixing frames [W].
+    pub power_mean: Option<f64>,
+    /// Energy the stirrer put into the powder during mixing, per kg of powder [J/kg].
+    pub energy_per_kg: Option<f64>,
+    /// Virtual UV/Vis sampling.
+    pub sampling: Option<SamplingSummary>,
+    /// The bed's shape as mixing ended.
+    pub bed: Option<BedShape>,
+    /// Wall-clock time of the simulation [s].
+    pub wall_time_s: f64,
+    /// Simulated particle-steps per wall-clock second [1/s].
+    pub particle_steps_per_s: f64,
+}
+
+/// The rows of `timeseries.csv` a summary needs: (time [s], phase, torque [N m], power [W]).
+fn read_loads(path: &Path) -> Result<Vec<(f64, String, f64, f64)>, RunError> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| RunError(format!("{}: cannot read it ({e})", path.display())))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        header.iter().position(|h| *h == name).ok_or_else(|| {
+            RunError(format!("{}: line 1: no `{name}` column; is this a granmix time series?", path.display()))
+        })
+    };
+    let (t, ph, tq, pw) = (col("time_s")?, col("phase")?, col("stirrer_torque_Nm")?, col("stirrer_power_W")?);
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate() {
+        let v: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| -> Result<f64, RunError> {
+            v.get(i).and_then(|x| x.parse().ok()).ok_or_else(|| {
+                RunError(format!("{}: line {}: column {} is not a number", path.display(), k + 2, header[i]))
+            })
+        };
+        rows.push((num(t)?, v.get(ph).copied().unwrap_or_default().to_string(), num(tq)?, num(pw)?));
+    }
+    Ok(rows)
+}
+
+/// Time after `start` [s] at which `curve` first reaches `fraction` of `target`.
+pub fn time_to_fraction(curve: &[(f64, f64)], target: f64, fraction: f64) -> Option<f64> {
+    curve.iter().find(|(_, m)| *m >= fraction * target).map(|(t, _)| *t)
+}
+
+impl RunSummary {
+    /// The summary of the finished run in `dir`, from its manifest, time series and `analysis`.
+    pub fn from_run_dir(dir: &Path, scenario: &Scenario, analysis: &RunAnalysis) -> Result<Self, RunError> {
+        let manifest_path = dir.join("manifest.json");
+        let manifest: serde_json::Value = std::fs::read_to_string(&manifest_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or_else(|| RunError(format!("{}: missing or not JSON; did the run finish?", manifest_path.display())))?;
+        let number = |k: &str| manifest.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+        let ph = &scenario.phases;
+        let mix_start = ph.fill + ph.settle;
+        let mix_end = mix_start + ph.mix;
+        let final_frame: Option<&FrameIndices> =
+            analysis.map_time.and_then(|t| analysis.frames.iter().find(|f| (f.time - t).abs() < 1e-12));
+        let mixing = final_frame.and_then(|f| f.mixing);
+        // The curve from the last frame at or before the start of mixing to the end of mixing.
+        let eps = 1e-9;
+        let first = analysis.frames.iter().rposition(|f| f.time <= mix_start + eps).unwrap_or(0);
+        let mixing_curve: Vec<(f64, f64)> = analysis.frames[first..]
+            .iter()
+            .filter(|f| f.time <= analysis.map_time.unwrap_or(mix_end) + eps)
+            .filter_map(|f| f.mixing.map(|m| ((f.time - mix_start).max(0.0), m.mean)))
+            .collect();
+        let t90 = mixing.and_then(|m| time_to_fraction(&mixing_curve, m.mean, 0.9));
+        let loads = read_loads(&dir.join("timeseries.csv"))?;
+        let mixing_rows: Vec<&(f64, String, f64, f64)> = loads.iter().filter(|r| r.1 == "mix").collect();
+        let mean = |f: &dyn Fn(&(f64, String, f64, f64)) -> f64| {
+            (!mixing_rows.is_empty()).then(|| mixing_rows.iter().map(|r| f(r)).sum::<f64>() / mixing_rows.len() as f64)
+        };
+        let filled_mass = scenario.fill.total_mass;
+        let energy_per_kg = (!mixing_rows.is_empty()).then(|| {
+            // Trapezoids over the mixing rows, from the start of mixing (at rest before it).
+            let mut e = 0.0;
+            let (mut t0, mut p0) = (mix_start, 0.0);
+            for r in &mixing_rows {
+                e += 0.5 * (p0 + r.3) * (r.0 - t0);
+                (t0, p0) = (r.0, r.3);
+            }
+            e / filled_mass
+        });
+        let sampling = analysis.sampling.as_ref().map(|s| SamplingSummary {
+            source: analysis.sampling_source,
+            sampled_fraction: analysis.sampled_fraction,
+            samples: s.samples.len(),
+            rsd: s.rsd,
+            rsd_band: s.rsd_band,
+            floor_rsd: s.floor_rsd_simulated,
+            floor_rsd_real: s.floor_rsd_real,
+            excess_rsd: s.excess_rsd,
+        });
+        Ok(Self {
+            scenario: scenario.name.clone(),
+            granmix_version: manifest.get("granmix_version").and_then(|v| v.as_str()).unwrap_or("unknown").into(),
+            seed: scenario.seed,
+            parcels: manifest.get("parcels_planned").and_then(|v| v.as_u64()).unwrap_or(0) as usize,
+            filled_mass,
+            mix_start,
+            mix_end,
+            final_time: final_frame.map(|f| f.time),
+            mixing_degree: mixing.map(|m| m.mean),
+            mixing_degree_normalised: mixing.map(|m| m.normalised),
+            lacey: final_frame.and_then(|f| f.lacey).map(|l| l.index),
+            rsd_cells: final_frame.and_then(|f| f.lacey).map(|l| l.rsd),
+            porosity: final_frame.and_then(|f| f.porosity).map(|p| p.porosity),
+            t90,
+            mixing_curve,
+            torque_mean: mean(&|r| r.2),
+            power_mean: mean(&|r| r.3),
+            energy_per_kg,
+            sampling,
+            bed: analysis.bed,
+            wall_time_s: number("wall_time_s"),
+            particle_steps_per_s: number("particle_steps_per_s"),
+        })
+    }
+}
