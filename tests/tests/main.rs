@@ -14,6 +14,8 @@ mod reference_settle_liggghts;
 mod reference_stir_liggghts;
 mod run_scenario;
 mod scenario_files;
+mod study_files;
+mod study_findings;
 mod timestep_limit;
 mod validation_cohesion;
 mod validation_incline;

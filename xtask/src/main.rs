@@ -4,12 +4,18 @@
 //!   1 and 2 threads, optionally side by side with LIGGGHTS on 1 and 2 MPI ranks in the same
 //!   invocation;
 //! * `tidy`: repository policy (dependency direction, no I/O in physics kernels);
-//! * `geometry [--check]`: the generated mixer parts (STL) and their pictures.
+//! * `geometry [--check]`: the generated mixer parts (STL) and their pictures;
+//! * `sweep STUDY [--jobs N] [--dry-run] [--force] [--emit-slurm DIR]`: a parameter study's points
+//!   as separate `granmix` runs, cached, then its report;
+//! * `report STUDY [--from DIR]`: the report of a study from finished run directories.
 
 mod bench;
 mod geometry;
 mod liggghts;
 mod render;
+mod report;
+mod slurm;
+mod sweep;
 mod tidy;
 
 use clap::{Parser, Subcommand};
@@ -53,6 +59,47 @@ enum Command {
     },
     /// Checks repository policy: dependency direction and forbidden calls in kernel crates.
     Tidy,
+    /// Runs a parameter study (a RON file under studies/) and writes its report.
+    Sweep {
+        /// The study file.
+        study: PathBuf,
+        /// Points run at once (default: cores / threads).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Threads of each point (default 1: separate runs scale better than threads).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Print the points, their parcels, steps and estimated cost, and run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Run every point again, finished or not.
+        #[arg(long)]
+        force: bool,
+        /// Cache of run directories (default runs/cache).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        /// Write a Slurm job array for the points to this folder instead of running them.
+        #[arg(long)]
+        emit_slurm: Option<PathBuf>,
+        /// Report folder (default reports/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The granmix binary to run (default: the workspace's release build).
+        #[arg(long)]
+        granmix: Option<PathBuf>,
+    },
+    /// Writes a study's report from finished run directories.
+    Report {
+        /// The study file.
+        study: PathBuf,
+        /// Folder written by `sweep --emit-slurm` (its runs/), or a cache of run directories
+        /// (default runs/cache).
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Report folder (default reports/NAME).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Writes the generated mixer parts to geometry/ (STL, mm) and their pictures to docs/img/.
     Geometry {
         /// Only check that geometry/ matches the generator (for CI).
@@ -73,6 +120,12 @@ fn main() {
             bench::run(&bench::BenchParams { case, vs, sizes, threads, steps, repeats, out, meshes })
         }
         Command::Tidy => tidy::run(),
+        Command::Sweep { study, jobs, threads, dry_run, force, cache, emit_slurm, out, granmix } => {
+            let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+            let jobs = jobs.unwrap_or((cores / threads.max(1)).max(1));
+            sweep::run(&sweep::SweepParams { study, jobs, threads, dry_run, force, cache, emit_slurm, out, granmix })
+        }
+        Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
     };
     if let Err(e) = result {

@@ -30,6 +30,8 @@ pub const OUTLET_RADIUS: f64 = 0.020;
 pub const INLET: (f64, f64) = (0.015, 0.060);
 /// Shaft radius [m].
 pub const SHAFT_RADIUS: f64 = 0.006;
+/// Smallest gap between a stirrer blade and the chamber wall [m].
+pub const BLADE_WALL_CLEARANCE: f64 = 0.012;
 
 /// Facets around the vessel.
 const SEGMENTS: usize = 96;

@@ -823,6 +823,30 @@ impl Scenario {
                 ));
             }
         }
+        // Parcels jam in a blade-to-wall gap narrower than their diameter.
+        if matches!(self.mixer.stirrer, PartSpec::Generated(_)) && generated_vessel {
+            let gap = mixer::BLADE_WALL_CLEARANCE * scale;
+            let d = excipient.diameter.max(api.diameter);
+            if gap < 1.5 * d {
+                return Err(err(
+                    "mixer.scale",
+                    format!(
+                        "the blade-to-wall gap of {:.1} mm at scale {scale} is less than 1.5 parcel diameters ({:.1} mm): \
+                         parcels would jam; raise `mixer.scale` or lower `fill.coarse_graining`",
+                        gap * 1e3,
+                        d * 1e3
+                    ),
+                ));
+            }
+            if gap < 2.0 * d {
+                warnings.push(format!(
+                    "{}: the blade-to-wall gap ({:.1} mm) holds fewer than two parcels ({:.1} mm): expect jamming torques",
+                    file.display(),
+                    gap * 1e3,
+                    d * 1e3
+                ));
+            }
+        }
         let seconds = ph.fill + ph.settle + ph.mix + ph.discharge;
         let steps = (seconds / dt).ceil() as u64;
         let n = (particles.0 + particles.1) as f64;

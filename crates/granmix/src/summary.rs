@@ -62,8 +62,8 @@ pub struct RunSummary {
     pub rsd_cells: Option<f64>,
     /// Bed porosity [-].
     pub porosity: Option<f64>,
-    /// Time after the start of mixing at which the mixing degree first reached 90 % of its final
-    /// value [s].
+    /// Time after the start of mixing at which the mixing degree first covered 90 % of its rise
+    /// from the start of mixing to its final value [s]; `None` when it did not rise.
     pub t90: Option<f64>,
     /// The mixing degree during mixing: (time since mixing began [s], mixing degree [-]), from the
     /// frame at the start of mixing to the one as it ended.
@@ -109,9 +109,15 @@ fn read_loads(path: &Path) -> Result<Vec<(f64, String, f64, f64)>, RunError> {
     Ok(rows)
 }
 
-/// Time after `start` [s] at which `curve` first reaches `fraction` of `target`.
+/// The first time [s] of `curve` (time, value) at which the value has covered `fraction` of its
+/// rise from the first value to `target`; `None` when `target` is not above the first value.
 pub fn time_to_fraction(curve: &[(f64, f64)], target: f64, fraction: f64) -> Option<f64> {
-    curve.iter().find(|(_, m)| *m >= fraction * target).map(|(t, _)| *t)
+    let start = curve.first()?.1;
+    if target <= start {
+        return None;
+    }
+    let level = start + fraction * (target - start);
+    curve.iter().find(|(_, m)| *m >= level).map(|(t, _)| *t)
 }
 
 impl RunSummary {

@@ -1,0 +1,214 @@
+//! `cargo xtask sweep` on tiny studies of real runs: the cache skips finished points, a crashed
+//! point is reported while the others finish, a sweep killed with SIGKILL resumes its
+//! half-finished point from the checkpoint and gets the uninterrupted result, and a Slurm array
+//! emitted and run task by task merges into the same findings as the local sweep.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn xtask() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_xtask"));
+    c.stdin(Stdio::null());
+    c
+}
+
+fn granmix() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    let status = Command::new(env!("CARGO"))
+        .args(["build", "--release", "--quiet", "-p", "granmix-cli"])
+        .current_dir(&root)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    root.join("target/release/granmix")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("granmix-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A study of `seeds` tiny runs (about 200 parcels, `mix` seconds of mixing).
+fn study(dir: &Path, seeds: &[u64], mix: f64) -> PathBuf {
+    let seeds: Vec<String> = seeds.iter().map(|s| s.to_string()).collect();
+    let text = format!(
+        r#"(name: "tiny", base: Inline((name: "tiny", fill: (total_mass: 0.02, api_fraction: 0.1, coarse_graining: 60.0),
+            phases: (fill: 0.04, settle: 0.02, mix: {mix}, discharge: 0.0), output: (every: 0.01, checkpoint_every: 0.02),
+            analysis: (cell: (0.02, 0.02, 0.016), sampling: BedLayers, sample_mass: None, min_population: 2))),
+        blocks: [(name: "seeds", axes: [(field: "seed", values: [{}])])])"#,
+        seeds.join(", ")
+    );
+    let p = dir.join("tiny.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn sweep(study: &Path, dir: &Path, granmix: &Path) -> std::process::Output {
+    xtask()
+        .args(["sweep"])
+        .arg(study)
+        .args(["--jobs", "2", "--cache"])
+        .arg(dir.join("cache"))
+        .arg("--out")
+        .arg(dir.join("report"))
+        .arg("--granmix")
+        .arg(granmix)
+        .output()
+        .unwrap()
+}
+
+fn results(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report/results.json")).unwrap()).unwrap()
+}
+
+fn mixing_degrees(v: &serde_json::Value) -> Vec<Option<f64>> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["status"]["Done"]["mixing_degree"].as_f64())
+        .collect()
+}
+
+#[test]
+fn cache_hit_and_a_crashed_point() {
+    let granmix = granmix();
+    let dir = temp("cache");
+    // A wrapper that makes the point with seed 99 crash, like a run that fails part way.
+    let wrapper = dir.join("granmix-wrapper.sh");
+    std::fs::write(
+        &wrapper,
+        format!(
+            "#!/bin/bash\nif [ \"$1\" = run ] && grep -q 'seed: 99' \"$2\"; then echo 'error: injected failure' >&2; exit 1; fi\nexec '{}' \"$@\"\n",
+            granmix.display()
+        ),
+    )
+    .unwrap();
+    Command::new("chmod").arg("+x").arg(&wrapper).status().unwrap();
+    let s = study(&dir, &[1, 99, 2], 0.02);
+    let out = sweep(&s, &dir, &wrapper);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a failed point fails the sweep");
+    assert!(err.contains("injected failure"), "{err}");
+    let r = results(&dir);
+    let m = mixing_degrees(&r);
+    assert_eq!(m.len(), 3);
+    assert!(m[0].is_some() && m[2].is_some(), "the others finished: {m:?}");
+    assert!(m[1].is_none());
+    assert!(r[1]["status"]["Failed"].as_str().unwrap().contains("injected failure"));
+    // Rerun with the real binary: the two finished points come from the cache, the third runs.
+    let out = sweep(&s, &dir, &granmix);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("2 from the cache, 1 runs to do"), "{err}");
+    let again = mixing_degrees(&results(&dir));
+    assert_eq!(again[0], m[0]);
+    assert_eq!(again[2], m[2]);
+    assert!(again[1].is_some());
+    // A change of the study's physics invalidates: a longer mixing time is a new key.
+    let s2 = study(&dir, &[1, 99, 2], 0.03);
+    let out = sweep(&s2, &dir, &granmix);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("0 from the cache, 3 runs to do"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_killed_sweep_resumes_its_half_finished_point() {
+    let granmix = granmix();
+    let dir = temp("kill");
+    let s = study(&dir, &[3], 0.2);
+    let mut child = xtask()
+        .args(["sweep"])
+        .arg(&s)
+        .args(["--jobs", "1", "--cache"])
+        .arg(dir.join("cache"))
+        .arg("--out")
+        .arg(dir.join("report"))
+        .arg("--granmix")
+        .arg(&granmix)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    // Wait for the point's second checkpoint, then kill the sweep and its run together.
+    let started = Instant::now();
+    let run_dir = loop {
+        let found = std::fs::read_dir(dir.join("cache"))
+            .ok()
+            .and_then(|mut d| d.find_map(|e| e.ok().map(|e| e.path()).filter(|p| p.join("checkpoint.bin").exists())));
+        if let Some(d) = found {
+            let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            let first = mtime(&d.join("checkpoint.bin"));
+            std::thread::sleep(Duration::from_millis(50));
+            if mtime(&d.join("checkpoint.bin")) != first || started.elapsed() > Duration::from_secs(60) {
+                break d;
+            }
+            continue;
+        }
+        assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let pgid = child.id();
+    Command::new("kill").args(["-KILL", &format!("-{pgid}")]).status().unwrap();
+    let _ = child.wait();
+    assert!(!run_dir.join("summary.json").exists(), "killed before the end");
+    let out = sweep(&s, &dir, &granmix);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let log = std::fs::read_to_string(run_dir.with_extension("log")).unwrap();
+    assert!(log.contains("starting at") || log.lines().filter(|l| l.starts_with("t ")).count() > 0);
+    let resumed = mixing_degrees(&results(&dir));
+    // The same point run without interruption gives the same figures, bit for bit.
+    let fresh = temp("kill-fresh");
+    let out = sweep(&s, &fresh, &granmix);
+    assert!(out.status.success());
+    assert_eq!(resumed, mixing_degrees(&results(&fresh)));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&fresh);
+}
+
+#[test]
+fn slurm_array_round_trip() {
+    let granmix = granmix();
+    let dir = temp("slurm");
+    let s = study(&dir, &[4, 5], 0.02);
+    let emit = dir.join("slurm");
+    let out = xtask()
+        .args(["sweep"])
+        .arg(&s)
+        .arg("--emit-slurm")
+        .arg(&emit)
+        .arg("--granmix")
+        .arg(&granmix)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let script = std::fs::read_to_string(emit.join("sweep.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-1"), "{script}");
+    assert!(script.contains("#SBATCH --time="));
+    // Run each array task as Slurm would (the real cluster test is xtask/scripts/slurm-study.sh).
+    for task in 0..2 {
+        let st = Command::new("bash")
+            .arg(emit.join("sweep.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .env("SLURM_CPUS_PER_TASK", "1")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(st.success());
+    }
+    let out = xtask().args(["report"]).arg(&s).arg("--from").arg(&emit).arg("--out").arg(dir.join("merged")).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let local = sweep(&s, &dir, &granmix);
+    assert!(local.status.success());
+    let merged = std::fs::read_to_string(dir.join("merged/findings.json")).unwrap();
+    let here = std::fs::read_to_string(dir.join("report/findings.json")).unwrap();
+    assert_eq!(merged, here, "the merged report's findings equal the local sweep's");
+    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("merged/results.json")).unwrap()).unwrap();
+    assert_eq!(mixing_degrees(&m), mixing_degrees(&results(&dir)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
