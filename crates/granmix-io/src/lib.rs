@@ -11,11 +11,14 @@
 //!   back for post-processing;
 //! * [`dump`]: LIGGGHTS/LAMMPS `dump custom` text files read, to compare with reference runs;
 //! * [`maps`]: pictures without external tools: map slices as SVG (axes in mm, colour bar) or
-//!   PNG, and line charts as SVG.
+//!   PNG, and line charts as SVG;
+//! * [`charts`]: line and bar charts for parameter-study reports (error bars, legend, round
+//!   ticks) as SVG, and any SVG rendered to a readable PNG with `resvg`.
 //!
 //! Every file is written atomically (temporary file, fsync, rename); readers never panic on bad
 //! input but return errors naming the file and what is wrong.
 
+pub mod charts;
 pub mod checkpoint;
 pub mod dump;
 pub mod maps;

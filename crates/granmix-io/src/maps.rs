@@ -160,7 +160,7 @@ fn slice(field: &ScalarField, axis: SliceAxis, index: usize, range: (f64, f64)) 
 
 /// Round tick positions (1, 2 or 5 times a power of ten) inside [lo, hi], about `target` of them,
 /// and their spacing.
-fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
+pub(crate) fn nice_ticks(lo: f64, hi: f64, target: usize) -> (Vec<f64>, f64) {
     let step = nice_step(lo, hi, target);
     let first = (lo / step - 1e-9).ceil() as i64;
     let last = (hi / step + 1e-9).floor() as i64;
@@ -195,7 +195,7 @@ fn nice_step(lo: f64, hi: f64, target: usize) -> f64 {
 }
 
 /// A tick label: as many decimals as the tick spacing needs, exponent notation for extremes.
-fn tick_label(v: f64, step: f64) -> String {
+pub(crate) fn tick_label(v: f64, step: f64) -> String {
     let v = if v.abs() < step * 1e-6 { 0.0 } else { v };
     if v != 0.0 && (v.abs() >= 1e6 || step < 1e-4) {
         let s = format!("{v:.2e}");
@@ -205,7 +205,7 @@ fn tick_label(v: f64, step: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-fn text(s: &mut String, x: f64, y: f64, size: u32, anchor: &str, extra: &str, content: &str) {
+pub(crate) fn text(s: &mut String, x: f64, y: f64, size: u32, anchor: &str, extra: &str, content: &str) {
     let _ = writeln!(
         s,
         "<text x=\"{x:.2}\" y=\"{y:.2}\" font-size=\"{size}\" text-anchor=\"{anchor}\"{extra}>{}</text>",
@@ -213,7 +213,7 @@ fn text(s: &mut String, x: f64, y: f64, size: u32, anchor: &str, extra: &str, co
     );
 }
 
-fn svg_open(s: &mut String, w: f64, h: f64) {
+pub(crate) fn svg_open(s: &mut String, w: f64, h: f64) {
     let _ = writeln!(
         s,
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" \
@@ -395,12 +395,12 @@ pub fn write_slice_png(
 }
 
 /// Line colours: the Okabe–Ito palette (distinct for colour-blind readers), yellow left out.
-const PALETTE: [&str; 7] = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#000000"];
+pub(crate) const PALETTE: [&str; 7] = ["#0072b2", "#d55e00", "#009e73", "#cc79a7", "#e69f00", "#56b4e9", "#000000"];
 /// Dash patterns, used in turn once the colours are all taken.
-const DASHES: [&str; 3] = ["", " stroke-dasharray=\"7 4\"", " stroke-dasharray=\"2 3\""];
+pub(crate) const DASHES: [&str; 3] = ["", " stroke-dasharray=\"7 4\"", " stroke-dasharray=\"2 3\""];
 
 /// An axis range that holds `lo..hi`, widened to round tick values; its ticks and their spacing.
-fn axis_range(lo: f64, hi: f64) -> ((f64, f64), Vec<f64>, f64) {
+pub(crate) fn axis_range(lo: f64, hi: f64) -> ((f64, f64), Vec<f64>, f64) {
     let (lo, hi) = if hi > lo {
         (lo, hi)
     } else {
