@@ -34,7 +34,8 @@ fn factorial_zip_extra_replicates_and_shared_points() {
     // 2 × 2 factorial + 1 extra + 1 point of block b (not shared: it sets fewer fields) = 6
     // settings, × 2 replicates.
     assert_eq!(s.points.len(), 12);
-    let rs: Vec<_> = s.points.iter().filter(|p| p.coords.get("mixer.stirrer").is_some_and(|v| v.label == "RS")).collect();
+    let rs: Vec<_> =
+        s.points.iter().filter(|p| p.coords.get("mixer.stirrer").is_some_and(|v| v.label == "RS")).collect();
     assert_eq!(rs.len(), 4);
     for p in &rs {
         assert_eq!(p.scenario.mixer.stirrer, PartSpec::Generated(GeneratedPart::Rotor));
@@ -95,12 +96,12 @@ fn similarity_scales_geometry_mass_and_speed() {
 fn bad_study_files_name_the_place_and_the_fix() {
     let cases: &[(&str, &str)] = &[
         // An unknown field path.
-        (r#"blocks: [(name: "a", axes: [(field: "fill.total_mas", values: [1.0])])]"#, "`fill.total_mas` is not a field a study can set"),
-        // A value of the wrong type, with its line.
         (
-            "blocks: [(name: \"a\", axes: [\n(field: \"mixer.stirrer\", values: [Paddle])])]",
-            "line 3",
+            r#"blocks: [(name: "a", axes: [(field: "fill.total_mas", values: [1.0])])]"#,
+            "`fill.total_mas` is not a field a study can set",
         ),
+        // A value of the wrong type, with its line.
+        ("blocks: [(name: \"a\", axes: [\n(field: \"mixer.stirrer\", values: [Paddle])])]", "line 3"),
         // Values before the field.
         (r#"blocks: [(name: "a", axes: [(values: [1.0], field: "fill.total_mass")])]"#, "give `field` before `values`"),
         // Zip groups of unequal length.
@@ -109,9 +110,15 @@ fn bad_study_files_name_the_place_and_the_fix() {
             "the same number of values",
         ),
         // A point the scenario checks refuse, named with its setting and field.
-        (r#"blocks: [(name: "a", axes: [(field: "fill.api_fraction", values: [0.1, 1.5])])]"#, "point 1 (fill.api_fraction = 1.5): fill.api_fraction"),
+        (
+            r#"blocks: [(name: "a", axes: [(field: "fill.api_fraction", values: [0.1, 1.5])])]"#,
+            "point 1 (fill.api_fraction = 1.5): fill.api_fraction",
+        ),
         // Labels that do not match the values.
-        (r#"blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [0.2, 0.3], labels: ["x"])])]"#, "1 labels for 2 values"),
+        (
+            r#"blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [0.2, 0.3], labels: ["x"])])]"#,
+            "1 labels for 2 values",
+        ),
         // An unknown study field.
         (r#"blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [0.2])])], replicate: 3"#, "replicate"),
         // No blocks.
@@ -124,7 +131,10 @@ fn bad_study_files_name_the_place_and_the_fix() {
             "set twice",
         ),
         // Jamming: a half-size chamber with s = 60 parcels.
-        (r#"similarity: Some(0.5), blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [2.0])])]"#, "parcels would jam"),
+        (
+            r#"similarity: Some(0.5), blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [2.0])])]"#,
+            "parcels would jam",
+        ),
     ];
     for (body, expect) in cases {
         let text = format!("(name: \"t\", {BASE} {body})");
@@ -136,7 +146,8 @@ fn bad_study_files_name_the_place_and_the_fix() {
 
 #[test]
 fn cache_keys_follow_the_physics_and_the_version() {
-    let text = format!(r#"(name: "t", {BASE} blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [0.2])])])"#);
+    let text =
+        format!(r#"(name: "t", {BASE} blocks: [(name: "a", axes: [(field: "fill.total_mass", values: [0.2])])])"#);
     let s = parse(&text).unwrap();
     let p = &s.points[0];
     let path = Path::new("studies/test.ron");

@@ -77,7 +77,15 @@ pub fn results_csv(study: &Study, results: &[PointResult]) -> String {
             PointStatus::Failed(_) => "failed",
             PointStatus::Missing => "missing",
         };
-        let _ = write!(csv, "{},{},{},{},{},{status}", p.index, p.key, quote(&p.blocks.join("; ")), p.replicate + 1, p.scenario.seed);
+        let _ = write!(
+            csv,
+            "{},{},{},{},{},{status}",
+            p.index,
+            p.key,
+            quote(&p.blocks.join("; ")),
+            p.replicate + 1,
+            p.scenario.seed
+        );
         for f in &fields {
             let _ = write!(csv, ",{}", quote(&p.coords.get(*f).map_or(String::new(), |v| v.label.clone())));
         }
@@ -112,6 +120,44 @@ fn verdict_mark(v: &Verdict) -> &'static str {
 
 fn mixing(s: &RunSummary) -> Option<f64> {
     s.mixing_degree
+}
+
+/// A factor of a setting by name, as text.
+fn factor(f: &Factors, name: &str) -> String {
+    match name {
+        "stirrer" => f.stirrer.clone(),
+        "deflector" => f.deflector.clone(),
+        "mass" => format!("{}", f.mass),
+        "api" => format!("{}", f.api_fraction),
+        "density" => format!("{}", f.density_ratio),
+        "speed" => f.speed.clone(),
+        "cohesion" => format!("{}", f.cohesion),
+        _ => f.rest.clone(),
+    }
+}
+
+const FACTOR_NAMES: [&str; 8] = ["stirrer", "deflector", "mass", "api", "density", "speed", "cohesion", "rest"];
+
+/// The settings kept by `keep` that differ only in the factors named in `vary`: every other
+/// factor at its most common value among them (the study's reference for that plot).
+fn restrict(stats: &[(Factors, Stat)], keep: &dyn Fn(&Factors) -> bool, vary: &[&str]) -> Vec<(Factors, Stat)> {
+    let kept: Vec<&(Factors, Stat)> = stats.iter().filter(|(f, _)| keep(f)).collect();
+    let mut reference = Vec::new();
+    for name in FACTOR_NAMES.iter().filter(|n| !vary.contains(n)) {
+        let mut counts: Vec<(String, usize)> = Vec::new();
+        for (f, _) in &kept {
+            let v = factor(f, name);
+            match counts.iter_mut().find(|c| c.0 == v) {
+                Some(c) => c.1 += 1,
+                None => counts.push((v, 1)),
+            }
+        }
+        // The most common value; the first seen among equals.
+        if let Some(best) = counts.iter().max_by(|a, b| a.1.cmp(&b.1).then(std::cmp::Ordering::Greater)) {
+            reference.push((*name, best.0.clone()));
+        }
+    }
+    kept.into_iter().filter(|(f, _)| reference.iter().all(|(n, v)| &factor(f, n) == v)).cloned().collect()
 }
 
 /// A grouped bar chart of `metric` over settings: categories by `cat`, groups by `group`.
@@ -195,10 +241,13 @@ impl Figures<'_> {
     }
 }
 
+/// A mixing curve: (time since mixing began [s], mixing degree [-]).
+type Curve = Vec<(f64, f64)>;
+
 /// Mean mixing curves of the settings kept, one series per setting (replicates averaged frame by
 /// frame, error bars the standard error).
 fn curves(results: &[PointResult], keep: &dyn Fn(&Factors) -> bool, name: &dyn Fn(&Factors) -> String) -> Vec<Series> {
-    let mut groups: Vec<(String, Vec<&Vec<(f64, f64)>>)> = Vec::new();
+    let mut groups: Vec<(String, Vec<&Curve>)> = Vec::new();
     for r in results {
         let f = granmix::findings::factors(&r.point);
         let Some(s) = r.summary() else { continue };
@@ -220,9 +269,8 @@ fn curves(results: &[PointResult], keep: &dyn Fn(&Factors) -> bool, name: &dyn F
                     let v: Vec<f64> = cs.iter().map(|c| c[k].1).collect();
                     let n = v.len() as f64;
                     let mean = v.iter().sum::<f64>() / n;
-                    let err = (v.len() >= 2).then(|| {
-                        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt()
-                    });
+                    let err = (v.len() >= 2)
+                        .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() / n.sqrt());
                     Point { x: cs[0][k].0, y: mean, err }
                 })
                 .collect();
@@ -234,6 +282,13 @@ fn curves(results: &[PointResult], keep: &dyn Fn(&Factors) -> bool, name: &dyn F
 /// Writes the report of `results` to `out`.
 pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create it ({e})", out.display()))?;
+    // Plots of an earlier report that this one may not draw again.
+    for entry in std::fs::read_dir(out).map_err(|e| format!("{}: {e}", out.display()))?.flatten() {
+        let p = entry.path();
+        if matches!(p.extension().and_then(|e| e.to_str()), Some("png" | "svg")) {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
     write_text(&out.join("results.csv"), &results_csv(study, results))?;
     write_text(&out.join("results.json"), &serde_json::to_string_pretty(results).map_err(|e| e.to_string())?)?;
     let findings = evaluate(results);
@@ -268,7 +323,14 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
     let _ = writeln!(md, "## Scale and cost\n");
     let _ = writeln!(md, "| | |\n|---|---|");
     let _ = writeln!(md, "| study file | `{}` |", study.file.display());
-    let _ = writeln!(md, "| points | {} ({} settings × {} replicates), {} finished, {failed} failed, {missing} not run |", results.len(), results.len() / spec.replicates.max(1) as usize, spec.replicates, done.len());
+    let _ = writeln!(
+        md,
+        "| points | {} ({} settings × {} replicates), {} finished, {failed} failed, {missing} not run |",
+        results.len(),
+        results.len() / spec.replicates.max(1) as usize,
+        spec.replicates,
+        done.len()
+    );
     match spec.similarity {
         Some(l) => {
             let _ = writeln!(
@@ -282,12 +344,19 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
             let _ = writeln!(md, "| geometric similarity | none (the paper-sized chamber) |");
         }
     }
-    let cg: std::collections::BTreeSet<String> = results.iter().map(|r| format!("{}", r.point.scenario.fill.coarse_graining)).collect();
+    let cg: std::collections::BTreeSet<String> =
+        results.iter().map(|r| format!("{}", r.point.scenario.fill.coarse_graining)).collect();
     let _ = writeln!(md, "| coarse graining s | {} (paper: 6) |", cg.into_iter().collect::<Vec<_>>().join(", "));
-    let mixes: std::collections::BTreeSet<String> = results.iter().map(|r| format!("{}", r.point.scenario.phases.mix)).collect();
+    let mixes: std::collections::BTreeSet<String> =
+        results.iter().map(|r| format!("{}", r.point.scenario.phases.mix)).collect();
     let _ = writeln!(md, "| mixing time | {} s (paper: 60 s) |", mixes.into_iter().collect::<Vec<_>>().join(", "));
     let parcels: Vec<usize> = results.iter().map(|r| r.point.parcels).collect();
-    let _ = writeln!(md, "| parcels per run | {} – {} |", parcels.iter().min().unwrap_or(&0), parcels.iter().max().unwrap_or(&0));
+    let _ = writeln!(
+        md,
+        "| parcels per run | {} – {} |",
+        parcels.iter().min().unwrap_or(&0),
+        parcels.iter().max().unwrap_or(&0)
+    );
     let _ = writeln!(
         md,
         "| virtual UV/Vis samples | {} samples of {} from {} |",
@@ -303,10 +372,18 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
     }
     let wall: f64 = done.iter().map(|s| s.wall_time_s).sum();
     let cached = results.iter().filter(|r| r.cached).count();
-    let _ = writeln!(md, "| simulation wall time | {:.1} min summed over the runs ({cached} points from the cache) |", wall / 60.0);
+    let _ = writeln!(
+        md,
+        "| simulation wall time | {:.1} min summed over the runs ({cached} points from the cache) |",
+        wall / 60.0
+    );
     let pss: Vec<f64> = done.iter().map(|s| s.particle_steps_per_s).filter(|v| v.is_finite()).collect();
     if !pss.is_empty() {
-        let _ = writeln!(md, "| throughput | {:.2e} particle-steps/s per run (mean) |", pss.iter().sum::<f64>() / pss.len() as f64);
+        let _ = writeln!(
+            md,
+            "| throughput | {:.2e} particle-steps/s per run (mean) |",
+            pss.iter().sum::<f64>() / pss.len() as f64
+        );
     }
     let _ = writeln!(md);
     // Findings.
@@ -327,7 +404,15 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
                 )
             })
             .collect();
-        let _ = writeln!(md, "| {} | {} | {} | {} | {} |", f.id, f.claim, f.source, verdict_mark(&f.verdict), if checks.is_empty() { f.detail.clone() } else { checks.join("; ") });
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            f.id,
+            f.claim,
+            f.source,
+            verdict_mark(&f.verdict),
+            if checks.is_empty() { f.detail.clone() } else { checks.join("; ") }
+        );
     }
     let _ = writeln!(md);
     for f in findings.iter().filter(|f| !f.detail.is_empty() && !f.checks.is_empty()) {
@@ -344,77 +429,169 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         let _ = writeln!(
             md,
             "| {} | {} | {} | {:.0} % | {:.2} | {} | ×{} | {} | {} | {} |",
-            f.stirrer, f.deflector, f.mass, 100.0 * f.api_fraction, f.density_ratio, f.speed, f.cohesion, f.rest, s.n, pm(s, 3)
+            f.stirrer,
+            f.deflector,
+            f.mass,
+            100.0 * f.api_fraction,
+            f.density_ratio,
+            f.speed,
+            f.cohesion,
+            f.rest,
+            s.n,
+            pm(s, 3)
         );
     }
     let _ = writeln!(md);
     // Table 4 and Fig. 5 / Table 5 analogues.
     let plain = |f: &Factors| f.deflector == "none" && f.speed == "400 rpm";
-    if let Some((cats, groups)) = bars(&stats_m, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
+    let sm = restrict(&stats_m, &plain, &["stirrer", "mass"]);
+    if let Some((cats, groups)) = bars(&sm, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
         figs.add(
             "table4_stirrers",
             "Mixing degree per stirrer and mass at 400 rpm (paper Table 4: 0.76/0.71/0.73/0.50 at 2 kg)",
-            BarChart { title: "Mixing degree per stirrer (Table 4)".into(), y_label: "mixing degree (eq. 3) [-]".into(), categories: cats, groups, y_range: Some((0.0, 1.0)) }.svg(),
+            BarChart {
+                title: "Mixing degree per stirrer (Table 4)".into(),
+                y_label: "mixing degree (eq. 3) [-]".into(),
+                categories: cats,
+                groups,
+                y_range: Some((0.0, 1.0)),
+            }
+            .svg(),
         )?;
     }
     let stats_rsd = setting_stats(results, |s| s.sampling.as_ref().map(|x| 100.0 * x.excess_rsd));
-    if let Some((cats, groups)) = bars(&stats_rsd, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
+    let sr = restrict(&stats_rsd, &plain, &["stirrer", "mass"]);
+    if let Some((cats, groups)) = bars(&sr, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
         figs.add(
             "fig5_rsd",
             "Virtual UV/Vis excess RSD above the parcels' random floor per stirrer (paper Fig. 5: 1.9/3.2/2.7/15.2 %)",
-            BarChart { title: "UV/Vis RSD above the random floor (Fig. 5)".into(), y_label: "excess RSD [%]".into(), categories: cats, groups, y_range: None }.svg(),
+            BarChart {
+                title: "UV/Vis RSD above the random floor (Fig. 5)".into(),
+                y_label: "excess RSD [%]".into(),
+                categories: cats,
+                groups,
+                y_range: None,
+            }
+            .svg(),
         )?;
     }
     let stats_por = setting_stats(results, |s| s.porosity);
-    if let Some((cats, groups)) = bars(&stats_por, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
+    let sp = restrict(&stats_por, &plain, &["stirrer", "mass"]);
+    if let Some((cats, groups)) = bars(&sp, &plain, &|f| f.stirrer.clone(), &|f| format!("{} kg", f.mass)) {
         figs.add(
             "table5_porosity",
             "Bed porosity as mixing ended per stirrer (paper Table 5: 0.44/0.50/0.48/0.55)",
-            BarChart { title: "Porosity per stirrer (Table 5)".into(), y_label: "porosity [-]".into(), categories: cats, groups, y_range: None }.svg(),
+            BarChart {
+                title: "Porosity per stirrer (Table 5)".into(),
+                y_label: "porosity [-]".into(),
+                categories: cats,
+                groups,
+                y_range: None,
+            }
+            .svg(),
         )?;
     }
     // Fig. 6: curves per stirrer at the lightest mass.
-    let lightest = stats_m.iter().filter(|(f, _)| plain(f)).map(|(f, _)| f.mass).fold(f64::INFINITY, f64::min);
-    let series = curves(results, &|f| plain(f) && f.mass == lightest, &|f| f.stirrer.clone());
+    let lightest = sm.iter().map(|(f, _)| f.mass).fold(f64::INFINITY, f64::min);
+    let chosen: Vec<Factors> = sm.iter().filter(|(f, _)| f.mass == lightest).map(|(f, _)| f.clone()).collect();
+    let series = curves(results, &|f| chosen.contains(f), &|f| f.stirrer.clone());
     if series.len() >= 2 {
         figs.add(
             "fig6_curves",
             &format!("Mixing degree over mixing time per stirrer at {lightest} kg (paper Fig. 6)"),
-            LineChart { title: "Mixing degree over time (Fig. 6)".into(), x_label: "time since mixing began [s]".into(), y_label: "mixing degree [-]".into(), series, y_range: Some((0.0, 1.0)), x_categories: None, markers_only: false }.svg(),
+            LineChart {
+                title: "Mixing degree over time (Fig. 6)".into(),
+                x_label: "time since mixing began [s]".into(),
+                y_label: "mixing degree [-]".into(),
+                series,
+                y_range: Some((0.0, 1.0)),
+                x_categories: None,
+                markers_only: false,
+            }
+            .svg(),
         )?;
     }
     // Fig. 8a: speed per mass.
-    let pa = |f: &Factors| f.stirrer == "PA" && f.deflector == "none" && f.api_fraction == stats_m.first().map_or(0.0, |x| x.0.api_fraction);
-    let series = lines(&stats_m, &|f| pa(f) && speed_x(&f.speed).is_finite(), &|f| speed_x(&f.speed), &|f| format!("{} kg", f.mass));
+    let pa = |f: &Factors| f.stirrer == "PA" && f.deflector == "none" && speed_x(&f.speed).is_finite();
+    let s8a = restrict(&stats_m, &pa, &["speed", "mass"]);
+    let series = lines(&s8a, &pa, &|f| speed_x(&f.speed), &|f| format!("{} kg", f.mass));
     if !series.is_empty() {
-        let cats = vec![(100.0, "100 rpm".into()), (250.0, "250 rpm".into()), (400.0, "400 rpm".into()), (550.0, "400/100/400".into())];
+        let cats = vec![
+            (100.0, "100 rpm".into()),
+            (250.0, "250 rpm".into()),
+            (400.0, "400 rpm".into()),
+            (550.0, "400/100/400".into()),
+        ];
         figs.add(
             "fig8a_speed",
             "Mixing degree against stirrer speed per mass, the 400/100/400 rpm scheme on the right (paper Fig. 8a)",
-            LineChart { title: "Speed (Fig. 8a)".into(), x_label: "stirrer speed".into(), y_label: "mixing degree [-]".into(), series, y_range: None, x_categories: Some(cats), markers_only: false }.svg(),
+            LineChart {
+                title: "Speed (Fig. 8a)".into(),
+                x_label: "stirrer speed".into(),
+                y_label: "mixing degree [-]".into(),
+                series,
+                y_range: None,
+                x_categories: Some(cats),
+                markers_only: false,
+            }
+            .svg(),
         )?;
     }
-    let series = lines(&stats_m, &|f| f.stirrer == "PA" && f.deflector == "none" && f.speed == "400 rpm", &|f| 100.0 * f.api_fraction, &|f| format!("{} kg", f.mass));
+    let k8b = |f: &Factors| f.stirrer == "PA" && f.deflector == "none" && f.speed == "400 rpm";
+    let s8b = restrict(&stats_m, &k8b, &["api", "mass"]);
+    let series = lines(&s8b, &k8b, &|f| 100.0 * f.api_fraction, &|f| format!("{} kg", f.mass));
     if !series.is_empty() {
         figs.add(
             "fig8b_ratio",
             "Mixing degree against API fraction per mass (paper Fig. 8b)",
-            LineChart { title: "API ratio (Fig. 8b)".into(), x_label: "API mass fraction [%]".into(), y_label: "mixing degree [-]".into(), series, y_range: None, x_categories: None, markers_only: false }.svg(),
+            LineChart {
+                title: "API ratio (Fig. 8b)".into(),
+                x_label: "API mass fraction [%]".into(),
+                y_label: "mixing degree [-]".into(),
+                series,
+                y_range: None,
+                x_categories: None,
+                markers_only: false,
+            }
+            .svg(),
         )?;
     }
-    let series = lines(&stats_m, &|f| f.stirrer == "PA" && f.deflector == "none" && (f.speed == "400 rpm" || f.speed == "400/100/400"), &|f| f.density_ratio, &|f| f.speed.clone());
+    let k8c =
+        |f: &Factors| f.stirrer == "PA" && f.deflector == "none" && (f.speed == "400 rpm" || f.speed == "400/100/400");
+    let s8c = restrict(&stats_m, &k8c, &["density", "speed"]);
+    let series = lines(&s8c, &k8c, &|f| f.density_ratio, &|f| f.speed.clone());
     if series.iter().any(|s| s.points.len() >= 2) && series.len() >= 2 {
         figs.add(
             "fig8c_density",
             "Mixing degree against density ratio, constant 400 rpm and 400/100/400 rpm (paper Fig. 8c)",
-            LineChart { title: "Density ratio (Fig. 8c)".into(), x_label: "API / excipient true density [-]".into(), y_label: "mixing degree [-]".into(), series, y_range: None, x_categories: None, markers_only: false }.svg(),
+            LineChart {
+                title: "Density ratio (Fig. 8c)".into(),
+                x_label: "API / excipient true density [-]".into(),
+                y_label: "mixing degree [-]".into(),
+                series,
+                y_range: None,
+                x_categories: None,
+                markers_only: false,
+            }
+            .svg(),
         )?;
     }
-    if let Some((cats, groups)) = bars(&stats_m, &|f| f.stirrer == "PA" && stats_m.iter().any(|(g, _)| g.deflector != "none"), &|f| f.deflector.clone(), &|f| format!("cohesion ×{}, {}", f.cohesion, f.speed)) {
+    let k13 = |f: &Factors| f.stirrer == "PA" && stats_m.iter().any(|(g, _)| g.deflector != "none");
+    let s13 = restrict(&stats_m, &k13, &["deflector", "cohesion", "speed"]);
+    if let Some((cats, groups)) =
+        bars(&s13, &k13, &|f| f.deflector.clone(), &|f| format!("cohesion ×{}, {}", f.cohesion, f.speed))
+    {
         figs.add(
             "fig13_deflectors",
             "Mixing degree per deflector and cohesion (paper Fig. 13)",
-            BarChart { title: "Deflector and cohesion (Fig. 13)".into(), y_label: "mixing degree [-]".into(), categories: cats, groups, y_range: Some((0.0, 1.0)) }.svg(),
+            BarChart {
+                title: "Deflector and cohesion (Fig. 13)".into(),
+                y_label: "mixing degree [-]".into(),
+                categories: cats,
+                groups,
+                y_range: Some((0.0, 1.0)),
+            }
+            .svg(),
         )?;
     }
     if !figs.md.is_empty() {

@@ -54,7 +54,12 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
     let mut s = String::new();
     let _ = writeln!(s, "#!/bin/bash");
     let _ = writeln!(s, "# granmix study `{}`: one array task per run ({} runs).", study.spec.name, keys.len());
-    let _ = writeln!(s, "# Submit with `sbatch {}`; merge with `cargo xtask report STUDY --from {}`.", dir.join("sweep.sbatch").display(), dir.display());
+    let _ = writeln!(
+        s,
+        "# Submit with `sbatch {}`; merge with `cargo xtask report STUDY --from {}`.",
+        dir.join("sweep.sbatch").display(),
+        dir.display()
+    );
     let _ = writeln!(s, "#SBATCH --job-name=granmix-{}", study.spec.name);
     let _ = writeln!(s, "#SBATCH --array=0-{}", keys.len().saturating_sub(1));
     let _ = writeln!(s, "#SBATCH --ntasks=1");
@@ -70,7 +75,10 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
     let _ = writeln!(s, "THREADS=\"${{SLURM_CPUS_PER_TASK:-1}}\"");
     let _ = writeln!(s, "# A finished run is kept; a requeued task resumes from its checkpoint.");
     let _ = writeln!(s, "if [ -f \"$RUN/summary.json\" ]; then exit 0; fi");
-    let _ = writeln!(s, "if [ -f \"$RUN/checkpoint.bin\" ]; then exec \"$GRANMIX\" resume \"$RUN\" --threads \"$THREADS\"; fi");
+    let _ = writeln!(
+        s,
+        "if [ -f \"$RUN/checkpoint.bin\" ]; then exec \"$GRANMIX\" resume \"$RUN\" --threads \"$THREADS\"; fi"
+    );
     let _ = writeln!(s, "rm -rf \"$RUN\"");
     let _ = writeln!(s, "exec \"$GRANMIX\" run \"$DIR/points/$KEY.ron\" --out \"$RUN\" --threads \"$THREADS\"");
     write("sweep.sbatch", &s)?;

@@ -66,7 +66,10 @@ pub fn print_plan(study: &Study, cache: &Path, jobs: usize, threads: usize) {
     if let Some(l) = study.spec.similarity {
         println!("geometric similarity λ = {l}: fill × {:.4}, speed × {:.4}", l.powi(3), l.powf(-0.5));
     }
-    println!("{:>4}  {:<16}  {:>8}  {:>9}  {:>10}  {:>9}  {:<6}  setting", "#", "key", "parcels", "steps", "part-steps", "estimate", "cache");
+    println!(
+        "{:>4}  {:<16}  {:>8}  {:>9}  {:>10}  {:>9}  {:<6}  setting",
+        "#", "key", "parcels", "steps", "part-steps", "estimate", "cache"
+    );
     for p in &study.points {
         let state = if cache.join(&p.key).join(SUMMARY).exists() {
             "done"
@@ -182,8 +185,11 @@ struct Running {
 /// Runs the study's points that the cache lacks and returns every point's result.
 pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<PointResult>, String> {
     std::fs::create_dir_all(cache).map_err(|e| format!("{}: cannot create the cache ({e})", cache.display()))?;
-    let mut results: Vec<PointResult> =
-        study.points.iter().map(|pt| PointResult { point: pt.clone(), status: PointStatus::Missing, cached: false }).collect();
+    let mut results: Vec<PointResult> = study
+        .points
+        .iter()
+        .map(|pt| PointResult { point: pt.clone(), status: PointStatus::Missing, cached: false })
+        .collect();
     // One run per key: points that share a key share its result.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut seen = std::collections::BTreeSet::new();
@@ -224,8 +230,10 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             let log_path = cache.join(format!("{}.log", pt.key));
             let pid_file = cache.join(format!("{}.pid", pt.key));
             if let Some(pid) = running_elsewhere(&pid_file) {
-                results[i].status =
-                    PointStatus::Failed(format!("another process (pid {pid}) is running this point in {}", dir.display()));
+                results[i].status = PointStatus::Failed(format!(
+                    "another process (pid {pid}) is running this point in {}",
+                    dir.display()
+                ));
                 failed += 1;
                 continue;
             }
@@ -277,7 +285,12 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
                 }
                 _ => {
                     let e = last_error(&log);
-                    eprintln!("point {} ({}) failed after {:.0} s: {e}", pt.index, pt.label(), r.started.elapsed().as_secs_f64());
+                    eprintln!(
+                        "point {} ({}) failed after {:.0} s: {e}",
+                        pt.index,
+                        pt.label(),
+                        r.started.elapsed().as_secs_f64()
+                    );
                     results[r.point].status = PointStatus::Failed(e);
                     failed += 1;
                 }
@@ -292,7 +305,8 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             let mut running_cost = 0.0;
             for r in &running {
                 let pt = &study.points[r.point];
-                let frac = progress_of(&cache.join(format!("{}.log", pt.key))).map_or(0.0, |(t, e)| (t / e).clamp(0.0, 1.0));
+                let frac =
+                    progress_of(&cache.join(format!("{}.log", pt.key))).map_or(0.0, |(t, e)| (t / e).clamp(0.0, 1.0));
                 running_cost += frac * pt.estimated_seconds;
                 parts.push(format!("#{} {:.0}%", pt.index, 100.0 * frac));
             }
@@ -328,7 +342,11 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             }
         }
     }
-    eprintln!("sweep {}: {done} runs finished, {failed} failed, in {}", study.spec.name, minutes(started.elapsed().as_secs_f64()));
+    eprintln!(
+        "sweep {}: {done} runs finished, {failed} failed, in {}",
+        study.spec.name,
+        minutes(started.elapsed().as_secs_f64())
+    );
     Ok(results)
 }
 
@@ -341,7 +359,9 @@ pub fn collect(study: &Study, runs: &Path) -> Vec<PointResult> {
             let dir = runs.join(&pt.key);
             let status = match read_result(&dir) {
                 Some(s) => PointStatus::Done(Box::new(s)),
-                None if dir.exists() => PointStatus::Failed(format!("{} holds no {SUMMARY}: the run did not finish", dir.display())),
+                None if dir.exists() => {
+                    PointStatus::Failed(format!("{} holds no {SUMMARY}: the run did not finish", dir.display()))
+                }
                 None => PointStatus::Missing,
             };
             PointResult { point: pt.clone(), status, cached: true }

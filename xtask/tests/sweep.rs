@@ -14,15 +14,24 @@ fn xtask() -> Command {
     c
 }
 
+/// The release `granmix` binary: the workspace's when built (CI builds it before the tests), else
+/// one built into a target folder of its own (a nested cargo must not wait for the lock of the
+/// `cargo test` that runs this).
 fn granmix() -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    let built = root.join("target/release/granmix");
+    if built.exists() {
+        return built;
+    }
+    let own = root.join("target/sweep-tests");
     let status = Command::new(env!("CARGO"))
-        .args(["build", "--release", "--quiet", "-p", "granmix-cli"])
+        .args(["build", "--release", "--quiet", "-p", "granmix-cli", "--target-dir"])
+        .arg(&own)
         .current_dir(&root)
         .status()
         .unwrap();
     assert!(status.success());
-    root.join("target/release/granmix")
+    own.join("release/granmix")
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -34,9 +43,14 @@ fn temp(name: &str) -> PathBuf {
 
 /// A study of `seeds` tiny runs (about 200 parcels, `mix` seconds of mixing).
 fn study(dir: &Path, seeds: &[u64], mix: f64) -> PathBuf {
+    study_of(dir, seeds, mix, 0.02)
+}
+
+/// A study of `seeds` runs of `mass` kg.
+fn study_of(dir: &Path, seeds: &[u64], mix: f64, mass: f64) -> PathBuf {
     let seeds: Vec<String> = seeds.iter().map(|s| s.to_string()).collect();
     let text = format!(
-        r#"(name: "tiny", base: Inline((name: "tiny", fill: (total_mass: 0.02, api_fraction: 0.1, coarse_graining: 60.0),
+        r#"(name: "tiny", base: Inline((name: "tiny", fill: (total_mass: {mass}, api_fraction: 0.1, coarse_graining: 60.0),
             phases: (fill: 0.04, settle: 0.02, mix: {mix}, discharge: 0.0), output: (every: 0.01, checkpoint_every: 0.02),
             analysis: (cell: (0.02, 0.02, 0.016), sampling: BedLayers, sample_mass: None, min_population: 2))),
         blocks: [(name: "seeds", axes: [(field: "seed", values: [{}])])])"#,
@@ -66,11 +80,7 @@ fn results(dir: &Path) -> serde_json::Value {
 }
 
 fn mixing_degrees(v: &serde_json::Value) -> Vec<Option<f64>> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|r| r["status"]["Done"]["mixing_degree"].as_f64())
-        .collect()
+    v.as_array().unwrap().iter().map(|r| r["status"]["Done"]["mixing_degree"].as_f64()).collect()
 }
 
 #[test]
@@ -119,7 +129,7 @@ fn cache_hit_and_a_crashed_point() {
 fn a_killed_sweep_resumes_its_half_finished_point() {
     let granmix = granmix();
     let dir = temp("kill");
-    let s = study(&dir, &[3], 0.2);
+    let s = study_of(&dir, &[3], 0.4, 0.06);
     let mut child = xtask()
         .args(["sweep"])
         .arg(&s)
@@ -134,32 +144,40 @@ fn a_killed_sweep_resumes_its_half_finished_point() {
         .process_group(0)
         .spawn()
         .unwrap();
-    // Wait for the point's second checkpoint, then kill the sweep and its run together.
+    // Wait for the point to get going, then kill the sweep and its run together.
     let started = Instant::now();
     let run_dir = loop {
         let found = std::fs::read_dir(dir.join("cache"))
             .ok()
             .and_then(|mut d| d.find_map(|e| e.ok().map(|e| e.path()).filter(|p| p.join("checkpoint.bin").exists())));
-        if let Some(d) = found {
-            let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-            let first = mtime(&d.join("checkpoint.bin"));
-            std::thread::sleep(Duration::from_millis(50));
-            if mtime(&d.join("checkpoint.bin")) != first || started.elapsed() > Duration::from_secs(60) {
-                break d;
-            }
-            continue;
+        // Past a tenth of a second of simulated time, so several checkpoints lie behind.
+        let progressed = |d: &Path| {
+            std::fs::read_to_string(d.with_extension("log")).is_ok_and(|log| {
+                log.lines()
+                    .filter_map(|l| l.strip_prefix("t ")?.split_whitespace().next()?.parse::<f64>().ok())
+                    .any(|t| t >= 0.1)
+            })
+        };
+        if let Some(d) = found.filter(|d| progressed(d)) {
+            break d;
         }
         assert!(started.elapsed() < Duration::from_secs(120), "no checkpoint appeared");
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(10));
     };
     let pgid = child.id();
-    Command::new("kill").args(["-KILL", &format!("-{pgid}")]).status().unwrap();
+    let killed = Command::new("kill").args(["-s", "KILL", "--", &format!("-{pgid}")]).status().unwrap();
+    assert!(killed.success());
     let _ = child.wait();
     assert!(!run_dir.join("summary.json").exists(), "killed before the end");
     let out = sweep(&s, &dir, &granmix);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The second sweep resumed the point: its log shows progress from before the kill, then
+    // again from the checkpoint on.
     let log = std::fs::read_to_string(run_dir.with_extension("log")).unwrap();
-    assert!(log.contains("starting at") || log.lines().filter(|l| l.starts_with("t ")).count() > 0);
+    let times: Vec<f64> =
+        log.lines().filter(|l| l.starts_with("t ")).filter_map(|l| l.split_whitespace().nth(1)?.parse().ok()).collect();
+    let restart = times.windows(2).position(|w| w[1] <= w[0]).expect("a restart in the log");
+    assert!(times[restart + 1] > 0.05, "resumed from a checkpoint, not from the start: {times:?}");
     let resumed = mixing_degrees(&results(&dir));
     // The same point run without interruption gives the same figures, bit for bit.
     let fresh = temp("kill-fresh");
@@ -176,15 +194,8 @@ fn slurm_array_round_trip() {
     let dir = temp("slurm");
     let s = study(&dir, &[4, 5], 0.02);
     let emit = dir.join("slurm");
-    let out = xtask()
-        .args(["sweep"])
-        .arg(&s)
-        .arg("--emit-slurm")
-        .arg(&emit)
-        .arg("--granmix")
-        .arg(&granmix)
-        .output()
-        .unwrap();
+    let out =
+        xtask().args(["sweep"]).arg(&s).arg("--emit-slurm").arg(&emit).arg("--granmix").arg(&granmix).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let script = std::fs::read_to_string(emit.join("sweep.sbatch")).unwrap();
     assert!(script.contains("#SBATCH --array=0-1"), "{script}");
@@ -201,14 +212,23 @@ fn slurm_array_round_trip() {
             .unwrap();
         assert!(st.success());
     }
-    let out = xtask().args(["report"]).arg(&s).arg("--from").arg(&emit).arg("--out").arg(dir.join("merged")).output().unwrap();
+    let out = xtask()
+        .args(["report"])
+        .arg(&s)
+        .arg("--from")
+        .arg(&emit)
+        .arg("--out")
+        .arg(dir.join("merged"))
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let local = sweep(&s, &dir, &granmix);
     assert!(local.status.success());
     let merged = std::fs::read_to_string(dir.join("merged/findings.json")).unwrap();
     let here = std::fs::read_to_string(dir.join("report/findings.json")).unwrap();
     assert_eq!(merged, here, "the merged report's findings equal the local sweep's");
-    let m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("merged/results.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("merged/results.json")).unwrap()).unwrap();
     assert_eq!(mixing_degrees(&m), mixing_degrees(&results(&dir)));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,7 +1,8 @@
 //! Mixing analysis of a run: the indices of one frame for the time series, and the reports of a
 //! whole run directory (`granmix analyze`, also called at the end of `granmix run`).
 
-use crate::io::maps::{write_curves_svg, write_slice_png, write_slice_svg, ScalarField, SliceAxis};
+use crate::io::charts::slice_png_from_svg;
+use crate::io::maps::{write_curves_svg, write_slice_svg, ScalarField, SliceAxis};
 use crate::io::vti::write_cell_map_vti;
 use crate::io::vtk::write_atomic;
 use crate::io::vtu_read::{read_particles_vtu, read_pvd, ParticleFrame};
@@ -127,7 +128,13 @@ pub struct BedShape {
 impl BedShape {
     /// The shape of the bed of particles at `position` [m] with volumes `volume` [m³] and API
     /// flags `tracer`, in the vessel `g`, binned on `grid`.
-    pub fn measure(position: &[DVec3], volume: &[f64], tracer: &[bool], g: &MixerGeometry, grid: &AnalysisGrid) -> Option<Self> {
+    pub fn measure(
+        position: &[DVec3],
+        volume: &[f64],
+        tracer: &[bool],
+        g: &MixerGeometry,
+        grid: &AnalysisGrid,
+    ) -> Option<Self> {
         let total: f64 = volume.iter().sum();
         if position.is_empty() || total <= 0.0 {
             return None;
@@ -327,7 +334,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
             )),
         )
         .map_err(run_err)?;
-        write_slice_png(&out("mixing_slice_xz.png"), &field, SliceAxis::Y, iy, (0.0, 1.0), 12).map_err(run_err)?;
+        slice_png_from_svg(&dir.join("mixing_slice_xz.svg"), &out("mixing_slice_xz.png")).map_err(run_err)?;
         let z = g.origin.z + (iz as f64 + 0.5) * g.cell.z;
         write_slice_svg(
             &out("mixing_slice_xy.svg"),
@@ -338,14 +345,15 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
             &title(&format!("horizontal section z = {:.0} mm", z * 1e3)),
         )
         .map_err(run_err)?;
-        write_slice_png(&out("mixing_slice_xy.png"), &field, SliceAxis::Z, iz, (0.0, 1.0), 12).map_err(run_err)?;
+        slice_png_from_svg(&dir.join("mixing_slice_xy.svg"), &out("mixing_slice_xy.png")).map_err(run_err)?;
         let tracer: Vec<bool> = material.iter().map(|m| *m == API).collect();
         let volume: Vec<f64> = f.radius.iter().map(|r| 4.0 / 3.0 * PI * r * r * r).collect();
         bed_shape = BedShape::measure(&f.position, &volume, &tracer, &plan.geometry, &analyzer.grid);
         // The bed from the bottom up, for sampling in layers (height in place of exit time).
         let mut order: Vec<usize> = (0..f.position.len()).collect();
         order.sort_by(|&a, &b| f.position[a].z.total_cmp(&f.position[b].z).then(a.cmp(&b)));
-        layers = order.iter().map(|&i| Discharged { time: f.position[i].z, mass: mass[i], tracer: tracer[i] }).collect();
+        layers =
+            order.iter().map(|&i| Discharged { time: f.position[i].z, mass: mass[i], tracer: tracer[i] }).collect();
         let bed = Bed { position: &f.position, mass: &mass, tracer: &tracer };
         let a = &scenario.analysis;
         let study = cell_size_study(&bed, analyzer.grid.cell, &a.cell_study, a.min_population, 0.02);

@@ -6,8 +6,8 @@ use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
-pub use crate::summary::RunSummary;
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
+pub use crate::summary::RunSummary;
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
 use glam::DVec3;
 use granmix_contact::ContactLaw;
@@ -664,7 +664,8 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     }
     // The feeders close the inlets once filling is over.
     if scenario.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::TopCover)) {
-        let caps = Tool::new("inlet_caps", mixer::inlet_caps().scaled(plan.geometry.scale), Motion::Fixed, WALL.0, margin);
+        let caps =
+            Tool::new("inlet_caps", mixer::inlet_caps().scaled(plan.geometry.scale), Motion::Fixed, WALL.0, margin);
         world.add_tool(caps.with_active_from(scenario.phases.fill));
     }
     let rest = ph.fill + ph.settle;

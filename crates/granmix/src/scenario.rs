@@ -595,10 +595,13 @@ impl Scenario {
                 format!("{factor} must be a finite factor of at least 0 (1 = the paper's powders)"),
             ));
         }
-        for (spec, field) in [(&self.materials.excipient, "materials.excipient"), (&self.materials.api, "materials.api")] {
-            for (v, name) in
-                [(spec.cohesion_energy_density, "cohesion_energy_density"), (spec.wall_cohesion_energy_density, "wall_cohesion_energy_density")]
-            {
+        for (spec, field) in
+            [(&self.materials.excipient, "materials.excipient"), (&self.materials.api, "materials.api")]
+        {
+            for (v, name) in [
+                (spec.cohesion_energy_density, "cohesion_energy_density"),
+                (spec.wall_cohesion_energy_density, "wall_cohesion_energy_density"),
+            ] {
                 if let Some(v) = v {
                     if !(v.is_finite() && v >= 0.0) {
                         return Err(err(

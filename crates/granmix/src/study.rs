@@ -34,9 +34,7 @@
 //! (a point labelled 2 kg holds 2 λ³ kg).
 
 use crate::run::RunSummary;
-use crate::scenario::{
-    CohesionScalingSpec, FillMode, PartSpec, SamplingSource, Scenario, ScenarioError, ScheduleSpec,
-};
+use crate::scenario::{CohesionScalingSpec, FillMode, PartSpec, SamplingSource, Scenario, ScenarioError, ScheduleSpec};
 use serde::de::{self, DeserializeSeed, MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 use sha2::{Digest, Sha256};
@@ -130,6 +128,9 @@ fn unknown_field(field: &str) -> String {
     format!("`{field}` is not a field a study can set; use one of: {}", names.join(", "))
 }
 
+/// The fields one point sets and their values.
+type Setting = Vec<(String, AxisValue)>;
+
 /// One axis: a scenario field and its values, or a group of axes stepped together.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub enum AxisSpec {
@@ -191,7 +192,9 @@ impl<'de> Deserialize<'de> for AxisSpec {
                         }
                         "values" | "value" => {
                             let Some(f) = field.as_deref() else {
-                                return Err(de::Error::custom("give `field` before `values`, so they can be read as its type"));
+                                return Err(de::Error::custom(
+                                    "give `field` before `values`, so they can be read as its type",
+                                ));
                             };
                             values = Some(map.next_value_seed(ValuesSeed { field: f, one: key == "value" })?);
                         }
@@ -257,7 +260,10 @@ impl AxisSpec {
             for x in a {
                 x.check()?;
                 if x.len() != n {
-                    return Err(format!("the axes of a `zip` group need the same number of values ({} and {n})", x.len()));
+                    return Err(format!(
+                        "the axes of a `zip` group need the same number of values ({} and {n})",
+                        x.len()
+                    ));
                 }
             }
         }
@@ -408,7 +414,11 @@ fn scale_schedule(s: &ScheduleSpec, k: f64) -> ScheduleSpec {
             acceleration: acceleration.map(|a| a * k),
         },
         ScheduleSpec::ThreePhase { time_scale } => ScheduleSpec::Phases {
-            phases: vec![(400.0 * k, 20.0 * time_scale), (100.0 * k, 20.0 * time_scale), (400.0 * k, 20.0 * time_scale)],
+            phases: vec![
+                (400.0 * k, 20.0 * time_scale),
+                (100.0 * k, 20.0 * time_scale),
+                (400.0 * k, 20.0 * time_scale),
+            ],
             acceleration: None,
         },
     }
@@ -468,7 +478,8 @@ impl Study {
 
     /// Resolves a study already read.
     pub fn resolve(spec: StudySpec, path: &Path) -> Result<Study, StudyError> {
-        let err = |location: &str, message: String| StudyError { file: path.into(), location: location.into(), message };
+        let err =
+            |location: &str, message: String| StudyError { file: path.into(), location: location.into(), message };
         let dir = path.parent().unwrap_or(Path::new("."));
         let (base, scenario_path) = match &spec.base {
             BaseSpec::File(f) => {
@@ -483,24 +494,30 @@ impl Study {
         }
         if let Some(l) = spec.similarity {
             if !(l.is_finite() && (0.2..=5.0).contains(&l)) {
-                return Err(err("similarity", format!("{l} must be a length scale between 0.2 and 5 (1 = the paper's mixer)")));
+                return Err(err(
+                    "similarity",
+                    format!("{l} must be a length scale between 0.2 and 5 (1 = the paper's mixer)"),
+                ));
             }
         }
         if spec.blocks.is_empty() {
             return Err(err("blocks", "the study has no blocks; give at least one `(name: .., axes: [..])`".into()));
         }
         if spec.name.is_empty() || !spec.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            return Err(err("name", format!("`{}`: use letters, digits, `_` and `-` (it names the report folder)", spec.name)));
+            return Err(err(
+                "name",
+                format!("`{}`: use letters, digits, `_` and `-` (it names the report folder)", spec.name),
+            ));
         }
         let version = env!("CARGO_PKG_VERSION");
         // Settings in order of first appearance; one setting may come from several blocks.
-        let mut settings: Vec<(Vec<String>, Vec<(String, AxisValue)>)> = Vec::new();
+        let mut settings: Vec<(Vec<String>, Setting)> = Vec::new();
         for (b, block) in spec.blocks.iter().enumerate() {
             let at = format!("blocks[{b}] ({})", block.name);
             for a in &block.axes {
                 a.check().map_err(|m| err(&at, m))?;
             }
-            let mut combos: Vec<Vec<(String, AxisValue)>> = Vec::new();
+            let mut combos: Vec<Setting> = Vec::new();
             if !block.axes.is_empty() {
                 combos.push(Vec::new());
                 for a in &block.axes {

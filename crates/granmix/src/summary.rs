@@ -84,8 +84,11 @@ pub struct RunSummary {
     pub particle_steps_per_s: f64,
 }
 
-/// The rows of `timeseries.csv` a summary needs: (time [s], phase, torque [N m], power [W]).
-fn read_loads(path: &Path) -> Result<Vec<(f64, String, f64, f64)>, RunError> {
+/// A row of `timeseries.csv` as a summary needs it: (time [s], phase, torque [N m], power [W]).
+type LoadRow = (f64, String, f64, f64);
+
+/// The rows of `timeseries.csv` a summary needs.
+fn read_loads(path: &Path) -> Result<Vec<LoadRow>, RunError> {
     let text =
         std::fs::read_to_string(path).map_err(|e| RunError(format!("{}: cannot read it ({e})", path.display())))?;
     let mut lines = text.lines();
@@ -124,10 +127,10 @@ impl RunSummary {
     /// The summary of the finished run in `dir`, from its manifest, time series and `analysis`.
     pub fn from_run_dir(dir: &Path, scenario: &Scenario, analysis: &RunAnalysis) -> Result<Self, RunError> {
         let manifest_path = dir.join("manifest.json");
-        let manifest: serde_json::Value = std::fs::read_to_string(&manifest_path)
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .ok_or_else(|| RunError(format!("{}: missing or not JSON; did the run finish?", manifest_path.display())))?;
+        let manifest: serde_json::Value =
+            std::fs::read_to_string(&manifest_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(
+                || RunError(format!("{}: missing or not JSON; did the run finish?", manifest_path.display())),
+            )?;
         let number = |k: &str| manifest.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
         let ph = &scenario.phases;
         let mix_start = ph.fill + ph.settle;
@@ -145,8 +148,8 @@ impl RunSummary {
             .collect();
         let t90 = mixing.and_then(|m| time_to_fraction(&mixing_curve, m.mean, 0.9));
         let loads = read_loads(&dir.join("timeseries.csv"))?;
-        let mixing_rows: Vec<&(f64, String, f64, f64)> = loads.iter().filter(|r| r.1 == "mix").collect();
-        let mean = |f: &dyn Fn(&(f64, String, f64, f64)) -> f64| {
+        let mixing_rows: Vec<&LoadRow> = loads.iter().filter(|r| r.1 == "mix").collect();
+        let mean = |f: &dyn Fn(&LoadRow) -> f64| {
             (!mixing_rows.is_empty()).then(|| mixing_rows.iter().map(|r| f(r)).sum::<f64>() / mixing_rows.len() as f64)
         };
         let filled_mass = scenario.fill.total_mass;
