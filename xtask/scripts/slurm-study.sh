@@ -34,7 +34,7 @@ cat >"$work/tiny.ron" <<'STUDY'
 STUDY
 
 cd "$root"
-cargo build --release --quiet -p granmix-cli -p xtask
+cargo build --release --quiet -p granmix-cli
 t=$(now)
 "$here/slurm-local.sh" start "$state"
 echo "slurm-study: cluster up in $(took "$t") s"
