@@ -817,8 +817,8 @@ impl Scenario {
                 return Err(err(
                     "fill.total_mass",
                     format!(
-                        "{} kg occupies {:.2} L at bulk density but the chamber (scale {scale}) holds {:.2} L; lower the mass \
-                         (4 kg nearly fills the paper-sized chamber)",
+                        "{} kg occupies {:.2} L at bulk density but the chamber holds {:.2} L (scale {scale}); lower the \
+                         mass (4 kg nearly fills the paper-sized chamber)",
                         f.total_mass,
                         bulk * 1e3,
                         capacity * 1e3
