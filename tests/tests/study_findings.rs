@@ -34,6 +34,7 @@ fn summary(m: f64) -> RunSummary {
         bed: None,
         wall_time_s: 0.0,
         particle_steps_per_s: 0.0,
+        warnings: Vec::new(),
     }
 }
 

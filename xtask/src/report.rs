@@ -62,7 +62,7 @@ pub fn results_csv(study: &Study, results: &[PointResult]) -> String {
     for (m, _) in METRICS {
         let _ = write!(csv, ",{m}");
     }
-    csv.push_str(",parcels,cached,error\n");
+    csv.push_str(",parcels,cached,error,warnings\n");
     let quote = |s: &str| {
         if s.contains([',', '"', '\n']) {
             format!("\"{}\"", s.replace('"', "\"\""))
@@ -96,7 +96,8 @@ pub fn results_csv(study: &Study, results: &[PointResult]) -> String {
             PointStatus::Failed(e) => quote(e),
             _ => String::new(),
         };
-        let _ = writeln!(csv, ",{},{},{error}", p.parcels, r.cached);
+        let warnings = r.summary().map_or(String::new(), |s| quote(&s.warnings.join("; ")));
+        let _ = writeln!(csv, ",{},{},{error},{warnings}", p.parcels, r.cached);
     }
     let _ = study;
     csv
@@ -291,6 +292,19 @@ pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), S
     }
     write_text(&out.join("results.csv"), &results_csv(study, results))?;
     write_text(&out.join("results.json"), &serde_json::to_string_pretty(results).map_err(|e| e.to_string())?)?;
+    // Runs whose figures are artefacts (a jam, an unstable contact) stay in the results table but
+    // out of the findings and plots.
+    let judged: Vec<PointResult> = results
+        .iter()
+        .map(|r| match r.summary() {
+            Some(s) if !s.warnings.is_empty() => PointResult {
+                status: PointStatus::Failed(format!("left out of the findings: {}", s.warnings.join("; "))),
+                ..r.clone()
+            },
+            _ => r.clone(),
+        })
+        .collect();
+    let results = &judged[..];
     let findings = evaluate(results);
     write_text(&out.join("findings.json"), &serde_json::to_string_pretty(&findings).map_err(|e| e.to_string())?)?;
     let md = markdown(study, results, &findings, out)?;
@@ -600,7 +614,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
     // Failures.
     let fails: Vec<&PointResult> = results.iter().filter(|r| matches!(r.status, PointStatus::Failed(_))).collect();
     if !fails.is_empty() {
-        let _ = writeln!(md, "## Failed points\n\n| # | setting | error |\n|---|---|---|");
+        let _ = writeln!(md, "## Failed points and runs left out\n\n| # | setting | error |\n|---|---|---|");
         for r in fails {
             if let PointStatus::Failed(e) = &r.status {
                 let _ = writeln!(md, "| {} | {} | {} |", r.point.index, r.point.label(), e.replace('|', "/"));

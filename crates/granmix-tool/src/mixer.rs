@@ -214,7 +214,9 @@ pub fn stator() -> TriMesh {
 /// 80 mm) from 10 mm to 150 mm, on two arms at its ends.
 pub fn spiral() -> TriMesh {
     let mut m = shaft();
-    let (z0, z1, pitch, r): (f64, f64, f64, f64) = (0.010, 0.150, 0.080, 0.070);
+    // The ribbon starts 22 mm up so that its 14 mm height stays clear of the bottom cone by more than
+    // the 12 mm every stirrer keeps from the walls (a lower start jammed coarse parcels).
+    let (z0, z1, pitch, r): (f64, f64, f64, f64) = (0.022, 0.150, 0.080, 0.070);
     let turns = (z1 - z0) / pitch;
     let n = (turns * 48.0) as usize;
     let profile =

@@ -436,7 +436,8 @@ pub fn apply_similarity(mut s: Scenario, lambda: f64) -> Scenario {
 }
 
 /// The cache key of a resolved scenario: SHA-256 over the granmix version, the scenario (its
-/// name left out: it does not change the physics) and the contents of the STL files it reads.
+/// name left out: it does not change the physics), the contents of the STL files it reads and
+/// the triangles of the generated parts it uses.
 pub fn cache_key(scenario: &Scenario, scenario_path: &Path, version: &str) -> String {
     let mut s = scenario.clone();
     s.name = String::new();
@@ -446,9 +447,26 @@ pub fn cache_key(scenario: &Scenario, scenario_path: &Path, version: &str) -> St
     h.update(serde_json::to_string(&s).unwrap_or_default().as_bytes());
     let dir = scenario_path.parent().unwrap_or(Path::new("."));
     for part in s.mixer.vessel.iter().chain(&s.mixer.fixed).chain([&s.mixer.stirrer]) {
-        if let PartSpec::Stl { file, .. } = part {
-            h.update([1]);
-            h.update(std::fs::read(dir.join(file)).unwrap_or_default());
+        match part {
+            PartSpec::Stl { file, .. } => {
+                h.update([1]);
+                h.update(std::fs::read(dir.join(file)).unwrap_or_default());
+            }
+            // A generated part's triangles, so that a change of the generator is a new key.
+            PartSpec::Generated(g) => {
+                h.update([2]);
+                let mesh = g.mesh();
+                for v in &mesh.vertices {
+                    for c in v.to_array() {
+                        h.update(c.to_bits().to_le_bytes());
+                    }
+                }
+                for t in &mesh.triangles {
+                    for i in t {
+                        h.update(i.to_le_bytes());
+                    }
+                }
+            }
         }
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect::<String>()[..16].to_string()

@@ -82,10 +82,41 @@ pub struct RunSummary {
     pub wall_time_s: f64,
     /// Simulated particle-steps per wall-clock second [1/s].
     pub particle_steps_per_s: f64,
+    /// Signs that the run's figures are artefacts (a jam, an unstable contact); a study leaves
+    /// such runs out of its findings and says so.
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
+/// Signs of a jam or an instability in the stirrer's load during mixing: a negative mean power
+/// (the powder driving the stirrer) or torque peaks far above the run's typical torque.
+pub fn load_warnings(rows: &[&LoadRow]) -> Vec<String> {
+    let mut out = Vec::new();
+    if rows.is_empty() {
+        return out;
+    }
+    let mean_power = rows.iter().map(|r| r.3).sum::<f64>() / rows.len() as f64;
+    if mean_power < 0.0 {
+        out.push(format!(
+            "the stirrer's mean power while mixing is {mean_power:.3e} W, below zero: the powder drove the stirrer, \
+             which only a jam or an unstable contact does"
+        ));
+    }
+    let mut torque: Vec<f64> = rows.iter().map(|r| r.2.abs()).collect();
+    torque.sort_by(f64::total_cmp);
+    let median = torque[torque.len() / 2];
+    let peak = torque[torque.len() - 1];
+    if peak > 1.0 && peak > 10.0 * median {
+        out.push(format!(
+            "torque peaks of {peak:.3e} N m against a median of {median:.3e} N m: parcels jammed between the stirrer \
+             and a wall"
+        ));
+    }
+    out
 }
 
 /// A row of `timeseries.csv` as a summary needs it: (time [s], phase, torque [N m], power [W]).
-type LoadRow = (f64, String, f64, f64);
+pub type LoadRow = (f64, String, f64, f64);
 
 /// The rows of `timeseries.csv` a summary needs.
 fn read_loads(path: &Path) -> Result<Vec<LoadRow>, RunError> {
@@ -196,6 +227,44 @@ impl RunSummary {
             bed: analysis.bed,
             wall_time_s: number("wall_time_s"),
             particle_steps_per_s: number("particle_steps_per_s"),
+            warnings: load_warnings(&mixing_rows),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(torque: &[f64], power: &[f64]) -> Vec<LoadRow> {
+        torque.iter().zip(power).enumerate().map(|(k, (t, p))| (k as f64 * 0.01, "mix".into(), *t, *p)).collect()
+    }
+
+    #[test]
+    fn a_steady_stirrer_gives_no_warning() {
+        let r = rows(&[-0.2, -0.25, -0.22, -0.3], &[8.0, 10.0, 9.0, 12.0]);
+        assert!(load_warnings(&r.iter().collect::<Vec<_>>()).is_empty());
+    }
+
+    #[test]
+    fn a_jam_is_named() {
+        // The powder driving the stirrer.
+        let r = rows(&[20.0, 53.0, -22.0, 40.0], &[-800.0, -2200.0, 900.0, -1600.0]);
+        let w = load_warnings(&r.iter().collect::<Vec<_>>());
+        assert!(w.iter().any(|m| m.contains("below zero")), "{w:?}");
+        // One spike in an otherwise steady run.
+        let r = rows(&[-0.2, -0.2, -0.25, -14.0, -0.22], &[8.0, 8.0, 9.0, 500.0, 9.0]);
+        let w = load_warnings(&r.iter().collect::<Vec<_>>());
+        assert_eq!(w.len(), 1);
+        assert!(w[0].contains("torque peaks of 1.400e1 N m"), "{w:?}");
+    }
+
+    #[test]
+    fn t90_covers_the_rise_and_none_without_one() {
+        let curve = [(0.0, 0.2), (0.1, 0.5), (0.2, 0.65), (0.3, 0.7)];
+        // 90 % of the rise from 0.2 to 0.7 is 0.65.
+        assert_eq!(time_to_fraction(&curve, 0.7, 0.9), Some(0.2));
+        let falling = [(0.0, 0.6), (0.1, 0.55), (0.2, 0.52)];
+        assert_eq!(time_to_fraction(&falling, 0.52, 0.9), None);
     }
 }
