@@ -3,7 +3,7 @@
 //! similarity undone when points are grouped into settings.
 
 use granmix::analysis::BedShape;
-use granmix::findings::{evaluate, factors, Check, Expect, Finding, Verdict, EQUIVALENCE_MARGIN, RULE};
+use granmix::findings::{evaluate, factors, setting_stats, Check, Expect, Finding, Verdict, EQUIVALENCE_MARGIN, RULE};
 use granmix::scenario::{GeneratedPart, PartSpec, Scenario, ScheduleSpec};
 use granmix::study::{AxisValue, PointResult, PointStatus, StudyPoint};
 use granmix::summary::RunSummary;
@@ -46,7 +46,19 @@ fn scenario(edit: impl FnOnce(&mut Scenario)) -> Scenario {
 }
 
 fn stirrer(part: GeneratedPart) -> impl FnOnce(&mut Scenario) {
-    move |s| s.mixer.stirrer = PartSpec::Generated(part)
+    move |s| {
+        s.mixer.stirrer = PartSpec::Generated(part);
+        // The rotor–stator stirrer is the rotor with its stator.
+        if part == GeneratedPart::Rotor {
+            s.mixer.fixed.push(PartSpec::Generated(GeneratedPart::Stator));
+        }
+    }
+}
+
+/// A cache key of its own for every canned point: each stands for a run of its own.
+fn next_key() -> String {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    format!("{:016x}", COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
 }
 
 /// A point of `scenario` with the coordinates `coords` (numbers), one replicate.
@@ -63,7 +75,7 @@ fn point(scenario: &Scenario, coords: &[(&str, f64)], replicate: u32) -> StudyPo
         coords,
         replicate,
         scenario: scenario.clone(),
-        key: "0000000000000000".into(),
+        key: next_key(),
         parcels: 0,
         steps: 0,
         particle_steps: 0.0,
@@ -321,4 +333,27 @@ fn finding_10_one_sample_check_of_the_axis_fill_ratio() {
     // A full axis region (ratio above 1 by far) contradicts the claim.
     let all = evaluate(&replicates(&pa, &[], vec![bed(1.20), bed(1.21), bed(1.22)]));
     assert_eq!(finding(&all, 10).verdict, Verdict::NotReproduced);
+}
+
+#[test]
+fn a_run_shared_by_two_points_counts_once() {
+    // The same run (one key) reached from two blocks: n stays the number of runs.
+    let s = scenario(|_| {});
+    let mut r = mixing(&s, &[0.70, 0.72]);
+    let copies: Vec<PointResult> = r.iter().map(|x| PointResult { cached: true, ..x.clone() }).collect();
+    r.extend(copies);
+    let stats = setting_stats(&r, |s| s.mixing_degree);
+    assert_eq!(stats.len(), 1);
+    assert_eq!(stats[0].1.n, 2);
+    assert!((stats[0].1.se.unwrap() - 0.01).abs() < 1e-12);
+}
+
+#[test]
+fn replicates_that_agree_exactly_are_inconclusive() {
+    let mut r = mixing(&scenario(stirrer(GeneratedPart::Paddle)), &[0.8, 0.8]);
+    r.extend(mixing(&scenario(stirrer(GeneratedPart::Spiral)), &[0.5, 0.5]));
+    let f = &evaluate(&r)[0];
+    assert_eq!(f.checks.len(), 1);
+    assert_eq!(f.checks[0].se, Some(0.0));
+    assert_eq!(f.checks[0].verdict, Verdict::Inconclusive);
 }

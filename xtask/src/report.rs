@@ -249,12 +249,15 @@ type Curve = Vec<(f64, f64)>;
 /// frame, error bars the standard error).
 fn curves(results: &[PointResult], keep: &dyn Fn(&Factors) -> bool, name: &dyn Fn(&Factors) -> String) -> Vec<Series> {
     let mut groups: Vec<(String, Vec<&Curve>)> = Vec::new();
+    let mut seen: Vec<&str> = Vec::new();
     for r in results {
         let f = granmix::findings::factors(&r.point);
         let Some(s) = r.summary() else { continue };
-        if !keep(&f) {
+        // A run shared by several points counts once.
+        if !keep(&f) || seen.contains(&r.point.key.as_str()) {
             continue;
         }
+        seen.push(&r.point.key);
         let n = name(&f);
         match groups.iter_mut().find(|g| g.0 == n) {
             Some(g) => g.1.push(&s.mixing_curve),
@@ -590,8 +593,11 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
             .svg(),
         )?;
     }
-    let k13 = |f: &Factors| f.stirrer == "PA" && stats_m.iter().any(|(g, _)| g.deflector != "none");
-    let s13 = restrict(&stats_m, &k13, &["deflector", "cohesion", "speed"]);
+    // The speeds the deflectors ran at: the bars compare each deflector with none at those.
+    let deflector_speeds: Vec<String> =
+        stats_m.iter().filter(|(g, _)| g.deflector != "none").map(|(g, _)| g.speed.clone()).collect();
+    let k13 = |f: &Factors| f.stirrer == "PA" && deflector_speeds.contains(&f.speed);
+    let s13 = restrict(&stats_m, &k13, &["deflector", "cohesion"]);
     if let Some((cats, groups)) =
         bars(&s13, &k13, &|f| f.deflector.clone(), &|f| format!("cohesion ×{}, {}", f.cohesion, f.speed))
     {

@@ -71,6 +71,10 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
     let _ = writeln!(s, "DIR='{}'", dir.display());
     let _ = writeln!(s, "GRANMIX=\"${{GRANMIX:-{}}}\"", granmix.display());
     let _ = writeln!(s, "KEY=$(sed -n \"$((SLURM_ARRAY_TASK_ID + 1))p\" \"$DIR/points.txt\")");
+    let _ = writeln!(
+        s,
+        "[ -n \"$KEY\" ] || {{ echo \"no run for array task $SLURM_ARRAY_TASK_ID in $DIR/points.txt\" >&2; exit 1; }}"
+    );
     let _ = writeln!(s, "RUN=\"$DIR/runs/$KEY\"");
     let _ = writeln!(s, "THREADS=\"${{SLURM_CPUS_PER_TASK:-1}}\"");
     let _ = writeln!(s, "# A finished run is kept; a requeued task resumes from its checkpoint.");

@@ -3,7 +3,8 @@
 //! hash, then writes the study's results and report.
 //!
 //! The cache (`runs/cache/` unless `--cache`): `KEY/` is a point's run directory, `KEY.ron` its
-//! scenario, `KEY.log` its output, `KEY.pid` the process running it. A point whose directory holds
+//! scenario, `KEY.log` its output (appended over attempts), `KEY.lock` the process running it
+//! (created exclusively, so two sweeps never run one point at once). A point whose directory holds
 //! `summary.json` is finished and skipped; one with a checkpoint but no summary is resumed (a
 //! sweep killed part way goes on where it stopped); a crashed point is reported with its error and
 //! the others go on. `--force` runs every point again from the start.
@@ -147,16 +148,38 @@ pub fn read_result(dir: &Path) -> Option<granmix::run::RunSummary> {
     serde_json::from_str(&text).ok()
 }
 
-/// Whether the process in a pid file still runs `granmix`.
-fn running_elsewhere(pid_file: &Path) -> Option<u32> {
-    let pid: u32 = std::fs::read_to_string(pid_file).ok()?.trim().parse().ok()?;
-    let cmd = std::fs::read(format!("/proc/{pid}/cmdline")).ok()?;
-    String::from_utf8_lossy(&cmd).contains("granmix").then_some(pid)
+/// The process a lock file names, while it still runs.
+fn lock_holder(lock: &Path) -> Option<u32> {
+    let pid: u32 = std::fs::read_to_string(lock).ok()?.trim().parse().ok()?;
+    std::fs::metadata(format!("/proc/{pid}")).ok().map(|_| pid)
 }
 
-/// The last error line of a point's log.
-fn last_error(log: &Path) -> String {
-    let text = std::fs::read_to_string(log).unwrap_or_default();
+/// Takes the lock of a point: `KEY.lock`, created exclusively, holding the sweep's pid until the
+/// run's pid replaces it. A lock whose process has ended is stale and taken over; `Err` names
+/// the process that holds a live one.
+fn take_lock(lock: &Path) -> Result<(), u32> {
+    for _ in 0..2 {
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(lock) {
+            Ok(mut f) => {
+                use std::io::Write;
+                let _ = write!(f, "{}", std::process::id());
+                return Ok(());
+            }
+            Err(_) => match lock_holder(lock) {
+                Some(pid) => return Err(pid),
+                None => {
+                    let _ = std::fs::remove_file(lock);
+                }
+            },
+        }
+    }
+    Err(0)
+}
+
+/// The last error line of a point's log after byte `from` (this attempt's part of the log).
+fn last_error(log: &Path, from: u64) -> String {
+    let bytes = std::fs::read(log).unwrap_or_default();
+    let text = String::from_utf8_lossy(bytes.get(from as usize..).unwrap_or_default()).into_owned();
     text.lines()
         .rev()
         .find(|l| l.starts_with("error:") || l.contains("panicked"))
@@ -180,6 +203,8 @@ struct Running {
     point: usize,
     child: Child,
     started: Instant,
+    /// Length of the point's log when this attempt began [bytes].
+    log_from: u64,
 }
 
 /// Runs the study's points that the cache lacks and returns every point's result.
@@ -228,13 +253,20 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             let pt = &study.points[i];
             let dir = cache.join(&pt.key);
             let log_path = cache.join(format!("{}.log", pt.key));
-            let pid_file = cache.join(format!("{}.pid", pt.key));
-            if let Some(pid) = running_elsewhere(&pid_file) {
+            let lock = cache.join(format!("{}.lock", pt.key));
+            if let Err(pid) = take_lock(&lock) {
                 results[i].status = PointStatus::Failed(format!(
                     "another process (pid {pid}) is running this point in {}",
                     dir.display()
                 ));
                 failed += 1;
+                continue;
+            }
+            // Another sweep may have finished it since this one looked.
+            if let Some(s) = read_result(&dir) {
+                let _ = std::fs::remove_file(&lock);
+                results[i].status = PointStatus::Done(Box::new(s));
+                results[i].cached = true;
                 continue;
             }
             let scenario_file = cache.join(format!("{}.ron", pt.key));
@@ -248,6 +280,7 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
                 cmd.arg("run").arg(&scenario_file).arg("--out").arg(&dir);
             }
             cmd.arg("--threads").arg(p.threads.to_string());
+            let log_from = std::fs::metadata(&log_path).map_or(0, |m| m.len());
             let log = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
@@ -260,8 +293,8 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
                 .stderr(err_log)
                 .spawn()
                 .map_err(|e| format!("cannot start {} ({e})", granmix.display()))?;
-            let _ = std::fs::write(&pid_file, child.id().to_string());
-            running.push(Running { point: i, child, started: Instant::now() });
+            let _ = std::fs::write(&lock, child.id().to_string());
+            running.push(Running { point: i, child, started: Instant::now(), log_from });
         }
         if running.is_empty() {
             break;
@@ -276,7 +309,7 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             };
             let r = running.swap_remove(k);
             let pt = &study.points[r.point];
-            let _ = std::fs::remove_file(cache.join(format!("{}.pid", pt.key)));
+            let _ = std::fs::remove_file(cache.join(format!("{}.lock", pt.key)));
             let log = cache.join(format!("{}.log", pt.key));
             match (status.success(), read_result(&cache.join(&pt.key))) {
                 (true, Some(s)) => {
@@ -284,7 +317,7 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
                     done += 1;
                 }
                 _ => {
-                    let e = last_error(&log);
+                    let e = last_error(&log, r.log_from);
                     eprintln!(
                         "point {} ({}) failed after {:.0} s: {e}",
                         pt.index,

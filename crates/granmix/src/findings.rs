@@ -26,12 +26,13 @@ pub const EQUIVALENCE_MARGIN: f64 = 0.02;
 
 /// The statistical rule every verdict follows, for the report.
 pub const RULE: &str = "Points are grouped into settings by stirrer, deflector, mass, API fraction, density ratio, \
-speed, cohesion level and every other field the points set except the seed (replicates pooled; geometric similarity \
-undone). For a metric, a setting gives n (replicates with a value), the mean, the sample standard deviation sd and \
+speed, cohesion level and every other field the points set except the seed (replicates pooled, a run shared by \
+several points counted once; geometric similarity undone). For a metric, a setting gives n (replicates with a value), the mean, the sample standard deviation sd and \
 the standard error se = sd/√n (undefined for n < 2). A check compares two settings A and B that differ only in the \
 factor(s) under test: d = mean_A − mean_B, se_d = √(se_A² + se_B²). A claimed direction is reproduced when d points \
 the paper's way and |d| > 2 se_d, not reproduced when d points the other way and |d| > 2 se_d, and inconclusive \
-otherwise, and always when either side has fewer than 2 replicates. A claim of no difference is reproduced when \
+otherwise, and always when either side has fewer than 2 replicates or se_d is 0 (replicates that agree exactly say \
+nothing about the noise). A claim of no difference is reproduced when \
 |d| + 2 se_d < δ, not reproduced when |d| − 2 se_d > δ, and inconclusive otherwise (δ = 0.02 in mixing degree). A \
 finding is not reproduced if any of its checks is, reproduced if all are, inconclusive otherwise, and not covered \
 when the study holds no pair of settings for it.";
@@ -206,7 +207,12 @@ pub fn factors(point: &StudyPoint) -> Factors {
     let stirrer = match &s.mixer.stirrer {
         PartSpec::Generated(GeneratedPart::Paddle) => "PA",
         PartSpec::Generated(GeneratedPart::ModifiedPaddle) => "MPA",
-        PartSpec::Generated(GeneratedPart::Rotor) => "RS",
+        PartSpec::Generated(GeneratedPart::Rotor)
+            if s.mixer.fixed.contains(&PartSpec::Generated(GeneratedPart::Stator)) =>
+        {
+            "RS"
+        }
+        PartSpec::Generated(GeneratedPart::Rotor) => "rotor without stator",
         PartSpec::Generated(GeneratedPart::Spiral) => "SP",
         _ => "other",
     };
@@ -252,13 +258,17 @@ pub fn factors(point: &StudyPoint) -> Factors {
         .cohesion_energy_density
         .or(s.materials.api.self_interaction.map(|i| i.cohesion_energy_density))
         .unwrap_or(reference_kc);
-    let rest = point
+    let mut rest: Vec<String> = point
         .coords
         .iter()
         .filter(|(field, _)| !FACTOR_FIELDS.contains(&field.as_str()))
         .map(|(field, v)| format!("{field}={}", v.label))
-        .collect::<Vec<_>>()
-        .join("; ");
+        .collect();
+    // An STL stirrer or deflector is "other": its parts keep it apart from other STL parts.
+    if stirrer == "other" || deflector.contains("other") {
+        rest.push(format!("parts={}", ron::to_string(&(&s.mixer.stirrer, &s.mixer.fixed)).unwrap_or_default()));
+    }
+    let rest = rest.join("; ");
     Factors {
         stirrer: stirrer.to_string(),
         deflector,
@@ -333,16 +343,22 @@ fn describe(f: &Factors, d: Dim) -> String {
 /// Per setting statistics of `metric` over the finished points of `results`: settings in order of
 /// first appearance, replicates pooled, only settings with at least one finite value.
 pub fn setting_stats(results: &[PointResult], metric: fn(&RunSummary) -> Option<f64>) -> Vec<(Factors, Stat)> {
-    let mut settings: Vec<(Factors, Vec<f64>)> = Vec::new();
+    // Points of different blocks can share one run (one cache key): a run counts once.
+    let mut settings: Vec<(Factors, Vec<f64>, Vec<&str>)> = Vec::new();
     for r in results {
         let Some(v) = r.summary().and_then(metric).filter(|v| v.is_finite()) else { continue };
         let f = factors(&r.point);
+        let key = r.point.key.as_str();
         match settings.iter_mut().find(|s| s.0 == f) {
-            Some(s) => s.1.push(v),
-            None => settings.push((f, vec![v])),
+            Some(s) if s.2.contains(&key) => {}
+            Some(s) => {
+                s.1.push(v);
+                s.2.push(key);
+            }
+            None => settings.push((f, vec![v], vec![key])),
         }
     }
-    settings.into_iter().filter_map(|(f, v)| Stat::of(&v).map(|s| (f, s))).collect()
+    settings.into_iter().filter_map(|(f, v, _)| Stat::of(&v).map(|s| (f, s))).collect()
 }
 
 /// A metric of a run the findings use.
@@ -383,6 +399,9 @@ fn judge(what: String, metric: &Metric, a: &Stat, b: &Stat, expect: Expect) -> C
     };
     let verdict = match (se, expect) {
         (None, _) => Verdict::Inconclusive,
+        // Replicates that agree to the last digit (a quantised figure such as t90, or runs that
+        // did not differ) say nothing about the noise.
+        (Some(se), _) if se == 0.0 => Verdict::Inconclusive,
         (Some(se), Expect::Positive) if d > 2.0 * se => Verdict::Reproduced,
         (Some(se), Expect::Positive) if -d > 2.0 * se => Verdict::NotReproduced,
         (Some(se), Expect::Equivalent) if d.abs() + 2.0 * se < EQUIVALENCE_MARGIN => Verdict::Reproduced,

@@ -385,7 +385,8 @@ impl Runner {
                 let (rr, a) = (r_in * u.sqrt(), std::f64::consts::TAU * v);
                 let x = DVec3::new(inlet * g.inlet_offset + rr * a.cos(), rr * a.sin(), top - column * w);
                 let free =
-                    self.near_inlets.iter().all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq));
+                    self.near_inlets.iter().all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq))
+                        && clear_of_tools(&self.world, x, radius);
                 if free {
                     self.near_inlets.push((x, radius));
                     self.world.particles.push(ParticleInit {
@@ -637,6 +638,21 @@ pub const DISCHARGE_HEADER: &str = "time_s,id,species,mass_kg,radius_m\n";
 
 fn discharge_row(out: &mut String, r: &RemovedParticle) {
     let _ = writeln!(out, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+}
+
+/// Whether a parcel of `radius` [m] at `x` [m] is clear of every active tool: of the stirrer and
+/// the fixed parts inside the vessel by 2.5 mm (or the tool's search margin), so that a centre
+/// inside a thin blade or ribbon counts too, of the vessel walls by 0.25 mm. A parcel fed into a
+/// ribbon that reaches into the insertion columns would start deep inside it and be shot out of
+/// the vessel.
+fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
+    let mut out = [crate::tool::MeshContact::NONE; crate::tool::MAX_CONTACTS_PER_TOOL];
+    world.tools.iter().filter(|t| t.is_active(world.time)).all(|t| {
+        let solid = t.name == "stirrer" || t.name.starts_with("fixed_");
+        let clearance = if solid { 2.5e-3 } else { 0.25e-3 };
+        let reach = (radius + clearance).min(t.margin()).max(radius);
+        t.contacts(x, reach, &t.motion.pose(world.time), &mut out) == 0
+    })
 }
 
 /// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.

@@ -588,6 +588,17 @@ impl Study {
                 scenario = apply_similarity(scenario, l);
             }
             let coords: BTreeMap<String, AxisValue> = setting.into_iter().collect();
+            if coords.contains_key("seed") && spec.replicates > 1 {
+                return Err(err(
+                    "replicates",
+                    format!(
+                        "block {} sets `seed`, so its {} replicates would all be one run; use `replicates: 1` with a \
+                         seed axis, or leave the seed to the replicates",
+                        blocks.join(", "),
+                        spec.replicates
+                    ),
+                ));
+            }
             for r in 0..spec.replicates {
                 let mut s = scenario.clone();
                 if !coords.contains_key("seed") {

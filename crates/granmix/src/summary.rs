@@ -227,7 +227,19 @@ impl RunSummary {
             bed: analysis.bed,
             wall_time_s: number("wall_time_s"),
             particle_steps_per_s: number("particle_steps_per_s"),
-            warnings: load_warnings(&mixing_rows),
+            warnings: {
+                let mut w = load_warnings(&mixing_rows);
+                let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
+                if let (Some(inserted), Some(planned)) = (count("parcels_inserted"), count("parcels_planned")) {
+                    if (inserted as f64) < 0.98 * planned as f64 {
+                        w.push(format!(
+                            "only {inserted} of {planned} parcels were fed in before mixing began: the bed is not the \
+                             planned fill; lengthen `phases.fill`"
+                        ));
+                    }
+                }
+                w
+            },
         })
     }
 }
