@@ -148,10 +148,14 @@ pub fn read_result(dir: &Path) -> Option<granmix::run::RunSummary> {
     serde_json::from_str(&text).ok()
 }
 
-/// The process a lock file names, while it still runs.
+/// The process a lock file names, while it still runs (a killed process that nobody has reaped
+/// yet, a zombie, no longer counts).
 fn lock_holder(lock: &Path) -> Option<u32> {
     let pid: u32 = std::fs::read_to_string(lock).ok()?.trim().parse().ok()?;
-    std::fs::metadata(format!("/proc/{pid}")).ok().map(|_| pid)
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // The state follows the parenthesised command name: `pid (comm) S …`.
+    let state = stat.rsplit_once(')')?.1.split_whitespace().next()?;
+    (state != "Z" && state != "X").then_some(pid)
 }
 
 /// Takes the lock of a point: `KEY.lock`, created exclusively, holding the sweep's pid until the

@@ -401,7 +401,7 @@ fn judge(what: String, metric: &Metric, a: &Stat, b: &Stat, expect: Expect) -> C
         (None, _) => Verdict::Inconclusive,
         // Replicates that agree to the last digit (a quantised figure such as t90, or runs that
         // did not differ) say nothing about the noise.
-        (Some(se), _) if se == 0.0 => Verdict::Inconclusive,
+        (Some(0.0), _) => Verdict::Inconclusive,
         (Some(se), Expect::Positive) if d > 2.0 * se => Verdict::Reproduced,
         (Some(se), Expect::Positive) if -d > 2.0 * se => Verdict::NotReproduced,
         (Some(se), Expect::Equivalent) if d.abs() + 2.0 * se < EQUIVALENCE_MARGIN => Verdict::Reproduced,
