@@ -321,17 +321,14 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         let iz = (0..g.dims[2])
             .max_by_key(|&k| (0..layer).map(|c| counts.population(c + k * layer) as u64).sum::<u64>())
             .unwrap_or(0);
-        let title = |what: &str| format!("{}: mixing degree, {what}, t = {t:.3} s", scenario.name);
+        let title = |what: &str| format!("{}: mixing degree, {what}, t = {t:.2} s", scenario.name);
         write_slice_svg(
             &out("mixing_slice_xz.svg"),
             &field,
             SliceAxis::Y,
             iy,
             (0.0, 1.0),
-            &title(&format!(
-                "vertical section y = {:.0} mm, next to the axis",
-                (g.origin.y + (iy as f64 + 0.5) * g.cell.y) * 1e3
-            )),
+            &title(&format!("section y = {:.0} mm", (g.origin.y + (iy as f64 + 0.5) * g.cell.y) * 1e3)),
         )
         .map_err(run_err)?;
         slice_png_from_svg(&dir.join("mixing_slice_xz.svg"), &out("mixing_slice_xz.png")).map_err(run_err)?;
@@ -342,7 +339,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
             SliceAxis::Z,
             iz,
             (0.0, 1.0),
-            &title(&format!("horizontal section z = {:.0} mm", z * 1e3)),
+            &title(&format!("section z = {:.0} mm", z * 1e3)),
         )
         .map_err(run_err)?;
         slice_png_from_svg(&dir.join("mixing_slice_xy.svg"), &out("mixing_slice_xy.png")).map_err(run_err)?;

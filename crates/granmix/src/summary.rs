@@ -89,7 +89,8 @@ pub struct RunSummary {
 }
 
 /// Signs of a jam or an instability in the stirrer's load during mixing: a negative mean power
-/// (the powder driving the stirrer) or torque peaks far above the run's typical torque.
+/// (the powder driving the stirrer), or torque far above the run's typical torque in three or
+/// more frames.
 pub fn load_warnings(rows: &[&LoadRow]) -> Vec<String> {
     let mut out = Vec::new();
     if rows.is_empty() {
@@ -102,14 +103,18 @@ pub fn load_warnings(rows: &[&LoadRow]) -> Vec<String> {
              which only a jam or an unstable contact does"
         ));
     }
+    // A jam holds: torque far above the run's typical torque in several frames. A single peak is
+    // the stirrer starting from rest or changing speed, which every run shows.
     let mut torque: Vec<f64> = rows.iter().map(|r| r.2.abs()).collect();
     torque.sort_by(f64::total_cmp);
     let median = torque[torque.len() / 2];
-    let peak = torque[torque.len() - 1];
-    if peak > 1.0 && peak > 10.0 * median {
+    let level = (10.0 * median).max(1.0);
+    let high = torque.iter().filter(|t| **t > level).count();
+    if high >= 3 {
         out.push(format!(
-            "torque peaks of {peak:.3e} N m against a median of {median:.3e} N m: parcels jammed between the stirrer \
-             and a wall"
+            "the stirrer's torque exceeded {level:.3e} N m (ten times its median of {median:.3e} N m, and 1 N m) in \
+             {high} of {} frames: parcels jammed between the stirrer and a wall",
+            torque.len()
         ));
     }
     out
@@ -264,11 +269,14 @@ mod tests {
         let r = rows(&[20.0, 53.0, -22.0, 40.0], &[-800.0, -2200.0, 900.0, -1600.0]);
         let w = load_warnings(&r.iter().collect::<Vec<_>>());
         assert!(w.iter().any(|m| m.contains("below zero")), "{w:?}");
-        // One spike in an otherwise steady run.
-        let r = rows(&[-0.2, -0.2, -0.25, -14.0, -0.22], &[8.0, 8.0, 9.0, 500.0, 9.0]);
+        // One spike in an otherwise steady run is the start-up, not a jam.
+        let r = rows(&[-14.0, -0.2, -0.2, -0.25, -0.22], &[500.0, 8.0, 8.0, 9.0, 9.0]);
+        assert!(load_warnings(&r.iter().collect::<Vec<_>>()).is_empty());
+        // Three frames far above the rest are.
+        let r = rows(&[-0.2, -9.0, -0.2, -12.0, -0.25, -14.0, -0.22], &[8.0, 300.0, 8.0, 400.0, 9.0, 500.0, 9.0]);
         let w = load_warnings(&r.iter().collect::<Vec<_>>());
         assert_eq!(w.len(), 1);
-        assert!(w[0].contains("torque peaks of 1.400e1 N m"), "{w:?}");
+        assert!(w[0].contains("in 3 of 7 frames"), "{w:?}");
     }
 
     #[test]
