@@ -162,6 +162,10 @@ fn cache_keys_follow_the_physics_and_the_version() {
     faster.schedule = ScheduleSpec::Constant(401.0);
     assert_ne!(cache_key(&faster, path, env!("CARGO_PKG_VERSION")), key);
     assert_ne!(cache_key(&p.scenario, path, "9.9.9"), key);
+    // How a run is scored does not change what it simulates.
+    let mut scored = p.scenario.clone();
+    scored.analysis.cell = (0.03, 0.03, 0.024);
+    assert_eq!(cache_key(&scored, path, env!("CARGO_PKG_VERSION")), key);
 }
 
 #[test]

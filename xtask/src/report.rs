@@ -387,12 +387,22 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         let hi = fractions.iter().copied().fold(0.0, f64::max);
         let _ = writeln!(md, "| share of the batch sampled | {:.0} – {:.0} % |", 100.0 * lo, 100.0 * hi);
     }
-    let wall: f64 = done.iter().map(|s| s.wall_time_s).sum();
-    let cached = results.iter().filter(|r| r.cached).count();
+    // Points that share a run count it once.
+    let mut keys: Vec<&str> = Vec::new();
+    let mut wall = 0.0;
+    for r in results {
+        if let Some(s) = r.summary() {
+            if !keys.contains(&r.point.key.as_str()) {
+                keys.push(&r.point.key);
+                wall += s.wall_time_s;
+            }
+        }
+    }
     let _ = writeln!(
         md,
-        "| simulation wall time | {:.1} min summed over the runs ({cached} points from the cache) |",
-        wall / 60.0
+        "| simulation wall time | {:.1} min summed over the {} distinct runs (the last attempt of each) |",
+        wall / 60.0,
+        keys.len()
     );
     let pss: Vec<f64> = done.iter().map(|s| s.particle_steps_per_s).filter(|v| v.is_finite()).collect();
     if !pss.is_empty() {

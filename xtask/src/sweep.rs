@@ -148,6 +148,41 @@ pub fn read_result(dir: &Path) -> Option<granmix::run::RunSummary> {
     serde_json::from_str(&text).ok()
 }
 
+/// The result of a finished run in `dir` for `point`: re-analysed first when the point scores
+/// mixing differently from the run (the key leaves the analysis out).
+fn cached_result(
+    dir: &Path,
+    point: &StudyPoint,
+    granmix: &Option<PathBuf>,
+) -> Result<Option<granmix::run::RunSummary>, String> {
+    if read_result(dir).is_none() {
+        return Ok(None);
+    }
+    let saved_path = dir.join("scenario.ron");
+    let mut saved = Scenario::load(&saved_path).map_err(|e| e.to_string())?;
+    if saved.analysis != point.scenario.analysis {
+        saved.analysis = point.scenario.analysis.clone();
+        let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+        granmix::io::vtk::write_atomic(&saved_path, &text).map_err(|e| e.to_string())?;
+        // The summary goes until the new analysis has written its own.
+        let _ = std::fs::remove_file(dir.join(SUMMARY));
+        let out = Command::new(granmix_binary(granmix)?)
+            .arg("analyze")
+            .arg(dir)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot run granmix analyze ({e})"))?;
+        if !out.status.success() {
+            return Err(format!(
+                "{}: re-analysing the cached run failed: {}",
+                dir.display(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            ));
+        }
+    }
+    Ok(read_result(dir))
+}
+
 /// The process a lock file names, while it still runs (a killed process that nobody has reaped
 /// yet, a zombie, no longer counts).
 fn lock_holder(lock: &Path) -> Option<u32> {
@@ -228,7 +263,7 @@ pub fn run_points(study: &Study, p: &SweepParams, cache: &Path) -> Result<Vec<Po
             let _ = std::fs::remove_dir_all(&dir);
             let _ = std::fs::remove_file(cache.join(format!("{}.log", pt.key)));
         }
-        if let Some(s) = read_result(&dir) {
+        if let Some(s) = cached_result(&dir, pt, &p.granmix)? {
             results[i].status = PointStatus::Done(Box::new(s));
             results[i].cached = true;
         } else if !queue.iter().any(|&j| study.points[j].key == pt.key) {

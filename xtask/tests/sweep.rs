@@ -232,3 +232,23 @@ fn slurm_array_round_trip() {
     assert_eq!(mixing_degrees(&m), mixing_degrees(&results(&dir)));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_change_of_the_analysis_reanalyses_the_cached_runs() {
+    let granmix = granmix();
+    let dir = temp("reanalyse");
+    let s = study(&dir, &[6], 0.02);
+    let out = sweep(&s, &dir, &granmix);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let before = results(&dir)[0]["status"]["Done"]["mixing_degree"].as_f64().unwrap();
+    // Coarser analysis cells: the same simulation, scored differently.
+    let text = std::fs::read_to_string(&s).unwrap().replace("cell: (0.02, 0.02, 0.016)", "cell: (0.03, 0.03, 0.024)");
+    std::fs::write(&s, text).unwrap();
+    let out = sweep(&s, &dir, &granmix);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("1 from the cache, 0 runs to do"), "{err}");
+    let after = results(&dir)[0]["status"]["Done"]["mixing_degree"].as_f64().unwrap();
+    assert_ne!(before, after, "the cached run was scored on the new cells");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -436,11 +436,14 @@ pub fn apply_similarity(mut s: Scenario, lambda: f64) -> Scenario {
 }
 
 /// The cache key of a resolved scenario: SHA-256 over the granmix version, the scenario (its
-/// name left out: it does not change the physics), the contents of the STL files it reads and
-/// the triangles of the generated parts it uses.
+/// name and its analysis left out: they do not change what is simulated), the contents of the
+/// STL files it reads and the triangles of the generated parts it uses.
 pub fn cache_key(scenario: &Scenario, scenario_path: &Path, version: &str) -> String {
     let mut s = scenario.clone();
     s.name = String::new();
+    // How a run is scored does not change what it simulates: a change of the analysis re-analyses
+    // the cached run (`cargo xtask sweep`) instead of running it again.
+    s.analysis = crate::scenario::AnalysisSpec::default();
     let mut h = Sha256::new();
     h.update(version.as_bytes());
     h.update([0]);
