@@ -229,6 +229,38 @@ fn speed_x(label: &str) -> f64 {
     }
 }
 
+/// A line chart's SVG: series against x, with optional y range and category labels on x.
+fn line_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: Vec<Series>,
+    y_range: Option<(f64, f64)>,
+    x_categories: Option<Vec<(f64, String)>>,
+) -> String {
+    LineChart {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        series,
+        y_range,
+        x_categories,
+        markers_only: false,
+    }
+    .svg()
+}
+
+/// A grouped bar chart's SVG.
+fn bar_svg(
+    title: &str,
+    y_label: &str,
+    categories: Vec<String>,
+    groups: Vec<BarGroup>,
+    y_range: Option<(f64, f64)>,
+) -> String {
+    BarChart { title: title.into(), y_label: y_label.into(), categories, groups, y_range }.svg()
+}
+
 struct Figures<'a> {
     out: &'a Path,
     md: String,
@@ -492,14 +524,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         figs.add(
             "fig5_rsd",
             "Virtual UV/Vis excess RSD above the parcels' random floor per stirrer (paper Fig. 5: 1.9/3.2/2.7/15.2 %)",
-            BarChart {
-                title: "UV/Vis RSD above the random floor (Fig. 5)".into(),
-                y_label: "excess RSD [%]".into(),
-                categories: cats,
-                groups,
-                y_range: None,
-            }
-            .svg(),
+            bar_svg("UV/Vis RSD above the random floor (Fig. 5)", "excess RSD [%]", cats, groups, None),
         )?;
     }
     let stats_por = setting_stats(results, |s| s.porosity);
@@ -508,14 +533,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         figs.add(
             "table5_porosity",
             "Bed porosity as mixing ended per stirrer (paper Table 5: 0.44/0.50/0.48/0.55)",
-            BarChart {
-                title: "Porosity per stirrer (Table 5)".into(),
-                y_label: "porosity [-]".into(),
-                categories: cats,
-                groups,
-                y_range: None,
-            }
-            .svg(),
+            bar_svg("Porosity per stirrer (Table 5)", "porosity [-]", cats, groups, None),
         )?;
     }
     // Fig. 6: curves per stirrer at the lightest mass.
@@ -552,16 +570,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         figs.add(
             "fig8a_speed",
             "Mixing degree against stirrer speed per mass, the 400/100/400 rpm scheme on the right (paper Fig. 8a)",
-            LineChart {
-                title: "Speed (Fig. 8a)".into(),
-                x_label: "stirrer speed".into(),
-                y_label: "mixing degree [-]".into(),
-                series,
-                y_range: None,
-                x_categories: Some(cats),
-                markers_only: false,
-            }
-            .svg(),
+            line_svg("Speed (Fig. 8a)", "stirrer speed", "mixing degree [-]", series, None, Some(cats)),
         )?;
     }
     let k8b = |f: &Factors| f.stirrer == "PA" && f.deflector == "none" && f.speed == "400 rpm";
@@ -571,16 +580,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         figs.add(
             "fig8b_ratio",
             "Mixing degree against API fraction per mass (paper Fig. 8b)",
-            LineChart {
-                title: "API ratio (Fig. 8b)".into(),
-                x_label: "API mass fraction [%]".into(),
-                y_label: "mixing degree [-]".into(),
-                series,
-                y_range: None,
-                x_categories: None,
-                markers_only: false,
-            }
-            .svg(),
+            line_svg("API ratio (Fig. 8b)", "API mass fraction [%]", "mixing degree [-]", series, None, None),
         )?;
     }
     let k8c =
@@ -591,16 +591,14 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         figs.add(
             "fig8c_density",
             "Mixing degree against density ratio, constant 400 rpm and 400/100/400 rpm (paper Fig. 8c)",
-            LineChart {
-                title: "Density ratio (Fig. 8c)".into(),
-                x_label: "API / excipient true density [-]".into(),
-                y_label: "mixing degree [-]".into(),
+            line_svg(
+                "Density ratio (Fig. 8c)",
+                "API / excipient true density [-]",
+                "mixing degree [-]",
                 series,
-                y_range: None,
-                x_categories: None,
-                markers_only: false,
-            }
-            .svg(),
+                None,
+                None,
+            ),
         )?;
     }
     // The speeds the deflectors ran at: the bars compare each deflector with none at those.
