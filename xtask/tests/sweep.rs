@@ -171,13 +171,14 @@ fn a_killed_sweep_resumes_its_half_finished_point() {
     assert!(!run_dir.join("summary.json").exists(), "killed before the end");
     let out = sweep(&s, &dir, &granmix);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    // The second sweep resumed the point: its log shows progress from before the kill, then
-    // again from the checkpoint on.
     let log = std::fs::read_to_string(run_dir.with_extension("log")).unwrap();
     let times: Vec<f64> =
         log.lines().filter(|l| l.starts_with("t ")).filter_map(|l| l.split_whitespace().nth(1)?.parse().ok()).collect();
-    let restart = times.windows(2).position(|w| w[1] <= w[0]).expect("a restart in the log");
-    assert!(times[restart + 1] > 0.05, "resumed from a checkpoint, not from the start: {times:?}");
+    // Both attempts wrote to it; only a start from scratch prints the frame at t = 0, so one
+    // such line means the second attempt resumed from a checkpoint.
+    assert!(times.iter().any(|t| *t >= 0.1), "the first attempt got past 0.1 s: {times:?}");
+    assert_eq!(times.iter().filter(|t| **t == 0.0).count(), 1, "resumed, not restarted: {times:?}");
+    assert!(log.contains("done:"), "the second attempt finished");
     let resumed = mixing_degrees(&results(&dir));
     // The same point run without interruption gives the same figures, bit for bit.
     let fresh = temp("kill-fresh");
