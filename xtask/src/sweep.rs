@@ -11,7 +11,7 @@
 
 use crate::report;
 use granmix::run::SUMMARY;
-use granmix::scenario::{PartSpec, Scenario};
+use granmix::scenario::Scenario;
 use granmix::study::{PointResult, PointStatus, Study, StudyPoint};
 use std::collections::VecDeque;
 use std::io::IsTerminal;
@@ -106,15 +106,7 @@ pub fn print_plan(study: &Study, cache: &Path, jobs: usize, threads: usize) {
 
 /// The point's scenario with every STL path absolute, so it runs from any folder.
 pub fn portable_scenario(study: &Study, point: &StudyPoint) -> Scenario {
-    let mut s = point.scenario.clone();
-    let base = study.scenario_path.parent().unwrap_or(Path::new("."));
-    for part in s.mixer.vessel.iter_mut().chain(s.mixer.fixed.iter_mut()).chain([&mut s.mixer.stirrer]) {
-        if let PartSpec::Stl { file, .. } = part {
-            let full = base.join(&*file);
-            *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
-        }
-    }
-    s
+    point.scenario.with_absolute_stl_paths(&study.scenario_path)
 }
 
 /// Writes a point's scenario file.

@@ -164,15 +164,7 @@ impl Runner {
             .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
         // The run directory's copy names STL files by absolute path, so that `resume` and
         // `analyze` find them from there.
-        let mut saved = scenario.clone();
-        let base = scenario_path.parent().unwrap_or(Path::new("."));
-        for part in saved.mixer.vessel.iter_mut().chain(saved.mixer.fixed.iter_mut()).chain([&mut saved.mixer.stirrer])
-        {
-            if let PartSpec::Stl { file, .. } = part {
-                let full = base.join(&*file);
-                *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
-            }
-        }
+        let saved = scenario.with_absolute_stl_paths(scenario_path);
         let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(err)?;
         write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
         let (world, params) = build_world(&scenario, &plan)?;

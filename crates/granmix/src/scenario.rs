@@ -532,6 +532,20 @@ pub const WALL: MaterialId = MaterialId(2);
 pub const ESTIMATE_PARTICLE_STEPS_PER_S: f64 = 5.5e6;
 
 impl Scenario {
+    /// The scenario with every STL path made absolute against the folder of `scenario_path`, so
+    /// that it runs from anywhere (a run directory's copy, a study point's file).
+    pub fn with_absolute_stl_paths(&self, scenario_path: &Path) -> Scenario {
+        let mut s = self.clone();
+        let base = scenario_path.parent().unwrap_or(Path::new("."));
+        for part in s.mixer.vessel.iter_mut().chain(s.mixer.fixed.iter_mut()).chain([&mut s.mixer.stirrer]) {
+            if let PartSpec::Stl { file, .. } = part {
+                let full = base.join(&*file);
+                *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
+            }
+        }
+        s
+    }
+
     /// Parses `text` as the contents of `file`.
     pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
         ron::from_str::<Scenario>(text).map_err(|e| ScenarioError {
