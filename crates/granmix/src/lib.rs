@@ -32,6 +32,7 @@ pub mod scenario;
 pub mod stir;
 pub mod study;
 pub mod summary;
+pub mod sweep;
 
 /// The README's code examples, compiled and run as doctests.
 #[doc = include_str!("../../../README.md")]
