@@ -4,6 +4,9 @@
 //! * `granmix resume DIR`: continue a run from its last checkpoint;
 //! * `granmix analyze DIR`: re-run the mixing analysis on a run directory (also done at the end
 //!   of `run`): indices per frame, maps, curves, cell-size study, virtual UV/Vis sampling;
+//! * `granmix gap DATA --model SCENARIO`: diagnose the gap between measurements and the model
+//!   (`docs/gap.md`); `granmix gap-export RUN… --out DIR` writes runs as a dataset, `granmix
+//!   gap-dump DUMP --out FILE` a LIGGGHTS dump frame as a snapshot;
 //! * `granmix check SCENARIO`: validate a scenario file and print what it resolves to: particles
 //!   per species, Rayleigh time, time step, steps, particle-steps and the estimated run time, then
 //!   what coarse graining changed for each powder (real particle against parcel).
@@ -65,6 +68,156 @@ enum Command {
         /// The run directory.
         dir: PathBuf,
     },
+    /// Diagnose the gap between measurements and a model: where it lies, which candidate
+    /// effect causes it, how far it shrinks on withheld conditions (docs/gap.md).
+    Gap {
+        /// The dataset: a folder holding `dataset.ron`, or the manifest itself.
+        data: PathBuf,
+        /// The model scenario the conditions are set on.
+        #[arg(long)]
+        model: PathBuf,
+        /// Candidate effects to try, comma-separated (default: the whole library).
+        #[arg(long, value_delimiter = ',')]
+        candidates: Vec<String>,
+        /// Replicate seeds per library run (at least 2).
+        #[arg(long, default_value_t = 2)]
+        replicates: u32,
+        /// Cache of run directories shared with `cargo xtask sweep`.
+        #[arg(long, default_value = "runs/cache")]
+        cache: PathBuf,
+        /// Report folder (default: reports/gap/DATASET).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Library runs at once.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+        /// Threads per run.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Print the library's size and cost only.
+        #[arg(long)]
+        dry_run: bool,
+    },
+    /// Write the measurements of finished granmix runs as a dataset (one condition per run),
+    /// with lab-like noise: samples, torque, mixing degree, porosity and a snapshot as mixing ended.
+    GapExport {
+        /// Run directories, one per condition.
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        /// The dataset folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Dataset name.
+        #[arg(long, default_value = "exported")]
+        name: String,
+        /// Assay RSD of each sample [-].
+        #[arg(long, default_value_t = 0.01)]
+        assay_rsd: f64,
+        /// Seed of the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Convert one frame of a LIGGGHTS `dump custom` file to a snapshot CSV of a dataset.
+    GapDump {
+        /// The dump file.
+        dump: PathBuf,
+        /// The snapshot CSV to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Atom types that are the API, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "2")]
+        api_types: Vec<i32>,
+        /// Time step of the frame (default: the last).
+        #[arg(long)]
+        step: Option<u64>,
+        /// Metres per length unit of the dump.
+        #[arg(long, default_value_t = 1.0)]
+        unit: f64,
+    },
+}
+
+fn gap(
+    data: &Path,
+    model: &Path,
+    candidates: &[String],
+    replicates: u32,
+    cache: &Path,
+    out: &Option<PathBuf>,
+    (jobs, threads, dry_run): (usize, usize, bool),
+) -> Result<(), String> {
+    use granmix::gap::{dataset::Dataset, run_gap, GapOptions};
+    if replicates < 2 {
+        return Err("--replicates must be at least 2: the seed spread is the model's noise".into());
+    }
+    if jobs == 0 || threads == 0 {
+        return Err("--jobs and --threads must be at least 1".into());
+    }
+    let name = Dataset::load(data).map_err(|e| e.to_string())?.spec.name;
+    let out = out.clone().unwrap_or_else(|| PathBuf::from("reports").join("gap").join(&name));
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the granmix binary ({e})"))?;
+    let opt = GapOptions {
+        data: data.to_path_buf(),
+        model: model.to_path_buf(),
+        candidates: candidates.to_vec(),
+        replicates,
+        cache: cache.to_path_buf(),
+        out: out.clone(),
+        runner: granmix::sweep::RunnerOptions { jobs, threads, force: false, granmix: exe },
+        dry_run,
+        diagnose: Default::default(),
+    };
+    if let Some(r) = run_gap(&opt)? {
+        let d = &r.diagnosis;
+        println!("{}", d.verdict);
+        for c in &d.candidates {
+            println!(
+                "  {:<20} magnitude {:>8.3}  held-out ΔG {:>7.1}  GR {:>6.1} % [{:.0}, {:.0}]  signature {:+.2}{}",
+                c.name,
+                c.magnitude,
+                c.delta_g,
+                100.0 * c.gap_reduction,
+                100.0 * c.gap_reduction_interval.0,
+                100.0 * c.gap_reduction_interval.1,
+                c.signature,
+                if c.explains { "  explains" } else { "" }
+            );
+        }
+        println!("report: {}", out.join("report.md").display());
+    }
+    Ok(())
+}
+
+fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u64) -> Result<(), String> {
+    use granmix::gap::dataset::{DatasetSpec, FORMAT};
+    use granmix::gap::export::{condition_from_run, LabNoise};
+    let mut conditions = Vec::new();
+    for (k, dir) in runs.iter().enumerate() {
+        let cname = dir.file_name().map_or(format!("run{k}"), |n| n.to_string_lossy().replace(' ', "_"));
+        let noise = LabNoise { assay_rsd, seed: seed.wrapping_add(k as u64), ..Default::default() };
+        conditions.push(condition_from_run(dir, &cname, None, Vec::new(), out, &noise)?);
+    }
+    let spec = DatasetSpec {
+        format: FORMAT,
+        name: name.to_string(),
+        description: format!("exported from {} granmix run(s) with lab-like noise", runs.len()),
+        source: runs.iter().map(|r| r.display().to_string()).collect::<Vec<_>>().join(", "),
+        conditions,
+    };
+    let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+    granmix::io::vtk::write_atomic(&out.join("dataset.ron"), &text).map_err(|e| e.to_string())?;
+    eprintln!(
+        "wrote {} (give each condition its `set` fields and `group` before diagnosing)",
+        out.join("dataset.ron").display()
+    );
+    Ok(())
+}
+
+fn gap_dump(dump: &Path, out: &Path, api_types: &[i32], step: Option<u64>, unit: f64) -> Result<(), String> {
+    let snap = granmix::gap::export::snapshot_from_dump(dump, step, api_types, unit)?;
+    let csv = granmix::gap::dataset::snapshot_csv(&snap);
+    granmix::io::vtk::write_atomic(out, &csv).map_err(|e| e.to_string())?;
+    eprintln!("wrote {} particles to {}", snap.id.len(), out.display());
+    Ok(())
 }
 
 fn check(path: &Path) -> Result<(), String> {
@@ -463,6 +616,11 @@ fn main() -> ExitCode {
         Command::Resume { dir, .. } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),
+        Command::Gap { data, model, candidates, replicates, cache, out, jobs, threads, dry_run } => {
+            gap(data, model, candidates, *replicates, cache, out, (*jobs, *threads, *dry_run))
+        }
+        Command::GapExport { runs, out, name, assay_rsd, seed } => gap_export(runs, out, name, *assay_rsd, *seed),
+        Command::GapDump { dump, out, api_types, step, unit } => gap_dump(dump, out, api_types, *step, *unit),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -139,13 +139,7 @@ impl BedShape {
         if position.is_empty() || total <= 0.0 {
             return None;
         }
-        let wall = |z: f64| {
-            if z >= 0.0 {
-                g.bottom_radius + (g.top_radius - g.bottom_radius) * (z / g.height).min(1.0)
-            } else {
-                g.outlet_radius + (g.bottom_radius - g.outlet_radius) * ((z + g.cone_depth) / g.cone_depth).max(0.0)
-            }
-        };
+        let wall = |z: f64| g.wall_radius(z);
         let mut core = 0.0;
         let mut by_height: Vec<(f64, f64)> = Vec::with_capacity(position.len());
         let (mut z_api, mut n_api, mut z_exc, mut n_exc) = (0.0, 0usize, 0.0, 0usize);

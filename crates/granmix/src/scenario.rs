@@ -508,6 +508,17 @@ impl MixerGeometry {
         }
     }
 
+    /// Radius of the vessel's wall at height `z` [m] (z = 0 at the top of the cone): the chamber
+    /// above, the cone below.
+    pub fn wall_radius(&self, z: f64) -> f64 {
+        if z >= 0.0 {
+            self.bottom_radius + (self.top_radius - self.bottom_radius) * (z / self.height).min(1.0)
+        } else {
+            self.outlet_radius
+                + (self.bottom_radius - self.outlet_radius) * ((z + self.cone_depth) / self.cone_depth).max(0.0)
+        }
+    }
+
     /// Lower corner of the box holding the vessel's inside [m].
     pub fn lower(&self) -> glam::DVec3 {
         glam::DVec3::new(-self.top_radius, -self.top_radius, -self.cone_depth)

@@ -1,0 +1,574 @@
+//! The experiment dataset: a RON manifest (`dataset.ron`) and CSV files beside it, format 1
+//! (`docs/gap.md`).
+//!
+//! A dataset holds conditions; each is the model scenario with some fields set (the syntax of a
+//! study's extra point) and what was measured under it: discharge or thief samples in order, the
+//! RSD of samples, scalar observables, time series and particle snapshots.
+
+use crate::study::AxisSpec;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// The format version this build reads.
+pub const FORMAT: u32 = 1;
+
+/// A dataset as written in its manifest.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSpec {
+    /// Format version (1).
+    pub format: u32,
+    /// Name (the report goes to `reports/gap/NAME/`).
+    pub name: String,
+    /// What the data are.
+    #[serde(default)]
+    pub description: String,
+    /// Where the data come from (paper, instrument, code).
+    #[serde(default)]
+    pub source: String,
+    /// The conditions measured.
+    pub conditions: Vec<ConditionSpec>,
+}
+
+/// One measured condition.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionSpec {
+    /// Name in reports.
+    pub name: String,
+    /// Factor level the condition belongs to: conditions of one group are held out of a fit
+    /// together (default: the condition's own name).
+    #[serde(default)]
+    pub group: Option<String>,
+    /// Fields of the model scenario this condition sets: `[(field: "schedule", value:
+    /// Constant(100.0))]`, as a study's extra point.
+    #[serde(default)]
+    pub set: Vec<AxisSpec>,
+    /// What was measured.
+    #[serde(default)]
+    pub measured: MeasuredSpec,
+}
+
+/// What was measured under a condition; every part is optional.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MeasuredSpec {
+    /// Sample concentrations in order.
+    pub samples: Option<SamplesSpec>,
+    /// Only the RSD of a set of samples.
+    pub rsd: Option<RsdSpec>,
+    /// Scalar observables.
+    pub scalars: Vec<ScalarSpec>,
+    /// Time series.
+    pub series: Vec<SeriesSpec>,
+    /// Particle snapshots.
+    pub snapshots: Vec<SnapshotSpec>,
+}
+
+/// How samples are ordered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SampleOrder {
+    /// In the order they left the opened outlet (first out first).
+    #[default]
+    Discharge,
+    /// Equal-mass layers of the bed from the bottom up (thief samples by height).
+    BedLayers,
+}
+
+/// Sample concentrations: a CSV with columns `sample,api_mass_fraction` (1-based sample number,
+/// API mass fraction [-]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SamplesSpec {
+    /// The CSV file, relative to the manifest.
+    pub file: PathBuf,
+    /// Mass of each sample [kg]; none: each sample is a whole tenth of the batch.
+    pub sample_mass: Option<f64>,
+    /// How the samples are ordered.
+    #[serde(default)]
+    pub order: SampleOrder,
+    /// Relative standard deviation of the assay on one homogeneous solution [-] (UV/Vis: 0.005–0.02).
+    #[serde(default)]
+    pub assay_rsd: f64,
+    /// Mass of one particle in the samples, (API, excipient) [kg]: their random-mixture variance
+    /// is the samples' counting floor. None: the real particles of the model's powders (a real
+    /// powder); a particle code's output gives its parcels' masses.
+    #[serde(default)]
+    pub particle_masses: Option<(f64, f64)>,
+}
+
+/// The RSD of `samples` samples of `sample_mass` (when the individual values are not known).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RsdSpec {
+    /// The RSD [-] (0.019 for 1.9 %).
+    pub value: f64,
+    /// Number of samples.
+    pub samples: usize,
+    /// Mass of each sample [kg]; none: each sample is a whole share of the batch.
+    pub sample_mass: Option<f64>,
+    /// How the samples were taken.
+    #[serde(default)]
+    pub order: SampleOrder,
+    /// Assay RSD [-].
+    #[serde(default)]
+    pub assay_rsd: f64,
+}
+
+/// A quantity a scalar or a series can hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Quantity {
+    /// The paper's cell mixing degree (eq. 3) [-].
+    MixingDegree,
+    /// The mixing degree over its random-mixture expectation [-].
+    MixingDegreeNormalised,
+    /// Lacey index, number basis [-].
+    Lacey,
+    /// Bed porosity [-].
+    Porosity,
+    /// Stirrer torque about its axis, magnitude [N m].
+    Torque,
+    /// Stirrer power [W].
+    Power,
+    /// Height below which 95 % of the bed's volume lies [m] (z = 0 at the top of the cone).
+    BedHeight,
+}
+
+impl Quantity {
+    /// Short name in feature names.
+    pub fn key(self) -> &'static str {
+        match self {
+            Quantity::MixingDegree => "mixing_degree",
+            Quantity::MixingDegreeNormalised => "mixing_degree_normalised",
+            Quantity::Lacey => "lacey",
+            Quantity::Porosity => "porosity",
+            Quantity::Torque => "torque",
+            Quantity::Power => "power",
+            Quantity::BedHeight => "bed_height",
+        }
+    }
+
+    /// Unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::Torque => "N m",
+            Quantity::Power => "W",
+            Quantity::BedHeight => "m",
+            _ => "-",
+        }
+    }
+}
+
+/// A scalar observable as mixing ended.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalarSpec {
+    /// What it is.
+    pub quantity: Quantity,
+    /// Its value, in the quantity's unit.
+    pub value: f64,
+    /// Its standard uncertainty; none: 5 % of the value (said in the report).
+    #[serde(default)]
+    pub sigma: Option<f64>,
+}
+
+/// A time series over mixing: a CSV with columns `time_s,value` and optionally `sigma`, the time
+/// counted from the start of mixing [s].
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesSpec {
+    /// What it holds.
+    pub quantity: Quantity,
+    /// The CSV file, relative to the manifest.
+    pub file: PathBuf,
+}
+
+/// Particle positions at one time: a CSV with columns `id,species,x,y,z` and optionally
+/// `radius` (species `excipient`/`api` or 0/1; positions and radius [m]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SnapshotSpec {
+    /// The CSV file, relative to the manifest.
+    pub file: PathBuf,
+    /// Time since mixing began [s].
+    pub time: f64,
+}
+
+/// A read, checked dataset.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// The manifest.
+    pub spec: DatasetSpec,
+    /// The manifest's path.
+    pub file: PathBuf,
+    /// Each condition's data, in the manifest's order.
+    pub conditions: Vec<ConditionData>,
+}
+
+/// One condition's data, read from its files.
+#[derive(Debug, Clone)]
+pub struct ConditionData {
+    /// Name.
+    pub name: String,
+    /// Group held out together.
+    pub group: String,
+    /// The fields set on the model.
+    pub set: Vec<AxisSpec>,
+    /// Samples: their API mass fractions in order, with how they were taken.
+    pub samples: Option<(SamplesSpec, Vec<f64>)>,
+    /// An RSD alone.
+    pub rsd: Option<RsdSpec>,
+    /// Scalars.
+    pub scalars: Vec<ScalarSpec>,
+    /// Series: quantity and `(time [s], value, sigma)` rows.
+    pub series: Vec<(Quantity, Vec<(f64, f64, Option<f64>)>)>,
+    /// Snapshots: time [s] and particles.
+    pub snapshots: Vec<(f64, Snapshot)>,
+}
+
+/// Particles at one time.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Snapshot {
+    /// Identifier of each particle.
+    pub id: Vec<u64>,
+    /// `true` for the API.
+    pub api: Vec<bool>,
+    /// Centre [m].
+    pub position: Vec<DVec3>,
+    /// Radius [m], when the data have it.
+    pub radius: Option<Vec<f64>>,
+}
+
+/// A dataset that cannot be read, with the file, the place in it and what to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetError {
+    /// The file at fault.
+    pub file: PathBuf,
+    /// Where in it (a field path or a line).
+    pub location: String,
+    /// What is wrong and how to fix it.
+    pub message: String,
+}
+
+impl fmt::Display for DatasetError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}: {}", self.file.display(), self.location, self.message)
+    }
+}
+
+impl std::error::Error for DatasetError {}
+
+fn err(file: &Path, location: impl Into<String>, message: impl Into<String>) -> DatasetError {
+    DatasetError { file: file.to_path_buf(), location: location.into(), message: message.into() }
+}
+
+/// The manifest of a dataset given as a folder (its `dataset.ron`) or as the file itself.
+pub fn manifest_path(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("dataset.ron")
+    } else {
+        path.to_path_buf()
+    }
+}
+
+impl Dataset {
+    /// Reads and checks the dataset at `path` (a folder holding `dataset.ron`, or the manifest).
+    pub fn load(path: &Path) -> Result<Dataset, DatasetError> {
+        let file = manifest_path(path);
+        let text = std::fs::read_to_string(&file).map_err(|e| {
+            err(&file, "file", format!("cannot read it ({e}); give a dataset folder or its dataset.ron"))
+        })?;
+        let spec: DatasetSpec = ron::from_str(text.trim_start_matches('\u{feff}')).map_err(|e| {
+            err(
+                &file,
+                format!("line {}, column {}", e.span.start.line, e.span.start.col),
+                format!("{}; see docs/gap.md for the dataset format", e.code),
+            )
+        })?;
+        Self::resolve(spec, &file)
+    }
+
+    /// Checks a manifest already read and reads its CSV files (relative to `file`'s folder).
+    pub fn resolve(spec: DatasetSpec, file: &Path) -> Result<Dataset, DatasetError> {
+        if spec.format != FORMAT {
+            return Err(err(
+                file,
+                "format",
+                format!("format {} is not one this build reads (it reads {FORMAT}); see docs/gap.md", spec.format),
+            ));
+        }
+        if spec.conditions.is_empty() {
+            return Err(err(file, "conditions", "the dataset has no conditions; add at least one"));
+        }
+        let dir = file.parent().unwrap_or(Path::new("."));
+        let mut conditions = Vec::new();
+        let mut names = std::collections::BTreeSet::new();
+        for (i, c) in spec.conditions.iter().enumerate() {
+            let at = |f: &str| format!("conditions[{i}] ({}).{f}", c.name);
+            if c.name.trim().is_empty() || !names.insert(c.name.clone()) {
+                return Err(err(file, format!("conditions[{i}].name"), "each condition needs a name of its own"));
+            }
+            let m = &c.measured;
+            let samples = match &m.samples {
+                Some(s) => {
+                    if let Some(mass) = s.sample_mass {
+                        positive(file, &at("measured.samples.sample_mass"), mass)?;
+                    }
+                    fraction(file, &at("measured.samples.assay_rsd"), s.assay_rsd)?;
+                    if let Some((a, e)) = s.particle_masses {
+                        positive(file, &at("measured.samples.particle_masses"), a)?;
+                        positive(file, &at("measured.samples.particle_masses"), e)?;
+                    }
+                    let values = read_samples(&dir.join(&s.file))?;
+                    if values.len() < 3 {
+                        return Err(err(
+                            &dir.join(&s.file),
+                            "rows",
+                            format!("{} samples; a trend and a variance need at least 3", values.len()),
+                        ));
+                    }
+                    Some((s.clone(), values))
+                }
+                None => None,
+            };
+            if let Some(r) = &m.rsd {
+                if samples.is_some() {
+                    return Err(err(file, at("measured.rsd"), "give either `samples` or `rsd`, not both"));
+                }
+                if !(r.value.is_finite() && r.value >= 0.0) {
+                    return Err(err(file, at("measured.rsd.value"), "an RSD is a number ≥ 0 (0.019 for 1.9 %)"));
+                }
+                if r.samples < 2 {
+                    return Err(err(file, at("measured.rsd.samples"), "an RSD needs at least 2 samples"));
+                }
+                fraction(file, &at("measured.rsd.assay_rsd"), r.assay_rsd)?;
+            }
+            for (k, s) in m.scalars.iter().enumerate() {
+                if !s.value.is_finite() {
+                    return Err(err(file, at(&format!("measured.scalars[{k}].value")), "give a finite number"));
+                }
+                if let Some(sig) = s.sigma {
+                    positive(file, &at(&format!("measured.scalars[{k}].sigma")), sig)?;
+                }
+            }
+            let mut series = Vec::new();
+            for s in &m.series {
+                series.push((s.quantity, read_series(&dir.join(&s.file))?));
+            }
+            let mut snapshots = Vec::new();
+            for (k, s) in m.snapshots.iter().enumerate() {
+                if !(s.time.is_finite() && s.time >= 0.0) {
+                    return Err(err(
+                        file,
+                        at(&format!("measured.snapshots[{k}].time")),
+                        "the time since mixing began, in s, ≥ 0",
+                    ));
+                }
+                snapshots.push((s.time, read_snapshot(&dir.join(&s.file))?));
+            }
+            if samples.is_none() && m.rsd.is_none() && m.scalars.is_empty() && series.is_empty() && snapshots.is_empty()
+            {
+                return Err(err(
+                    file,
+                    at("measured"),
+                    "nothing measured; give samples, rsd, scalars, series or snapshots",
+                ));
+            }
+            conditions.push(ConditionData {
+                name: c.name.clone(),
+                group: c.group.clone().unwrap_or_else(|| c.name.clone()),
+                set: c.set.clone(),
+                samples,
+                rsd: m.rsd.clone(),
+                scalars: m.scalars.clone(),
+                series,
+                snapshots,
+            });
+        }
+        Ok(Dataset { spec, file: file.to_path_buf(), conditions })
+    }
+
+    /// The distinct groups, in order of first appearance.
+    pub fn groups(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for c in &self.conditions {
+            if !out.contains(&c.group) {
+                out.push(c.group.clone());
+            }
+        }
+        out
+    }
+}
+
+fn positive(file: &Path, at: &str, v: f64) -> Result<(), DatasetError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(err(file, at, format!("{v} is not a positive number")))
+    }
+}
+
+fn fraction(file: &Path, at: &str, v: f64) -> Result<(), DatasetError> {
+    if v.is_finite() && (0.0..1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(err(file, at, format!("{v}: give a relative deviation between 0 and 1 (0.01 for 1 %)")))
+    }
+}
+
+fn reader(path: &Path) -> Result<csv::Reader<std::fs::File>, DatasetError> {
+    csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_path(path)
+        .map_err(|e| err(path, "file", format!("cannot read it ({e})")))
+}
+
+fn csv_err(path: &Path, e: &csv::Error) -> DatasetError {
+    let line = e.position().map_or("row".to_string(), |p| format!("line {}", p.line()));
+    err(path, line, e.to_string())
+}
+
+#[derive(Deserialize)]
+struct SampleRow {
+    sample: usize,
+    api_mass_fraction: f64,
+}
+
+/// Reads a samples CSV: `sample,api_mass_fraction`, samples numbered 1, 2, … in order.
+pub fn read_samples(path: &Path) -> Result<Vec<f64>, DatasetError> {
+    let mut out = Vec::new();
+    for (k, row) in reader(path)?.deserialize::<SampleRow>().enumerate() {
+        let row = row.map_err(|e| csv_err(path, &e))?;
+        if row.sample != k + 1 {
+            return Err(err(
+                path,
+                format!("line {}", k + 2),
+                format!("sample {} where {} was due; number the samples 1, 2, … in order", row.sample, k + 1),
+            ));
+        }
+        if !(row.api_mass_fraction.is_finite() && (0.0..=1.0).contains(&row.api_mass_fraction)) {
+            return Err(err(path, format!("line {}", k + 2), "api_mass_fraction is a mass fraction between 0 and 1"));
+        }
+        out.push(row.api_mass_fraction);
+    }
+    Ok(out)
+}
+
+#[derive(Deserialize)]
+struct SeriesRow {
+    time_s: f64,
+    value: f64,
+    #[serde(default)]
+    sigma: Option<f64>,
+}
+
+/// Reads a series CSV: `time_s,value[,sigma]`, times rising.
+pub fn read_series(path: &Path) -> Result<Vec<(f64, f64, Option<f64>)>, DatasetError> {
+    let mut out: Vec<(f64, f64, Option<f64>)> = Vec::new();
+    for (k, row) in reader(path)?.deserialize::<SeriesRow>().enumerate() {
+        let row = row.map_err(|e| csv_err(path, &e))?;
+        let line = format!("line {}", k + 2);
+        if !row.time_s.is_finite() || !row.value.is_finite() || row.sigma.is_some_and(|s| !(s.is_finite() && s >= 0.0))
+        {
+            return Err(err(path, line, "time_s, value and sigma must be finite numbers (sigma ≥ 0)"));
+        }
+        if out.last().is_some_and(|l| l.0 >= row.time_s) {
+            return Err(err(path, line, "times must rise from row to row"));
+        }
+        out.push((row.time_s, row.value, row.sigma));
+    }
+    if out.len() < 2 {
+        return Err(err(path, "rows", "a series needs at least 2 rows"));
+    }
+    Ok(out)
+}
+
+#[derive(Deserialize)]
+struct SnapshotRow {
+    id: u64,
+    species: String,
+    x: f64,
+    y: f64,
+    z: f64,
+    #[serde(default)]
+    radius: Option<f64>,
+}
+
+/// Reads a snapshot CSV: `id,species,x,y,z[,radius]`.
+pub fn read_snapshot(path: &Path) -> Result<Snapshot, DatasetError> {
+    let mut s = Snapshot::default();
+    let mut radius = Vec::new();
+    for (k, row) in reader(path)?.deserialize::<SnapshotRow>().enumerate() {
+        let row = row.map_err(|e| csv_err(path, &e))?;
+        let line = format!("line {}", k + 2);
+        let api = match row.species.to_ascii_lowercase().as_str() {
+            "api" | "1" => true,
+            "excipient" | "0" => false,
+            other => {
+                return Err(err(path, line, format!("species `{other}`: write `excipient` (or 0) or `api` (or 1)")));
+            }
+        };
+        let p = DVec3::new(row.x, row.y, row.z);
+        if !p.is_finite() {
+            return Err(err(path, line, "x, y and z must be finite numbers [m]"));
+        }
+        s.id.push(row.id);
+        s.api.push(api);
+        s.position.push(p);
+        match row.radius {
+            Some(r) if r.is_finite() && r > 0.0 => radius.push(r),
+            Some(_) => return Err(err(path, line, "radius must be a positive number [m]")),
+            None if !radius.is_empty() => return Err(err(path, line, "give a radius on every row or on none")),
+            None => {}
+        }
+    }
+    if s.id.is_empty() {
+        return Err(err(path, "rows", "the snapshot holds no particles"));
+    }
+    if !radius.is_empty() {
+        s.radius = Some(radius);
+    }
+    Ok(s)
+}
+
+/// Writes a samples CSV.
+pub fn samples_csv(values: &[f64]) -> String {
+    let mut out = String::from("sample,api_mass_fraction\n");
+    for (k, v) in values.iter().enumerate() {
+        out.push_str(&format!("{},{v:?}\n", k + 1));
+    }
+    out
+}
+
+/// Writes a series CSV.
+pub fn series_csv(rows: &[(f64, f64, Option<f64>)]) -> String {
+    let mut out = String::from("time_s,value,sigma\n");
+    for (t, v, s) in rows {
+        out.push_str(&format!("{t:?},{v:?},{}\n", s.map(|s| format!("{s:?}")).unwrap_or_default()));
+    }
+    out
+}
+
+/// Writes a snapshot CSV.
+pub fn snapshot_csv(s: &Snapshot) -> String {
+    let mut out = String::from(if s.radius.is_some() { "id,species,x,y,z,radius\n" } else { "id,species,x,y,z\n" });
+    for k in 0..s.id.len() {
+        let p = s.position[k];
+        out.push_str(&format!(
+            "{},{},{:?},{:?},{:?}",
+            s.id[k],
+            if s.api[k] { "api" } else { "excipient" },
+            p.x,
+            p.y,
+            p.z
+        ));
+        if let Some(r) = &s.radius {
+            out.push_str(&format!(",{:?}", r[k]));
+        }
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,714 @@
+//! The diagnosis itself, free of files and runs: standardised residuals (where the gap lies),
+//! candidate magnitudes fitted on grouped training conditions and scored on the withheld ones
+//! (which effect causes it), and the gap before and after (how far it shrinks).
+//!
+//! Method (`docs/gap.md`, physics reference §D.5):
+//! * For condition c and feature f, `z = (y − μ) / sqrt(σ_meas² + σ_seed² (1 + 1/R))`: μ is the
+//!   model's mean over R replicate seeds, σ_seed the seed-to-seed spread pooled over every library
+//!   variant of that condition (the model's stand-in for batch-to-batch variation), σ_meas the
+//!   measurement's own noise.
+//! * A gap exists where |z| > 2 after a Holm correction over all cells, or when Σz² is improbable
+//!   under χ² with as many degrees of freedom as cells (p < 0.05).
+//! * A candidate's response in its magnitude is the piecewise-linear surface through its library
+//!   levels. Its magnitude is fitted (least Σz²) on the conditions of all groups but one and
+//!   scored on the withheld group, for every group in turn: the held-out χ² reduction `ΔG`, the
+//!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
+//!   measurements. A candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
+//!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
+
+use crate::mixing::stats::gamma_p;
+use serde::{Deserialize, Serialize};
+
+/// One feature of one condition: what was measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    /// Condition index.
+    pub condition: usize,
+    /// Feature name.
+    pub feature: String,
+    /// Region, where the feature has one.
+    pub region: Option<String>,
+    /// Window, where the feature has one.
+    pub window: Option<String>,
+    /// Measured value.
+    pub measured: f64,
+    /// Measurement noise σ_meas.
+    pub sigma_meas: f64,
+}
+
+/// Simulated values of every cell: `[replicate][cell]`.
+pub type Replicates = Vec<Vec<f64>>;
+
+/// What the diagnosis works on.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct GapInput {
+    /// Condition names.
+    pub conditions: Vec<String>,
+    /// Group of each condition.
+    pub groups: Vec<String>,
+    /// The measured cells.
+    pub cells: Vec<Cell>,
+    /// The base model's replicates.
+    pub base: Replicates,
+    /// Candidates: name, magnitudes (neutral first) and the replicates at each non-neutral one.
+    pub candidates: Vec<CandidateRuns>,
+}
+
+/// A candidate's library runs.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CandidateRuns {
+    /// Name.
+    pub name: String,
+    /// The neutral magnitude.
+    pub neutral: f64,
+    /// Non-neutral magnitudes and their replicates.
+    pub levels: Vec<(f64, Replicates)>,
+}
+
+/// Settings of the diagnosis.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct DiagnoseOptions {
+    /// Held-out χ² reduction an explaining candidate needs.
+    pub min_delta_g: f64,
+    /// Smallest signature cosine of an explaining candidate.
+    pub min_signature: f64,
+    /// Bootstrap draws.
+    pub bootstrap: usize,
+    /// Seed of the bootstrap.
+    pub seed: u64,
+    /// Grid points of a magnitude fit.
+    pub grid: usize,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        Self { min_delta_g: 4.0, min_signature: 0.3, bootstrap: 200, seed: 7, grid: 201 }
+    }
+}
+
+/// One cell's residual.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Residual {
+    /// The cell.
+    pub cell: Cell,
+    /// The base model's mean.
+    pub simulated: f64,
+    /// Seed-to-seed standard deviation of the model (pooled).
+    pub sigma_seed: f64,
+    /// Combined σ.
+    pub sigma: f64,
+    /// Standardised residual.
+    pub z: f64,
+    /// Two-sided p-value of |z|.
+    pub p: f64,
+    /// Significant after the Holm correction at 5 %.
+    pub significant: bool,
+}
+
+/// The gap summed over a grouping (condition, feature family, region, window).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Contribution {
+    /// The group's label.
+    pub label: String,
+    /// Σz² over its cells.
+    pub chi2: f64,
+    /// Cells in it.
+    pub cells: usize,
+    /// Its share of the total Σz².
+    pub share: f64,
+}
+
+/// Where the gap lies.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Where {
+    /// Every cell, largest |z| first.
+    pub residuals: Vec<Residual>,
+    /// Σz² of the base model over all cells.
+    pub chi2: f64,
+    /// Its p-value under χ² with `residuals.len()` degrees of freedom.
+    pub p: f64,
+    /// Whether a gap exists (p < 0.05 or a Holm-significant cell).
+    pub gap: bool,
+    /// By condition, feature family, region and window.
+    pub by_condition: Vec<Contribution>,
+    /// By feature family (the part of the name before its first dot).
+    pub by_observable: Vec<Contribution>,
+    /// By region.
+    pub by_region: Vec<Contribution>,
+    /// By window.
+    pub by_window: Vec<Contribution>,
+}
+
+/// A candidate's score.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CandidateScore {
+    /// Name.
+    pub name: String,
+    /// Magnitude fitted on all conditions.
+    pub magnitude: f64,
+    /// Its interval (Δχ² ≤ 1, scaled by the fit's reduced χ² when above 1).
+    pub magnitude_interval: (f64, f64),
+    /// Held-out Σz² of the base model, summed over the folds.
+    pub g0: f64,
+    /// Held-out Σz² with the candidate at each fold's fitted magnitude.
+    pub ge: f64,
+    /// `g0 − ge`.
+    pub delta_g: f64,
+    /// `1 − ge / g0`.
+    pub gap_reduction: f64,
+    /// 5–95 % bootstrap interval of the gap reduction.
+    pub gap_reduction_interval: (f64, f64),
+    /// Cosine between the residuals and the change the candidate makes.
+    pub signature: f64,
+    /// Whether it explains the gap.
+    pub explains: bool,
+    /// Magnitude fitted in each fold (withheld group, magnitude).
+    pub folds: Vec<(String, f64)>,
+}
+
+/// A pair of candidates scored together (their effects added).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairScore {
+    /// The two names.
+    pub names: (String, String),
+    /// Magnitudes fitted on all conditions.
+    pub magnitudes: (f64, f64),
+    /// Held-out Σz² with the pair.
+    pub ge: f64,
+    /// `1 − ge / g0`.
+    pub gap_reduction: f64,
+    /// Held-out χ² below the best single candidate's (positive: better).
+    pub gain_over_best: f64,
+    /// Whether it does clearly better (gain > the explaining threshold).
+    pub clearly_better: bool,
+}
+
+/// The diagnosis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Diagnosis {
+    /// Where the gap lies.
+    pub r#where: Where,
+    /// Candidates, best first (by held-out χ² reduction).
+    pub candidates: Vec<CandidateScore>,
+    /// The verdict's top candidate, if one explains the gap.
+    pub top: Option<String>,
+    /// The verdict in one sentence.
+    pub verdict: String,
+    /// Pairs of the leading candidates.
+    pub pairs: Vec<PairScore>,
+    /// Cells per condition in the held-out test sets.
+    pub held_out_cells: usize,
+}
+
+/// The diagnosis cannot run on these inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiagnoseError(pub String);
+
+impl std::fmt::Display for DiagnoseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for DiagnoseError {}
+
+fn mean_var(reps: &Replicates, cell: usize) -> (f64, f64, usize) {
+    let n = reps.len();
+    let m = reps.iter().map(|r| r[cell]).sum::<f64>() / n as f64;
+    let ss = reps.iter().map(|r| (r[cell] - m).powi(2)).sum::<f64>();
+    (m, ss, n)
+}
+
+/// Two-sided p-value of a standard normal |z|.
+pub fn p_two_sided(z: f64) -> f64 {
+    (1.0 - gamma_p(0.5, 0.5 * z * z)).clamp(0.0, 1.0)
+}
+
+/// The model's surfaces: mean per cell at every library magnitude, and the pooled seed variance.
+struct Surfaces {
+    base: Vec<f64>,
+    /// Per candidate: sorted magnitudes with their mean vectors (the neutral one holds `base`).
+    cand: Vec<Vec<(f64, Vec<f64>)>>,
+    seed_var: Vec<f64>,
+    inv_r: f64,
+}
+
+impl Surfaces {
+    fn new(input: &GapInput) -> Result<Self, DiagnoseError> {
+        let n = input.cells.len();
+        if input.base.len() < 2 {
+            return Err(DiagnoseError(
+                "the base model needs at least 2 replicate seeds to tell noise from a gap".into(),
+            ));
+        }
+        let mut ss = vec![0.0; n];
+        let mut dof = vec![0usize; n];
+        let mut base = vec![0.0; n];
+        for c in 0..n {
+            let (m, s, k) = mean_var(&input.base, c);
+            base[c] = m;
+            ss[c] += s;
+            dof[c] += k - 1;
+        }
+        let mut cand = Vec::new();
+        let mut min_r = input.base.len();
+        for cr in &input.candidates {
+            let mut levels = vec![(cr.neutral, base.clone())];
+            for (m, reps) in &cr.levels {
+                if reps.is_empty() {
+                    return Err(DiagnoseError(format!("candidate {} has no runs at magnitude {m}", cr.name)));
+                }
+                min_r = min_r.min(reps.len());
+                let mut mean = vec![0.0; n];
+                for c in 0..n {
+                    let (mu, s, k) = mean_var(reps, c);
+                    mean[c] = mu;
+                    ss[c] += s;
+                    dof[c] += k - 1;
+                }
+                levels.push((*m, mean));
+            }
+            levels.sort_by(|a, b| a.0.total_cmp(&b.0));
+            cand.push(levels);
+        }
+        let seed_var = (0..n).map(|c| ss[c] / dof[c].max(1) as f64).collect();
+        Ok(Self { base, cand, seed_var, inv_r: 1.0 / min_r as f64 })
+    }
+
+    fn sigma(&self, cells: &[Cell], c: usize) -> f64 {
+        (cells[c].sigma_meas.powi(2) + self.seed_var[c] * (1.0 + self.inv_r)).sqrt().max(1e-12)
+    }
+
+    /// The candidate's mean in cell `c` at magnitude `m`.
+    fn at(&self, e: usize, m: f64, c: usize) -> f64 {
+        let l = &self.cand[e];
+        if l.len() == 1 {
+            return l[0].1[c];
+        }
+        let k = l.iter().position(|x| x.0 >= m).unwrap_or(l.len() - 1).clamp(1, l.len() - 1);
+        let (m0, m1) = (l[k - 1].0, l[k].0);
+        let w = if m1 > m0 { ((m - m0) / (m1 - m0)).clamp(0.0, 1.0) } else { 0.0 };
+        l[k - 1].1[c] * (1.0 - w) + l[k].1[c] * w
+    }
+
+    fn range(&self, e: usize) -> (f64, f64) {
+        let l = &self.cand[e];
+        (l[0].0, l[l.len() - 1].0)
+    }
+}
+
+struct Fitter<'a> {
+    s: &'a Surfaces,
+    sigma: Vec<f64>,
+    grid: usize,
+}
+
+impl Fitter<'_> {
+    fn chi2(&self, y: &[f64], mask: &[bool], model: impl Fn(usize) -> f64) -> f64 {
+        (0..y.len()).filter(|c| mask[*c]).map(|c| ((y[c] - model(c)) / self.sigma[c]).powi(2)).sum()
+    }
+
+    fn grid_of(&self, e: usize) -> Vec<f64> {
+        let (lo, hi) = self.s.range(e);
+        (0..self.grid).map(|k| lo + (hi - lo) * k as f64 / (self.grid - 1) as f64).collect()
+    }
+
+    /// Best magnitude of candidate `e` on the masked cells, and its χ² profile.
+    fn fit(&self, e: usize, y: &[f64], mask: &[bool]) -> (f64, Vec<(f64, f64)>) {
+        let profile: Vec<(f64, f64)> =
+            self.grid_of(e).into_iter().map(|m| (m, self.chi2(y, mask, |c| self.s.at(e, m, c)))).collect();
+        let best = profile.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map_or(0.0, |b| b.0);
+        (best, profile)
+    }
+
+    fn fit_pair(&self, a: usize, b: usize, y: &[f64], mask: &[bool]) -> (f64, f64) {
+        let n = 41;
+        let (ga, gb) = (self.grid_of(a), self.grid_of(b));
+        let pick = |g: &[f64], k: usize| g[k * (g.len() - 1) / (n - 1)];
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let (ma, mb) = (pick(&ga, i), pick(&gb, j));
+                let x = self.chi2(y, mask, |c| self.pair_at(a, ma, b, mb, c));
+                if x < best.0 {
+                    best = (x, ma, mb);
+                }
+            }
+        }
+        (best.1, best.2)
+    }
+
+    fn pair_at(&self, a: usize, ma: f64, b: usize, mb: f64, c: usize) -> f64 {
+        self.s.at(a, ma, c) + self.s.at(b, mb, c) - self.s.base[c]
+    }
+
+    /// Held-out χ² of the base model and of candidate `e` over the folds, with each fold's fit.
+    fn held_out(&self, e: usize, y: &[f64], folds: &[(String, Vec<bool>)]) -> (f64, f64, Vec<(String, f64)>) {
+        let (mut g0, mut ge) = (0.0, 0.0);
+        let mut fitted = Vec::new();
+        for (name, test) in folds {
+            let train: Vec<bool> = test.iter().map(|t| !t).collect();
+            let (m, _) = self.fit(e, y, &train);
+            g0 += self.chi2(y, test, |c| self.s.base[c]);
+            ge += self.chi2(y, test, |c| self.s.at(e, m, c));
+            fitted.push((name.clone(), m));
+        }
+        (g0, ge, fitted)
+    }
+
+    fn held_out_pair(&self, a: usize, b: usize, y: &[f64], folds: &[(String, Vec<bool>)]) -> f64 {
+        let mut ge = 0.0;
+        for (_, test) in folds {
+            let train: Vec<bool> = test.iter().map(|t| !t).collect();
+            let (ma, mb) = self.fit_pair(a, b, y, &train);
+            ge += self.chi2(y, test, |c| self.pair_at(a, ma, b, mb, c));
+        }
+        ge
+    }
+}
+
+/// A small, seeded generator of standard normal numbers (xorshift and Box–Muller).
+struct Normal(u64);
+
+impl Normal {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn next(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+fn contributions(res: &[Residual], key: impl Fn(&Residual) -> Option<String>) -> Vec<Contribution> {
+    let total: f64 = res.iter().map(|r| r.z * r.z).sum::<f64>().max(1e-300);
+    let mut map: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    for r in res {
+        if let Some(k) = key(r) {
+            let e = map.entry(k).or_default();
+            e.0 += r.z * r.z;
+            e.1 += 1;
+        }
+    }
+    let mut out: Vec<Contribution> = map
+        .into_iter()
+        .map(|(label, (chi2, cells))| Contribution { label, chi2, cells, share: chi2 / total })
+        .collect();
+    out.sort_by(|a, b| b.chi2.total_cmp(&a.chi2));
+    out
+}
+
+fn cosine(a: &[f64], b: &[f64]) -> f64 {
+    let dot: f64 = a.iter().zip(b).map(|(x, y)| x * y).sum();
+    let na = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let nb = b.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if na > 0.0 && nb > 0.0 {
+        dot / (na * nb)
+    } else {
+        0.0
+    }
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let k = ((v.len() - 1) as f64 * q).round() as usize;
+    v[k]
+}
+
+/// Runs the diagnosis.
+pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, DiagnoseError> {
+    let n = input.cells.len();
+    if n == 0 {
+        return Err(DiagnoseError("no feature is both measured and simulated".into()));
+    }
+    for (k, r) in input.base.iter().enumerate() {
+        if r.len() != n {
+            return Err(DiagnoseError(format!("base replicate {k} has {} values for {n} cells", r.len())));
+        }
+    }
+    let s = Surfaces::new(input)?;
+    let sigma: Vec<f64> = (0..n).map(|c| s.sigma(&input.cells, c)).collect();
+    let y: Vec<f64> = input.cells.iter().map(|c| c.measured).collect();
+    let fitter = Fitter { s: &s, sigma: sigma.clone(), grid: opt.grid.max(3) };
+
+    // Where.
+    let mut residuals: Vec<Residual> = (0..n)
+        .map(|c| {
+            let z = (y[c] - s.base[c]) / sigma[c];
+            Residual {
+                cell: input.cells[c].clone(),
+                simulated: s.base[c],
+                sigma_seed: s.seed_var[c].sqrt(),
+                sigma: sigma[c],
+                z,
+                p: p_two_sided(z),
+                significant: false,
+            }
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|a, b| residuals[*a].p.total_cmp(&residuals[*b].p));
+    for (rank, &c) in order.iter().enumerate() {
+        if residuals[c].p * (n - rank) as f64 <= 0.05 {
+            residuals[c].significant = true;
+        } else {
+            break;
+        }
+    }
+    let chi2: f64 = residuals.iter().map(|r| r.z * r.z).sum();
+    let p = 1.0 - gamma_p(0.5 * n as f64, 0.5 * chi2);
+    let gap = p < 0.05 || residuals.iter().any(|r| r.significant);
+    let names = &input.conditions;
+    let w = Where {
+        by_condition: contributions(&residuals, |r| Some(names[r.cell.condition].clone())),
+        by_observable: contributions(&residuals, |r| Some(r.cell.feature.split('.').next().unwrap_or("").to_string())),
+        by_region: contributions(&residuals, |r| r.cell.region.clone()),
+        by_window: contributions(&residuals, |r| r.cell.window.clone()),
+        residuals: {
+            let mut v = residuals.clone();
+            v.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
+            v
+        },
+        chi2,
+        p,
+        gap,
+    };
+
+    // Folds: one per group.
+    let mut groups: Vec<String> = Vec::new();
+    for g in &input.groups {
+        if !groups.contains(g) {
+            groups.push(g.clone());
+        }
+    }
+    if groups.len() < 2 {
+        return Err(DiagnoseError(
+            "all conditions are in one group: the diagnosis needs at least two groups to score candidates on conditions withheld from their fit".into(),
+        ));
+    }
+    let folds: Vec<(String, Vec<bool>)> = groups
+        .iter()
+        .map(|g| (g.clone(), input.cells.iter().map(|c| &input.groups[c.condition] == g).collect()))
+        .collect();
+    let all = vec![true; n];
+
+    let mut scores = Vec::new();
+    let mut rng = Normal(opt.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let total_sigma: Vec<f64> = (0..n).map(|c| (input.cells[c].sigma_meas.powi(2) + s.seed_var[c]).sqrt()).collect();
+    let draws: Vec<Vec<f64>> =
+        (0..opt.bootstrap).map(|_| (0..n).map(|c| y[c] + total_sigma[c] * rng.next()).collect()).collect();
+    let r_base: Vec<f64> = (0..n).map(|c| (y[c] - s.base[c]) / sigma[c]).collect();
+    for (e, cr) in input.candidates.iter().enumerate() {
+        let (g0, ge, fold_fits) = fitter.held_out(e, &y, &folds);
+        let (m_all, profile) = fitter.fit(e, &y, &all);
+        let chi_min = profile.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let scale = (chi_min / (n as f64 - 1.0).max(1.0)).max(1.0);
+        let inside: Vec<f64> = profile.iter().filter(|p| p.1 <= chi_min + scale).map(|p| p.0).collect();
+        let interval = (
+            inside.iter().copied().fold(f64::INFINITY, f64::min),
+            inside.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        );
+        let mut boot: Vec<f64> = draws
+            .iter()
+            .map(|d| {
+                let (b0, be, _) = fitter.held_out(e, d, &folds);
+                1.0 - be / b0.max(1e-300)
+            })
+            .collect();
+        let gr_interval = (percentile(&mut boot, 0.05), percentile(&mut boot, 0.95));
+        let change: Vec<f64> = (0..n).map(|c| (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
+        let signature = cosine(&r_base, &change);
+        let delta_g = g0 - ge;
+        let gap_reduction = 1.0 - ge / g0.max(1e-300);
+        let explains = gap && delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
+        scores.push(CandidateScore {
+            name: cr.name.clone(),
+            magnitude: m_all,
+            magnitude_interval: interval,
+            g0,
+            ge,
+            delta_g,
+            gap_reduction,
+            gap_reduction_interval: gr_interval,
+            signature,
+            explains,
+            folds: fold_fits,
+        });
+    }
+    let mut ranked: Vec<usize> = (0..scores.len()).collect();
+    ranked.sort_by(|a, b| scores[*b].delta_g.total_cmp(&scores[*a].delta_g));
+
+    // Pairs of the three leading candidates.
+    let mut pairs = Vec::new();
+    let lead: Vec<usize> = ranked.iter().copied().take(3).collect();
+    if let Some(&best) = lead.first() {
+        for i in 0..lead.len() {
+            for j in i + 1..lead.len() {
+                let (a, b) = (lead[i], lead[j]);
+                let ge = fitter.held_out_pair(a, b, &y, &folds);
+                let (ma, mb) = fitter.fit_pair(a, b, &y, &all);
+                let g0 = scores[best].g0;
+                let gain = scores[best].ge - ge;
+                pairs.push(PairScore {
+                    names: (scores[a].name.clone(), scores[b].name.clone()),
+                    magnitudes: (ma, mb),
+                    ge,
+                    gap_reduction: 1.0 - ge / g0.max(1e-300),
+                    gain_over_best: gain,
+                    clearly_better: gap && gain > opt.min_delta_g,
+                });
+            }
+        }
+    }
+    let candidates: Vec<CandidateScore> = ranked.iter().map(|k| scores[*k].clone()).collect();
+    let top = candidates.iter().find(|c| c.explains).map(|c| c.name.clone());
+    let verdict = if !gap {
+        format!(
+            "No significant gap: Σz² = {chi2:.1} over {n} cells (p = {p:.2}) and no cell beyond the Holm-corrected 5 % level; the data are consistent with the model within its noise, so no candidate is needed."
+        )
+    } else if let Some(t) = &top {
+        let c = candidates.iter().find(|c| &c.name == t).expect("top is a candidate");
+        format!(
+            "The gap is best explained by {t} at magnitude {:.3} [{:.3}, {:.3}]: on withheld conditions it removes {:.0} % of the gap (5–95 %: {:.0} to {:.0} %).",
+            c.magnitude,
+            c.magnitude_interval.0,
+            c.magnitude_interval.1,
+            100.0 * c.gap_reduction,
+            100.0 * c.gap_reduction_interval.0,
+            100.0 * c.gap_reduction_interval.1
+        )
+    } else {
+        format!(
+            "There is a gap (Σz² = {chi2:.1} over {n} cells, p = {p:.3}), but no candidate explains it: none removes a significant part of it on withheld conditions."
+        )
+    };
+    let held_out_cells = n;
+    Ok(Diagnosis { r#where: w, candidates, top, verdict, pairs, held_out_cells })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic library: 3 conditions × 4 features; candidate `a` shifts features 0 and 1
+    /// linearly with its magnitude and more so in condition 2; `b` shifts feature 3.
+    fn library(noise: f64, seed: u64) -> (GapInput, impl Fn(usize, usize, f64, f64) -> f64) {
+        let model = |c: usize, f: usize, a: f64, b: f64| {
+            let base = [1.0, 2.0, 3.0, 4.0][f] + 0.1 * c as f64;
+            let sa = if f < 2 { a * (1.0 + c as f64 * 0.5) } else { 0.0 };
+            let sb = if f == 3 { b } else { 0.0 };
+            base + sa + sb
+        };
+        let mut rng = Normal(seed);
+        let mut reps = |a: f64, b: f64| -> Replicates {
+            (0..3)
+                .map(|_| {
+                    (0..3)
+                        .flat_map(|c| (0..4).map(move |f| (c, f)))
+                        .map(|(c, f)| model(c, f, a, b) + noise * rng.next())
+                        .collect()
+                })
+                .collect()
+        };
+        let base = reps(0.0, 0.0);
+        let a1 = reps(1.0, 0.0);
+        let a2 = reps(2.0, 0.0);
+        let b1 = reps(0.0, 1.0);
+        let b2 = reps(0.0, 2.0);
+        let cells = (0..3)
+            .flat_map(|c| (0..4).map(move |f| (c, f)))
+            .map(|(c, f)| Cell {
+                condition: c,
+                feature: format!("f{f}.x"),
+                region: None,
+                window: None,
+                measured: 0.0,
+                sigma_meas: 0.0,
+            })
+            .collect();
+        let input = GapInput {
+            conditions: vec!["c0".into(), "c1".into(), "c2".into()],
+            groups: vec!["c0".into(), "c1".into(), "c2".into()],
+            cells,
+            base,
+            candidates: vec![
+                CandidateRuns { name: "a".into(), neutral: 0.0, levels: vec![(1.0, a1), (2.0, a2)] },
+                CandidateRuns { name: "b".into(), neutral: 0.0, levels: vec![(1.0, b1), (2.0, b2)] },
+            ],
+        };
+        (input, model)
+    }
+
+    fn measure(
+        input: &mut GapInput,
+        model: &dyn Fn(usize, usize, f64, f64) -> f64,
+        a: f64,
+        b: f64,
+        noise: f64,
+        seed: u64,
+    ) {
+        let mut rng = Normal(seed);
+        for cell in &mut input.cells {
+            let f: usize = cell.feature[1..2].parse().unwrap();
+            cell.measured = model(cell.condition, f, a, b) + noise * rng.next();
+        }
+    }
+
+    #[test]
+    fn finds_the_hidden_effect_and_its_magnitude() {
+        let (mut input, model) = library(0.02, 3);
+        measure(&mut input, &model, 1.3, 0.0, 0.02, 99);
+        let d = diagnose(&input, &DiagnoseOptions::default()).unwrap();
+        assert!(d.r#where.gap, "{}", d.verdict);
+        assert_eq!(d.top.as_deref(), Some("a"), "{}", d.verdict);
+        let a = &d.candidates[0];
+        assert!((a.magnitude - 1.3).abs() < 0.1, "fitted {}", a.magnitude);
+        assert!(a.magnitude_interval.0 <= 1.3 && 1.3 <= a.magnitude_interval.1, "{:?}", a.magnitude_interval);
+        assert!(a.gap_reduction > 0.9, "GR {}", a.gap_reduction);
+        assert!(a.signature > 0.9);
+        let b = d.candidates.iter().find(|c| c.name == "b").unwrap();
+        assert!(!b.explains);
+    }
+
+    #[test]
+    fn noise_alone_is_not_called_a_gap() {
+        let mut calls = 0;
+        for seed in 0..20 {
+            let (mut input, model) = library(0.05, 100 + seed);
+            measure(&mut input, &model, 0.0, 0.0, 0.05, 500 + seed);
+            let d = diagnose(&input, &DiagnoseOptions { bootstrap: 50, ..Default::default() }).unwrap();
+            if d.top.is_some() {
+                calls += 1;
+            }
+        }
+        assert!(calls <= 2, "{calls} of 20 null datasets got a cause");
+    }
+
+    #[test]
+    fn a_pair_beats_either_single_when_both_act() {
+        let (mut input, model) = library(0.02, 5);
+        measure(&mut input, &model, 1.0, 1.5, 0.02, 7);
+        let d = diagnose(&input, &DiagnoseOptions { bootstrap: 20, ..Default::default() }).unwrap();
+        assert!(d.pairs.iter().any(|p| p.clearly_better), "{:?}", d.pairs);
+    }
+
+    #[test]
+    fn one_group_is_refused() {
+        let (mut input, _) = library(0.02, 5);
+        input.groups = vec!["g".into(); 3];
+        let e = diagnose(&input, &DiagnoseOptions::default()).unwrap_err();
+        assert!(e.0.contains("two groups"), "{e}");
+    }
+
+    #[test]
+    fn holm_and_p_values() {
+        assert!((p_two_sided(1.959964) - 0.05).abs() < 1e-4);
+        assert!((p_two_sided(0.0) - 1.0).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,165 @@
+//! Datasets from other sources: a granmix run directory measured as a lab would measure it (with
+//! lab-like noise, for twin experiments), and a LIGGGHTS `dump custom` frame as a snapshot.
+
+use super::dataset::{
+    samples_csv, series_csv, snapshot_csv, ConditionSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec, ScalarSpec,
+    SeriesSpec, Snapshot, SnapshotSpec,
+};
+use super::observe::RunRecord;
+use crate::scenario::SamplingSource;
+use crate::study::AxisSpec;
+use std::path::Path;
+
+/// How a run is measured.
+#[derive(Debug, Clone)]
+pub struct LabNoise {
+    /// Assay RSD of each sample [-].
+    pub assay_rsd: f64,
+    /// Relative σ of each torque reading [-].
+    pub torque_rsd: f64,
+    /// σ of a measured mixing degree [-].
+    pub mixing_degree_sigma: f64,
+    /// Relative σ of a measured porosity [-].
+    pub porosity_rsd: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Write a snapshot of the bed as mixing ended.
+    pub snapshot: bool,
+}
+
+impl Default for LabNoise {
+    fn default() -> Self {
+        Self {
+            assay_rsd: 0.01,
+            torque_rsd: 0.03,
+            mixing_degree_sigma: 0.01,
+            porosity_rsd: 0.01,
+            seed: 1,
+            snapshot: true,
+        }
+    }
+}
+
+/// A seeded standard normal generator (xorshift, Box–Muller).
+#[derive(Debug, Clone)]
+pub struct Noise(u64);
+
+impl Noise {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        Self(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x2545_F491_4F6C_DD1D | 1)
+    }
+
+    /// A uniform number in (0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    /// A standard normal number.
+    pub fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+/// Measures the finished run in `run_dir` as a lab would under condition `name` (with `set`
+/// fields), writing its CSV files into `out` with the prefix `name`, and returns the condition
+/// for a manifest. Samples carry assay noise and keep the run's own counting noise (the
+/// manifest says so with the parcels' masses); torque readings carry `torque_rsd`.
+pub fn condition_from_run(
+    run_dir: &Path,
+    name: &str,
+    group: Option<String>,
+    set: Vec<AxisSpec>,
+    out: &Path,
+    noise: &LabNoise,
+) -> Result<ConditionSpec, String> {
+    let run = RunRecord::read(run_dir).map_err(|e| e.to_string())?;
+    let mut rng = Noise::new(noise.seed);
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let write = |file: &str, text: &str| crate::io::vtk::write_atomic(&out.join(file), text).map_err(|e| e.to_string());
+    let mut measured = MeasuredSpec::default();
+    if let (Some(values), Some(s)) = (run.samples(), run.analysis.sampling.as_ref()) {
+        let noisy: Vec<f64> =
+            values.iter().map(|x| (x * (1.0 + noise.assay_rsd * rng.normal())).clamp(0.0, 1.0)).collect();
+        let file = format!("{name}_samples.csv");
+        write(&file, &samples_csv(&noisy))?;
+        let ctx = run.context();
+        let parcel = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
+        measured.samples = Some(SamplesSpec {
+            file: file.into(),
+            sample_mass: run.scenario.analysis.sample_mass,
+            order: match run.scenario.analysis.sampling {
+                SamplingSource::Discharge => SampleOrder::Discharge,
+                SamplingSource::BedLayers => SampleOrder::BedLayers,
+            },
+            assay_rsd: noise.assay_rsd,
+            particle_masses: Some((
+                parcel(ctx.parcel_diameters.0, ctx.densities.0),
+                parcel(ctx.parcel_diameters.1, ctx.densities.1),
+            )),
+        });
+        let _ = s;
+    }
+    if let Ok(rows) = run.series(Quantity::Torque) {
+        if rows.len() >= 2 {
+            let noisy: Vec<(f64, f64, Option<f64>)> = rows
+                .iter()
+                .map(|(t, v, _)| (*t, v * (1.0 + noise.torque_rsd * rng.normal()), Some(noise.torque_rsd * v.abs())))
+                .collect();
+            let file = format!("{name}_torque.csv");
+            write(&file, &series_csv(&noisy))?;
+            measured.series.push(SeriesSpec { quantity: Quantity::Torque, file: file.into() });
+        }
+    }
+    if let Some(m) = run.scalar(Quantity::MixingDegree) {
+        let sig = noise.mixing_degree_sigma;
+        measured.scalars.push(ScalarSpec {
+            quantity: Quantity::MixingDegree,
+            value: m + sig * rng.normal(),
+            sigma: Some(sig),
+        });
+    }
+    if let Some(p) = run.scalar(Quantity::Porosity) {
+        let sig = noise.porosity_rsd * p;
+        measured.scalars.push(ScalarSpec {
+            quantity: Quantity::Porosity,
+            value: p + sig * rng.normal(),
+            sigma: Some(sig),
+        });
+    }
+    if noise.snapshot {
+        let mix = run.summary.mix_end - run.summary.mix_start;
+        let (t, snap) = run.snapshot(mix).map_err(|e| e.to_string())?;
+        let file = format!("{name}_snapshot.csv");
+        write(&file, &snapshot_csv(&snap))?;
+        measured.snapshots.push(SnapshotSpec { file: file.into(), time: (t * 100.0).round() / 100.0 });
+    }
+    Ok(ConditionSpec { name: name.to_string(), group, set, measured })
+}
+
+/// The frame of a LIGGGHTS `dump custom` file nearest time step `step` (the last frame when
+/// none) as a snapshot: `api_types` lists the atom types that are the API; positions and radii
+/// are multiplied by `length_unit` to give metres.
+pub fn snapshot_from_dump(
+    path: &Path,
+    step: Option<u64>,
+    api_types: &[i32],
+    length_unit: f64,
+) -> Result<Snapshot, String> {
+    let frames = crate::io::dump::read_dump(path).map_err(|e| e.to_string())?;
+    let frame = match step {
+        Some(s) => frames.iter().min_by_key(|f| f.step.abs_diff(s)),
+        None => frames.last(),
+    }
+    .ok_or_else(|| format!("{}: the dump holds no frames", path.display()))?;
+    Ok(Snapshot {
+        id: frame.id.clone(),
+        api: frame.species.iter().map(|t| api_types.contains(t)).collect(),
+        position: frame.position.iter().map(|p| *p * length_unit).collect(),
+        radius: frame.radius.as_ref().map(|r| r.iter().map(|x| x * length_unit).collect()),
+    })
+}
