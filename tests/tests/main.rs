@@ -17,6 +17,7 @@ mod scenario_files;
 mod study_files;
 mod study_findings;
 mod timestep_limit;
+mod validation_air_drag;
 mod validation_cohesion;
 mod validation_incline;
 mod validation_mesh_wall;

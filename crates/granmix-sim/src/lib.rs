@@ -12,6 +12,7 @@
 //! Results are bit-identical for any number of rayon threads.
 
 mod contacts;
+mod drag;
 mod forces;
 mod integrate;
 mod mesh_walls;
@@ -22,6 +23,7 @@ mod walls;
 mod world;
 
 pub use contacts::{CarriedContact, ContactState};
+pub use drag::{AirDrag, AIR_VISCOSITY, CARRIED_SOLIDS_FRACTION, MAX_AIR_CELLS};
 pub use mesh_walls::{MeshSlot, ToolLoad, MESH_SLOTS};
 pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarge, DEFAULT_RAYLEIGH_FRACTION};
 pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};

@@ -5,6 +5,7 @@ use granmix_contact::PairTable;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
+use crate::drag::AirDrag;
 use crate::particles::ParticleSet;
 
 /// Default fraction of the Rayleigh time allowed as time step (the paper's 20 %).
@@ -21,12 +22,15 @@ pub struct StepParams {
     pub max_rayleigh_fraction: f64,
     /// Accept a `Δt` above the limit (the user takes responsibility).
     pub force_time_step: bool,
+    /// Stokes drag of the interstitial air; `None` (the default): no air, the stage is skipped.
+    #[serde(default)]
+    pub air_drag: Option<AirDrag>,
 }
 
 impl StepParams {
     /// A step of `dt` [s] with skin `skin` [m] and the default 20 % Rayleigh limit.
     pub fn new(dt: f64, skin: f64) -> Self {
-        Self { dt, skin, max_rayleigh_fraction: DEFAULT_RAYLEIGH_FRACTION, force_time_step: false }
+        Self { dt, skin, max_rayleigh_fraction: DEFAULT_RAYLEIGH_FRACTION, force_time_step: false, air_drag: None }
     }
 
     /// The default step for `particles`: `fraction · T_R,min`, with a skin of half the smallest radius.

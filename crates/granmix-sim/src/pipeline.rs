@@ -1,5 +1,6 @@
 //! The time step as a recipe of named, timed stages, and the scratch buffers they reuse.
 
+use crate::drag::AirGrid;
 use crate::forces;
 use crate::integrate;
 use crate::mesh_walls::{self, ToolLoad};
@@ -25,6 +26,8 @@ pub struct StageTimers {
     pub wall_forces: Duration,
     /// Particle–tool (mesh) contacts.
     pub mesh_forces: Duration,
+    /// Air drag (zero when it is off).
+    pub drag_forces: Duration,
     /// Number of neighbour-list builds.
     pub rebuilds: u64,
     /// Number of steps timed.
@@ -34,7 +37,7 @@ pub struct StageTimers {
 impl StageTimers {
     /// Total time over all stages.
     pub fn total(&self) -> Duration {
-        self.integrate + self.neighbors + self.pair_forces + self.wall_forces + self.mesh_forces
+        self.integrate + self.neighbors + self.pair_forces + self.wall_forces + self.mesh_forces + self.drag_forces
     }
 }
 
@@ -46,6 +49,7 @@ pub struct Pipeline {
     permute: PermuteScratch,
     poses: Vec<Pose>,
     block_loads: Vec<ToolLoad>,
+    air: AirGrid,
     /// Stage timers.
     pub timers: StageTimers,
 }
@@ -69,6 +73,13 @@ pub enum StepError {
         id: ParticleId,
         /// Its position [m].
         position: DVec3,
+        /// Step at which it was found.
+        step: u64,
+    },
+    /// The particles are spread over more cells of the air-drag grid than it may hold.
+    AirGridTooLarge {
+        /// Cells the particles' box would need.
+        cells: f64,
         /// Step at which it was found.
         step: u64,
     },
@@ -100,6 +111,12 @@ impl fmt::Display for StepError {
                 "particle {} left the simulation domain at step {step} (position {position:?} m); the run was \
                  stopped. Check the vessel meshes for gaps, or enlarge the domain.",
                 id.0
+            ),
+            StepError::AirGridTooLarge { cells, step } => write!(
+                f,
+                "at step {step} the particles are spread over {cells:.3e} air-drag cells, more than {:.3e}; the run \
+                 was stopped. Bound the particles with a domain or a vessel, or coarsen the air grid.",
+                crate::drag::MAX_AIR_CELLS as f64
             ),
             StepError::Escaped { id, position, plane, step } => write!(
                 f,
@@ -141,7 +158,7 @@ impl Pipeline {
             if !world.forces_valid {
                 self.check(world, params)?;
                 self.rebuild(world, params)?;
-                self.compute_forces(world, 0.0);
+                self.compute_forces(world, params, 0.0)?;
                 world.forces_valid = true;
             }
             for s in 0..steps {
@@ -179,8 +196,7 @@ impl Pipeline {
             self.rebuild_at(world, params, None, world.time + params.dt)?;
         }
         self.timers.neighbors += t1.elapsed();
-        self.compute_contact_forces(world, params.dt, world.time + params.dt);
-        Ok(())
+        self.compute_contact_forces(world, params, params.dt, world.time + params.dt)
     }
 
     fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
@@ -234,16 +250,28 @@ impl Pipeline {
             &mut world.removed,
         );
         self.timers.rebuilds += 1;
+        if let Some(drag) = &params.air_drag {
+            self.air
+                .resize(&world.particles, drag, params.skin)
+                .map_err(|e| StepError::AirGridTooLarge { cells: e.cells, step: world.step })?;
+        }
         Ok(())
     }
 
-    fn compute_forces(&mut self, world: &mut World, dt: f64) {
+    fn compute_forces(&mut self, world: &mut World, params: &StepParams, dt: f64) -> Result<(), StepError> {
         forces::reset_forces(&mut world.particles, world.gravity);
-        self.compute_contact_forces(world, dt, world.time);
+        self.compute_contact_forces(world, params, dt, world.time)
     }
 
-    /// Contact forces at the current positions; `time` [s] sets the tool poses.
-    fn compute_contact_forces(&mut self, world: &mut World, dt: f64, time: f64) {
+    /// Contact forces, then the air drag, at the current positions; `time` [s] sets the tool
+    /// poses, `dt` [s] the history increments.
+    fn compute_contact_forces(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        dt: f64,
+        time: f64,
+    ) -> Result<(), StepError> {
         let t0 = Instant::now();
         forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt);
         let t1 = Instant::now();
@@ -275,5 +303,17 @@ impl Pipeline {
         self.timers.pair_forces += t1 - t0;
         self.timers.wall_forces += t2 - t1;
         self.timers.mesh_forces += t3 - t2;
+        if let Some(drag) = &params.air_drag {
+            if !self.air.fits(world.particles.len(), drag) {
+                // A fresh pipeline on a world whose forces are valid: the grid's cells are
+                // anchored to a lattice, so sizing it now gives the same cells.
+                self.air
+                    .resize(&world.particles, drag, params.skin)
+                    .map_err(|e| StepError::AirGridTooLarge { cells: e.cells, step: world.step })?;
+            }
+            self.air.apply(&mut world.particles, drag);
+            self.timers.drag_forces += t3.elapsed();
+        }
+        Ok(())
     }
 }
