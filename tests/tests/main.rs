@@ -13,6 +13,7 @@ mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
 mod run_scenario;
+mod scenario_effects;
 mod scenario_files;
 mod study_files;
 mod study_findings;

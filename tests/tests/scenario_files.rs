@@ -39,7 +39,7 @@ fn the_quickstart_is_small() {
 fn bad_inputs_give_clear_errors_naming_file_and_field() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/bad");
     let all = files(&dir);
-    assert_eq!(all.len(), 11);
+    assert_eq!(all.len(), 16);
     for f in all {
         let text = std::fs::read_to_string(&f).unwrap();
         let expect = text.lines().next().unwrap().trim_start_matches("// expect:").trim().to_string();

@@ -6,6 +6,7 @@ use crate::io::maps::{write_curves_svg, write_slice_svg, ScalarField, SliceAxis}
 use crate::io::vti::write_cell_map_vti;
 use crate::io::vtk::write_atomic;
 use crate::io::vtu_read::{read_particles_vtu, read_pvd, ParticleFrame};
+use crate::lognormal::SizeDistribution;
 use crate::mixing::convergence::{cell_size_study, CellSizeStudy};
 use crate::mixing::degree::{mixing_degree, mixing_degree_map, MixingDegree};
 use crate::mixing::grid::{AnalysisGrid, CellCounts};
@@ -66,8 +67,11 @@ impl Analyzer {
             grid,
             min_population: a.min_population,
             parcel_masses: (
-                SpeciesMass::uniform(parcel_mass(plan.api.diameter, plan.api.true_density)),
-                SpeciesMass::uniform(parcel_mass(plan.excipient.diameter, plan.excipient.true_density)),
+                species_mass(&plan.sizes.1, plan.api.true_density, 1.0)
+                    .unwrap_or_else(|| SpeciesMass::uniform(parcel_mass(plan.api.diameter, plan.api.true_density))),
+                species_mass(&plan.sizes.0, plan.excipient.true_density, 1.0).unwrap_or_else(|| {
+                    SpeciesMass::uniform(parcel_mass(plan.excipient.diameter, plan.excipient.true_density))
+                }),
             ),
             porosity_cell: 2.0 * plan.excipient.diameter.max(plan.api.diameter),
             counts: CellCounts::default(),
@@ -379,12 +383,20 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         let d = p.diameter / scenario.fill.coarse_graining;
         p.true_density * PI / 6.0 * d * d * d
     };
-    let real_masses = (real_mass(&plan.api), real_mass(&plan.excipient));
+    let s = scenario.fill.coarse_graining;
+    let real_masses = (
+        species_mass(&plan.sizes.1, plan.api.true_density, s)
+            .unwrap_or_else(|| SpeciesMass::uniform(real_mass(&plan.api))),
+        species_mass(&plan.sizes.0, plan.excipient.true_density, s)
+            .unwrap_or_else(|| SpeciesMass::uniform(real_mass(&plan.excipient))),
+    );
     let source = scenario.analysis.sampling;
-    let filled: f64 = {
+    let filled: f64 = if plan.sizes.0.sigma == 0.0 && plan.sizes.1.sigma == 0.0 {
         let p = plan.particles;
         let m = |pw: &crate::powders::Powder| pw.true_density * PI / 6.0 * pw.diameter.powi(3);
         p.0 as f64 * m(&plan.excipient) + p.1 as f64 * m(&plan.api)
+    } else {
+        plan.fill_masses.0 + plan.fill_masses.1
     };
     let stream = match source {
         SamplingSource::Discharge => read_discharge(&dir.join("discharge.csv"))?,
@@ -392,8 +404,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     };
     let sampled_fraction = (stream.iter().map(|d| d.mass).sum::<f64>() / filled.max(1e-300)).min(1.0);
     let plan_s = SamplingPlan { samples: scenario.analysis.samples, sample_mass: scenario.analysis.sample_mass };
-    let sampling =
-        virtual_sampling(&stream, &plan_s, (SpeciesMass::uniform(real_masses.0), SpeciesMass::uniform(real_masses.1)));
+    let sampling = virtual_sampling(&stream, &plan_s, real_masses);
     if let Some(s) = &sampling {
         let mut csv = String::from("sample,time_s,mass_kg,parcels,api_mass_fraction\n");
         for (k, x) in s.samples.iter().enumerate() {
@@ -410,7 +421,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         sampling_source: source,
         sampled_fraction,
         bed: bed_shape,
-        real_masses,
+        real_masses: (real_masses.0.mean, real_masses.1.mean),
         files,
     };
     let json = serde_json::to_string_pretty(&result).map_err(run_err)?;
@@ -488,4 +499,15 @@ pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
         out.push(Discharged { time, mass, tracer: species == API.0 });
     }
     Ok(out)
+}
+
+/// Mass statistics of a species whose parcel diameters follow `sizes`, for particles `1/scale` of
+/// the parcel's size (1: the parcels, `s`: the real particles); `None` without a size spread,
+/// where the callers keep their closed form.
+fn species_mass(sizes: &SizeDistribution, density: f64, scale: f64) -> Option<SpeciesMass> {
+    if sizes.sigma == 0.0 {
+        return None;
+    }
+    let (mean, cv) = sizes.mass_stats(density);
+    Some(SpeciesMass { mean: mean / (scale * scale * scale), cv })
 }

@@ -5,7 +5,7 @@
 use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
-use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario};
+use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario, SIZE_STREAM_API, SIZE_STREAM_EXCIPIENT};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
 pub use crate::summary::RunSummary;
 use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
@@ -338,7 +338,7 @@ impl Runner {
         let total = n_exc + n_api;
         let due =
             ((total as f64) * ((self.world.time + self.params.dt) / self.t_fill.max(1e-300)).min(1.0)).round() as usize;
-        let r_max = self.plan.excipient.diameter.max(self.plan.api.diameter) / 2.0;
+        let r_max = self.plan.max_parcel_diameter() / 2.0;
         let g = self.plan.geometry;
         let top = g.height - r_max - 0.5e-3;
         let column = 0.100 * g.scale;
@@ -367,7 +367,12 @@ impl Runner {
                 FillMode::Layered => ie >= n_exc / 2 && ia < n_api,
             };
             let powder = if api { &self.plan.api } else { &self.plan.excipient };
-            let radius = powder.diameter / 2.0;
+            // Parcel k of a species has the k-th size of its stream, the one the plan counted.
+            let radius = if api {
+                self.plan.sizes.1.diameter(self.scenario.seed, SIZE_STREAM_API, ia as u64) / 2.0
+            } else {
+                self.plan.sizes.0.diameter(self.scenario.seed, SIZE_STREAM_EXCIPIENT, ie as u64) / 2.0
+            };
             let inlet = if (ie + ia) % 2 == 0 { 1.0 } else { -1.0 };
             let r_in = (g.inlet_radius - radius - 0.5e-3).max(0.0);
             let mut placed = false;
@@ -649,14 +654,16 @@ fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
 
 /// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.
 fn sink_height(plan: &Plan) -> f64 {
-    -plan.geometry.cone_depth - plan.excipient.diameter.max(plan.api.diameter) - 1e-3
+    -plan.geometry.cone_depth - plan.max_parcel_diameter() - 1e-3
 }
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
 pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), RunError> {
     let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
-    let r_max = plan.excipient.diameter.max(plan.api.diameter) / 2.0;
+    // Tool search margins reach the largest possible parcel; the skin stays half the smaller
+    // powder's mean parcel radius (it sets how often the list is rebuilt, not what it finds).
+    let r_max = plan.max_parcel_diameter() / 2.0;
     let r_min = plan.excipient.diameter.min(plan.api.diameter) / 2.0;
     let skin = 0.5 * r_min;
     let margin = r_max + skin;
@@ -716,6 +723,7 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     let params = StepParams {
         max_rayleigh_fraction: 0.2,
         force_time_step: scenario.time_step.force,
+        air_drag: plan.air_drag,
         ..StepParams::new(plan.dt, skin)
     };
     Ok((world, params))

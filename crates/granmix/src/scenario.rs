@@ -6,7 +6,9 @@
 //! checks before starting a run (particles per species, Rayleigh time, time step, cost).
 
 use crate::io::stl::{load_part, unit_warning, LengthUnit, PartRequirements};
+use crate::lognormal::{SizeDistribution, MAX_SIZE_SPREAD};
 use crate::powders::{mixed_interaction, stainless_steel, CohesionScaling, Powder};
+use crate::sim::AirDrag;
 use crate::tool::{mixer, Phase, SpeedSchedule, TriMesh};
 use granmix_contact::timestep::rayleigh_time;
 use granmix_contact::{Interaction, Material, MaterialId, PairTable, PairTableBuilder};
@@ -160,6 +162,10 @@ pub struct PowderSpec {
     pub cohesion_energy_density: Option<f64>,
     /// Cohesion energy density k_c of the particle–wall contact [J/m³], before coarse graining.
     pub wall_cohesion_energy_density: Option<f64>,
+    /// Width σ_ln of the real particle size distribution [-]: the standard deviation of ln d of a
+    /// log-normal truncated at ±2 σ_ln, whose number-mean diameter is `diameter` (0 = one size,
+    /// at most 0.7). Parcels are coarse-grained copies of the sampled sizes.
+    pub size_spread: f64,
 }
 
 impl PowderSpec {
@@ -197,6 +203,17 @@ pub struct MaterialsSpec {
     /// particle–wall) after the overrides above [-] (1 = the paper's powders; the paper's
     /// "higher cohesivity" cases raise it).
     pub cohesion_factor: f64,
+    /// Factor λ on the Stokes drag of the interstitial air on every parcel [-] (0 = no air, the
+    /// paper's model; 1 = Stokes drag `3π μ_air d (u_air − v)` per real particle, with the air
+    /// carried by the dense bed and at rest in dilute regions; see `docs/physics.md`).
+    pub air_drag: f64,
+    /// Factor on every rolling friction coefficient μ_r (particle–particle, excipient–API and
+    /// particle–wall) after the overrides above [-] (1 = the paper's powders; a proxy for
+    /// non-spherical particles).
+    pub rolling_friction_factor: f64,
+    /// Factor on the particle–wall cohesion energy density of both powders, after
+    /// `cohesion_factor` [-] (1 = the paper's powders; wall and blade adhesion).
+    pub wall_cohesion_factor: f64,
 }
 
 impl Default for MaterialsSpec {
@@ -207,6 +224,9 @@ impl Default for MaterialsSpec {
             excipient_api: None,
             wall: None,
             cohesion_factor: 1.0,
+            air_drag: 0.0,
+            rolling_friction_factor: 1.0,
+            wall_cohesion_factor: 1.0,
         }
     }
 }
@@ -464,6 +484,13 @@ pub struct Plan {
     pub warnings: Vec<String>,
     /// Material pair table: [`EXCIPIENT`], [`API`], [`WALL`].
     pub table: PairTable,
+    /// Parcel diameters of excipient and API (number means `excipient.diameter`,
+    /// `api.diameter`) [m].
+    pub sizes: (SizeDistribution, SizeDistribution),
+    /// Total mass of the planned parcels of excipient and API [kg].
+    pub fill_masses: (f64, f64),
+    /// Stokes drag of the interstitial air; none when `materials.air_drag` is 0.
+    pub air_drag: Option<AirDrag>,
     /// The vessel's dimensions.
     pub geometry: MixerGeometry,
 }
@@ -525,6 +552,18 @@ pub const EXCIPIENT: MaterialId = MaterialId(0);
 pub const API: MaterialId = MaterialId(1);
 /// Material id of the walls and tools.
 pub const WALL: MaterialId = MaterialId(2);
+
+/// Stream of the excipient's parcel sizes ([`SizeDistribution::diameter`]).
+pub const SIZE_STREAM_EXCIPIENT: u64 = 0;
+/// Stream of the API's parcel sizes.
+pub const SIZE_STREAM_API: u64 = 1;
+
+impl Plan {
+    /// Largest possible parcel diameter of either species [m].
+    pub fn max_parcel_diameter(&self) -> f64 {
+        self.sizes.0.max().max(self.sizes.1.max())
+    }
+}
 
 /// Measured throughput of a whole run on this kind of machine (2 threads), filling, mixing,
 /// discharge and output included (the quickstart: 6.3e8 particle-steps in 116 s)
@@ -626,9 +665,35 @@ impl Scenario {
                 }
             }
         }
+        let m = &self.materials;
+        for (v, name, neutral) in [
+            (m.air_drag, "materials.air_drag", "0 = no air, 1 = Stokes drag"),
+            (m.rolling_friction_factor, "materials.rolling_friction_factor", "1 = the paper's powders"),
+            (m.wall_cohesion_factor, "materials.wall_cohesion_factor", "1 = the paper's powders"),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(err(name, format!("{v} must be a finite factor of at least 0 ({neutral})")));
+            }
+        }
+        for (spec, field) in [(&m.excipient, "materials.excipient"), (&m.api, "materials.api")] {
+            let v = spec.size_spread;
+            if !(v.is_finite() && (0.0..=MAX_SIZE_SPREAD).contains(&v)) {
+                return Err(err(
+                    &format!("{field}.size_spread"),
+                    format!(
+                        "{v} must lie between 0 (one size) and {MAX_SIZE_SPREAD}: σ_ln is the standard deviation of \
+                         ln d, truncated at ±2 σ_ln; at 0.7 the largest particle is already exp(4 σ_ln) = 16 times \
+                         the smallest and the time step, set by the smallest, falls to exp(-2 σ_ln) = 0.25 of the \
+                         median's"
+                    ),
+                ));
+            }
+        }
+        let wall_factor = m.wall_cohesion_factor;
         let with_factor = |mut p: Powder| {
             p.self_interaction.cohesion_energy_density *= factor;
             p.wall_interaction.cohesion_energy_density *= factor;
+            p.wall_interaction.cohesion_energy_density *= wall_factor;
             p
         };
         let excipient = with_factor(self.materials.excipient.apply(Powder::spherolac_100()));
@@ -649,20 +714,60 @@ impl Scenario {
             None => mixed_interaction(&excipient.self_interaction, &api.self_interaction),
         };
         let wall = self.materials.wall.unwrap_or_else(stainless_steel);
+        // The rolling friction factor acts on the final pair interactions, after every override
+        // and the mixing rule.
+        let rolling = m.rolling_friction_factor;
+        let pairs = [
+            (EXCIPIENT, EXCIPIENT, excipient.self_interaction, "excipient–excipient"),
+            (API, API, api.self_interaction, "API–API"),
+            (EXCIPIENT, API, excipient_api, "excipient–API"),
+            (EXCIPIENT, WALL, excipient.wall_interaction, "excipient–wall"),
+            (API, WALL, api.wall_interaction, "API–wall"),
+            (WALL, WALL, excipient.wall_interaction, "wall–wall"),
+        ]
+        .map(|(a, b, mut i, name)| {
+            i.rolling_friction *= rolling;
+            (a, b, i, name)
+        });
+        if rolling != 1.0 {
+            if let Some((_, _, i, name)) = pairs.iter().find(|p| p.2.rolling_friction > 1.0) {
+                return Err(err(
+                    "materials.rolling_friction_factor",
+                    format!(
+                        "{rolling} raises the {name} rolling friction to {:.3}; EPSD2 takes μ_r as a lever arm in \
+                         units of the contact radius, and above 1 a sphere cannot roll at all: keep every μ_r at or \
+                         below 1",
+                        i.rolling_friction
+                    ),
+                ));
+            }
+        }
         // The pair table the run will use; building it validates every interaction.
-        let table = PairTableBuilder::new(vec![excipient.material(), api.material(), wall])
-            .pair(EXCIPIENT, EXCIPIENT, excipient.self_interaction)
-            .pair(API, API, api.self_interaction)
-            .pair(EXCIPIENT, API, excipient_api)
-            .pair(EXCIPIENT, WALL, excipient.wall_interaction)
-            .pair(API, WALL, api.wall_interaction)
-            .pair(WALL, WALL, excipient.wall_interaction)
-            .build()
-            .map_err(|e| err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")))?;
+        let mut builder = PairTableBuilder::new(vec![excipient.material(), api.material(), wall]);
+        for (a, b, i, _) in pairs {
+            builder = builder.pair(a, b, i);
+        }
+        let table = builder.build().map_err(|e| err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")))?;
         let api_mass = f.total_mass * f.api_fraction;
-        let particles = (excipient.parcels_for_mass(f.total_mass - api_mass, 1.0), api.parcels_for_mass(api_mass, 1.0));
-        let rayleigh = rayleigh_time(excipient.diameter / 2.0, &excipient.material())
-            .min(rayleigh_time(api.diameter / 2.0, &api.material()));
+        let sizes = (
+            SizeDistribution::new(excipient.diameter, m.excipient.size_spread),
+            SizeDistribution::new(api.diameter, m.api.size_spread),
+        );
+        // Parcels are counted by mass: with a size spread, the sampled parcels of each species
+        // are added up in insertion order until their mass comes nearest the species' mass.
+        let count = |p: &Powder, dist: &SizeDistribution, mass: f64, stream: u64| {
+            if dist.sigma == 0.0 {
+                let n = p.parcels_for_mass(mass, 1.0);
+                (n, n as f64 * p.parcel_mass(1.0))
+            } else {
+                dist.parcels_for_mass(mass, p.true_density, self.seed, stream)
+            }
+        };
+        let (n_exc, m_exc) = count(&excipient, &sizes.0, f.total_mass - api_mass, SIZE_STREAM_EXCIPIENT);
+        let (n_api, m_api) = count(&api, &sizes.1, api_mass, SIZE_STREAM_API);
+        let particles = (n_exc, n_api);
+        let rayleigh = rayleigh_time(sizes.0.min() / 2.0, &excipient.material())
+            .min(rayleigh_time(sizes.1.min() / 2.0, &api.material()));
         let limit = self.time_step.rayleigh_fraction * rayleigh;
         let dt = match self.time_step.dt {
             Some(dt) => {
@@ -843,7 +948,7 @@ impl Scenario {
         // Parcels jam in a blade-to-wall gap narrower than their diameter.
         if matches!(self.mixer.stirrer, PartSpec::Generated(_)) && generated_vessel {
             let gap = mixer::BLADE_WALL_CLEARANCE * scale;
-            let d = excipient.diameter.max(api.diameter);
+            let d = sizes.0.max().max(sizes.1.max());
             if gap < 1.5 * d {
                 return Err(err(
                     "mixer.scale",
@@ -861,6 +966,25 @@ impl Scenario {
                     file.display(),
                     gap * 1e3,
                     d * 1e3
+                ));
+            }
+        }
+        let air_drag = (m.air_drag > 0.0)
+            .then(|| AirDrag::coarse_grained(m.air_drag, f.coarse_graining, sizes.0.max().max(sizes.1.max())));
+        if let Some(drag) = air_drag {
+            // The drag is integrated explicitly: the step must resolve the fastest relaxation,
+            // that of the smallest parcel.
+            let tau = drag
+                .relaxation_time(sizes.0.min(), excipient.true_density)
+                .min(drag.relaxation_time(sizes.1.min(), api.true_density));
+            if dt > 0.2 * tau {
+                return Err(err(
+                    "materials.air_drag",
+                    format!(
+                        "{} makes the drag relaxation time of the smallest parcel {tau:.3e} s; the explicit step \
+                         {dt:.3e} s must stay below 20 % of it: lower `air_drag` or the time step",
+                        m.air_drag
+                    ),
                 ));
             }
         }
@@ -882,6 +1006,9 @@ impl Scenario {
             warnings,
             table,
             geometry,
+            sizes,
+            fill_masses: (m_exc, m_api),
+            air_drag,
         })
     }
 }

@@ -55,6 +55,11 @@ pub const AXIS_FIELDS: &[(&str, &str)] = &[
     ("materials.api.cohesion_energy_density", "J/m³"),
     ("materials.excipient.wall_cohesion_energy_density", "J/m³"),
     ("materials.api.wall_cohesion_energy_density", "J/m³"),
+    ("materials.excipient.size_spread", "σ of ln d"),
+    ("materials.api.size_spread", "σ of ln d"),
+    ("materials.air_drag", "factor on Stokes air drag"),
+    ("materials.rolling_friction_factor", "factor on every μ_r"),
+    ("materials.wall_cohesion_factor", "factor on the particle–wall k_c"),
     ("mixer.stirrer", "a part: Generated(Paddle) or Stl(file: .., unit: ..)"),
     ("mixer.fixed", "a list of parts"),
     ("mixer.vessel", "a list of parts"),
@@ -106,6 +111,11 @@ fn typed_values<'de, D: Deserializer<'de>>(field: &str, d: D, one: bool) -> Resu
         | "materials.api.cohesion_energy_density"
         | "materials.excipient.wall_cohesion_energy_density"
         | "materials.api.wall_cohesion_energy_density"
+        | "materials.excipient.size_spread"
+        | "materials.api.size_spread"
+        | "materials.air_drag"
+        | "materials.rolling_friction_factor"
+        | "materials.wall_cohesion_factor"
         | "mixer.scale"
         | "phases.fill"
         | "phases.settle"
