@@ -6,6 +6,7 @@ mod checkpoint_resume;
 mod conservation_energy;
 mod determinism_threads;
 mod discharge;
+mod gap_dataset;
 mod mixer_stirred;
 mod neighbor_history;
 mod output_vtk;

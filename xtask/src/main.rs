@@ -7,9 +7,11 @@
 //! * `geometry [--check]`: the generated mixer parts (STL) and their pictures;
 //! * `sweep STUDY [--jobs N] [--dry-run] [--force] [--emit-slurm DIR]`: a parameter study's points
 //!   as separate `granmix` runs, cached, then its report;
-//! * `report STUDY [--from DIR]`: the report of a study from finished run directories.
+//! * `report STUDY [--from DIR]`: the report of a study from finished run directories;
+//! * `gap-validate [--size ci|full]`: the gap diagnosis checked blind on twin datasets.
 
 mod bench;
+mod gap_validate;
 mod geometry;
 mod liggghts;
 mod render;
@@ -106,6 +108,24 @@ enum Command {
         #[arg(long)]
         check: bool,
     },
+    /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
+    GapValidate {
+        /// `ci` (small, for CI) or `full` (the shipped size).
+        #[arg(long, value_enum, default_value = "full")]
+        size: gap_validate::Size,
+        /// Runs at once (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output folder (default: reports/gap-validate or reports/gap-validate-ci).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run cache (default: runs/cache).
+        #[arg(long)]
+        cache: Option<PathBuf>,
+        /// Seed of the hidden truth.
+        #[arg(long, default_value_t = 20261215)]
+        truth_seed: u64,
+    },
 }
 
 /// The workspace root, whatever the current folder.
@@ -127,6 +147,10 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
+        Command::GapValidate { size, jobs, out, cache, truth_seed } => {
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+            gap_validate::run(&gap_validate::Params { size, jobs, out, cache, truth_seed })
+        }
     };
     if let Err(e) = result {
         eprintln!("error: {e}");

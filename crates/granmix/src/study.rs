@@ -141,8 +141,10 @@ fn unknown_field(field: &str) -> String {
 /// The fields one point sets and their values.
 type Setting = Vec<(String, AxisValue)>;
 
-/// One axis: a scenario field and its values, or a group of axes stepped together.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// One axis: a scenario field and its values, or a group of axes stepped together. It is written
+/// back in the form it is read, `(field: "schedule", values: [Constant(100.0)], labels: [..])`,
+/// each value typed by its field.
+#[derive(Debug, Clone, PartialEq)]
 pub enum AxisSpec {
     /// A field and its values.
     Field {
@@ -153,6 +155,57 @@ pub enum AxisSpec {
     },
     /// Axes of equal length stepped together.
     Zip(Vec<AxisSpec>),
+}
+
+/// A value serialised as the type of its field, so RON writes `Constant(100.0)`, not a map.
+struct TypedValue<'a> {
+    field: &'a str,
+    json: &'a serde_json::Value,
+}
+
+impl Serialize for TypedValue<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        fn typed<T: serde::de::DeserializeOwned + Serialize, S: serde::Serializer>(
+            j: &serde_json::Value,
+            s: S,
+        ) -> Result<S::Ok, S::Error> {
+            let v: T = serde_json::from_value(j.clone()).map_err(serde::ser::Error::custom)?;
+            v.serialize(s)
+        }
+        match self.field {
+            "mixer.stirrer" => typed::<PartSpec, S>(self.json, s),
+            "mixer.fixed" | "mixer.vessel" => typed::<Vec<PartSpec>, S>(self.json, s),
+            "schedule" => typed::<ScheduleSpec, S>(self.json, s),
+            "fill.cohesion_scaling" => typed::<CohesionScalingSpec, S>(self.json, s),
+            "fill.mode" => typed::<FillMode, S>(self.json, s),
+            "analysis.sampling" => typed::<SamplingSource, S>(self.json, s),
+            "seed" => typed::<u64, S>(self.json, s),
+            _ if self.json.is_number() => typed::<f64, S>(self.json, s),
+            _ => self.json.serialize(s),
+        }
+    }
+}
+
+impl Serialize for AxisSpec {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        match self {
+            AxisSpec::Field { field, values } => {
+                let mut st = s.serialize_struct("AxisSpec", 3)?;
+                st.serialize_field("field", field)?;
+                let typed: Vec<TypedValue> = values.iter().map(|v| TypedValue { field, json: &v.json }).collect();
+                st.serialize_field("values", &typed)?;
+                let labels: Vec<&str> = values.iter().map(|v| v.label.as_str()).collect();
+                st.serialize_field("labels", &labels)?;
+                st.end()
+            }
+            AxisSpec::Zip(a) => {
+                let mut st = s.serialize_struct("AxisSpec", 1)?;
+                st.serialize_field("zip", a)?;
+                st.end()
+            }
+        }
+    }
 }
 
 struct ValuesSeed<'a> {

@@ -487,7 +487,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             groups.push(g.clone());
         }
     }
-    if groups.len() < 2 {
+    if groups.len() < 2 && !input.candidates.is_empty() {
         return Err(DiagnoseError(
             "all conditions are in one group: the diagnosis needs at least two groups to score candidates on conditions withheld from their fit".into(),
         ));
@@ -571,6 +571,10 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let verdict = if !gap {
         format!(
             "No significant gap: Σz² = {chi2:.1} over {n} cells (p = {p:.2}) and no cell beyond the Holm-corrected 5 % level; the data are consistent with the model within its noise, so no candidate is needed."
+        )
+    } else if input.candidates.is_empty() {
+        format!(
+            "There is a gap (Σz² = {chi2:.1} over {n} cells, p = {p:.3}); no candidate effect was tried, so this diagnosis says only where it lies."
         )
     } else if let Some(t) = &top {
         let c = candidates.iter().find(|c| &c.name == t).expect("top is a candidate");

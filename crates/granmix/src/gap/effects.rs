@@ -125,12 +125,15 @@ pub fn library() -> Vec<Candidate> {
     ]
 }
 
-/// The candidates named in `names` (all when empty), in library order; an unknown name is an
-/// error that lists the known ones.
+/// The candidates named in `names` (all when empty; none for `["none"]`, which answers only
+/// where the gap lies), in library order; an unknown name is an error that lists the known ones.
 pub fn select(names: &[String]) -> Result<Vec<Candidate>, String> {
     let all = library();
     if names.is_empty() {
         return Ok(all);
+    }
+    if names.len() == 1 && names[0] == "none" {
+        return Ok(Vec::new());
     }
     for n in names {
         if !all.iter().any(|c| &c.name == n) {

@@ -315,14 +315,19 @@ pub struct GapResult {
     pub diagnosis: diagnose::Diagnosis,
 }
 
-/// Runs a diagnosis end to end: the library (through the cache), the measurement, the
-/// statistics, the report.
+/// Runs a diagnosis end to end with the library's candidates named in `opt.candidates`.
 pub fn run_gap(opt: &GapOptions) -> Result<Option<GapResult>, String> {
+    let candidates = effects::select(&opt.candidates)?;
+    run_gap_with(opt, &candidates)
+}
+
+/// Runs a diagnosis end to end with the given candidates: the library (through the cache), the
+/// measurement, the statistics, the report. `None` for a dry run.
+pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> Result<Option<GapResult>, String> {
     let data = Dataset::load(&opt.data).map_err(|e| e.to_string())?;
     let model = Scenario::load(&opt.model).map_err(|e| e.to_string())?;
-    let candidates = effects::select(&opt.candidates)?;
     let name = format!("gap-{}", data.spec.name);
-    let study = library_study(&name, &model, &opt.model, &data, &candidates, opt.replicates)?;
+    let study = library_study(&name, &model, &opt.model, &data, candidates, opt.replicates)?;
     let cost: f64 = study.estimated_seconds();
     eprintln!(
         "gap {}: {} conditions, {} candidates, {} library runs (about {} on 2 threads, before the cache)",
@@ -337,12 +342,12 @@ pub fn run_gap(opt: &GapOptions) -> Result<Option<GapResult>, String> {
     }
     let measured = measured(&model, &opt.model, &data)?;
     let results = crate::sweep::run_points(&study, &opt.runner, &opt.cache)?;
-    let (input, library) = gap_input(&data, &measured, &results, &candidates, &opt.cache)?;
+    let (input, library) = gap_input(&data, &measured, &results, candidates, &opt.cache)?;
     let diagnosis = diagnose::diagnose(&input, &opt.diagnose).map_err(|e| e.to_string())?;
     let result = GapResult {
         dataset: data.spec.name.clone(),
         model: opt.model.display().to_string(),
-        candidates,
+        candidates: candidates.to_vec(),
         library,
         input,
         diagnosis,

@@ -1,0 +1,482 @@
+//! `cargo xtask gap-validate [--size ci|full]`: the gap diagnosis checked on twin datasets whose
+//! cause is known to the scorer and withheld from the diagnosis.
+//!
+//! 1. A small model (`MODEL`: paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing)
+//!    at three speeds (100, 250, 400 rpm), one group each: every fit is made at two speeds and
+//!    scored at the third.
+//! 2. Twin cases: each candidate of the library hidden at a magnitude drawn from a truth seed
+//!    the diagnosis never sees (between a quarter of its library range and all of it), null
+//!    cases with no effect, and double cases with two. Each is run at the three speeds with a data
+//!    seed no library run uses, then measured as a lab would (`granmix::gap::export`: 1 % assay
+//!    noise, 3 % torque noise, a mixing degree ± 0.01, a porosity ± 1 %, a snapshot as mixing
+//!    ended) into a dataset under `data/`; its truth goes to `truth.json`, which only the scorer
+//!    reads.
+//! 3. The diagnosis (`granmix::gap::run_gap`, exactly what `granmix gap` runs) on every dataset;
+//!    its library of candidate runs is shared through the run cache.
+//! 4. The score: confusion matrix, top-1 identification, false positives on nulls, held-out gap
+//!    reduction, identification against magnitude; `report.md` and `validation.json`.
+
+use granmix::gap::dataset::{DatasetSpec, FORMAT};
+use granmix::gap::effects::{self, Candidate};
+use granmix::gap::export::{condition_from_run, LabNoise, Noise};
+use granmix::gap::{run_gap_with, GapOptions};
+use granmix::scenario::Scenario;
+use granmix::study::{AxisSpec, AxisValue, BaseSpec, BlockSpec, PointStatus, Study, StudySpec};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The model of the twin experiments.
+pub const MODEL: &str = r#"(
+    name: "gap-twin-model",
+    schedule: Constant(400.0),
+    fill: (total_mass: 0.15, api_fraction: 0.1, coarse_graining: 60.0, mode: Layered),
+    phases: (fill: 0.2, settle: 0.1, mix: 0.3, discharge: 0.0),
+    output: (every: 0.05, checkpoint_every: 0.3),
+    analysis: (cell: (0.02, 0.02, 0.016), sampling: BedLayers, sample_mass: None),
+    seed: 11,
+)"#;
+
+/// The speeds of the three conditions [rpm].
+pub const SPEEDS: [f64; 3] = [100.0, 250.0, 400.0];
+
+/// How big a validation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Size {
+    /// For CI: three candidates at one library level each, three hidden and two null cases.
+    Ci,
+    /// The shipped size: every candidate at two levels, two hidden cases per candidate, ten
+    /// nulls, two doubles.
+    Full,
+}
+
+/// Options.
+pub struct Params {
+    /// Size.
+    pub size: Size,
+    /// Runs at once.
+    pub jobs: usize,
+    /// Output folder.
+    pub out: Option<PathBuf>,
+    /// Run cache.
+    pub cache: Option<PathBuf>,
+    /// The seed of the hidden truth.
+    pub truth_seed: u64,
+}
+
+/// One twin case's truth.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Truth {
+    /// Dataset name.
+    pub dataset: String,
+    /// Hidden effects and magnitudes (empty: a null case).
+    pub effects: Vec<(String, f64)>,
+    /// Magnitude as a share of the candidate's library range, for the power curve.
+    pub strength: Vec<f64>,
+}
+
+/// One scored case.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Scored {
+    /// The truth.
+    pub truth: Truth,
+    /// The candidate the diagnosis named (none: no candidate explains the gap, or no gap).
+    pub named: Option<String>,
+    /// The first-ranked candidate and its held-out gap reduction.
+    pub first: Option<(String, f64)>,
+    /// The true candidate's held-out gap reduction and fitted magnitude.
+    pub true_candidate: Option<(f64, f64)>,
+    /// Whether the diagnosis found a gap.
+    pub gap: bool,
+    /// Verdict.
+    pub verdict: String,
+}
+
+fn candidates(size: Size) -> Vec<Candidate> {
+    let all = effects::library();
+    match size {
+        Size::Full => all,
+        Size::Ci => all
+            .into_iter()
+            .filter(|c| ["cohesion", "wall_adhesion", "rolling_resistance"].contains(&c.name.as_str()))
+            .map(|mut c| {
+                c.levels.truncate(1);
+                c
+            })
+            .collect(),
+    }
+}
+
+fn number(v: f64) -> AxisValue {
+    AxisValue { json: serde_json::json!(v), label: format!("{v}"), number: Some(v) }
+}
+
+fn speed_set(rpm: f64) -> AxisSpec {
+    let json = serde_json::json!({ "Constant": rpm });
+    AxisSpec::Field {
+        field: "schedule".into(),
+        values: vec![AxisValue { json, label: format!("{rpm} rpm"), number: Some(rpm) }],
+    }
+}
+
+/// The hidden cases: (name, effects with magnitudes, strengths).
+fn cases(size: Size, lib: &[Candidate], truth_seed: u64) -> Vec<Truth> {
+    let mut rng = Noise::new(truth_seed);
+    let mut out = Vec::new();
+    let draw = |rng: &mut Noise, c: &Candidate| {
+        let u = 0.25 + 0.75 * rng.uniform();
+        (c.neutral + u * (c.max_level() - c.neutral), u)
+    };
+    let per_candidate = if size == Size::Full { 2 } else { 1 };
+    for k in 0..per_candidate {
+        for c in lib {
+            let (m, u) = draw(&mut rng, c);
+            out.push(Truth { dataset: String::new(), effects: vec![(c.name.clone(), m)], strength: vec![u] });
+            let _ = k;
+        }
+    }
+    let nulls = if size == Size::Full { 10 } else { 2 };
+    for _ in 0..nulls {
+        out.push(Truth { dataset: String::new(), effects: Vec::new(), strength: Vec::new() });
+    }
+    if size == Size::Full {
+        for (a, b) in [("cohesion", "wall_adhesion"), ("rolling_resistance", "air_drag")] {
+            let ca = lib.iter().find(|c| c.name == a).expect("in the library");
+            let cb = lib.iter().find(|c| c.name == b).expect("in the library");
+            let (ma, ua) = draw(&mut rng, ca);
+            let (mb, ub) = draw(&mut rng, cb);
+            out.push(Truth {
+                dataset: String::new(),
+                effects: vec![(a.into(), ma), (b.into(), mb)],
+                strength: vec![ua, ub],
+            });
+        }
+    }
+    // Shuffle, so a case's number says nothing about its cause.
+    for i in (1..out.len()).rev() {
+        let j = (rng.uniform() * (i + 1) as f64) as usize % (i + 1);
+        out.swap(i, j);
+    }
+    for (i, t) in out.iter_mut().enumerate() {
+        t.dataset = format!("twin-{i:02}");
+    }
+    out
+}
+
+/// Runs the validation.
+pub fn run(p: &Params) -> Result<(), String> {
+    let root = crate::project_root();
+    let tag = match p.size {
+        Size::Ci => "gap-validate-ci",
+        Size::Full => "gap-validate",
+    };
+    let out = p.out.clone().unwrap_or_else(|| root.join("reports").join(tag));
+    let cache = p.cache.clone().unwrap_or_else(crate::sweep::default_cache);
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let model_path = out.join("model.ron");
+    granmix::io::vtk::write_atomic(&model_path, MODEL).map_err(|e| e.to_string())?;
+    let model = Scenario::load(&model_path).map_err(|e| e.to_string())?;
+    let lib = candidates(p.size);
+    let truths = cases(p.size, &lib, p.truth_seed);
+    let granmix = crate::sweep::granmix_binary(&None)?;
+    let runner = granmix::sweep::RunnerOptions { jobs: p.jobs, threads: 1, force: false, granmix };
+    let started = std::time::Instant::now();
+
+    // 1. The twins' runs, with data seeds no library run uses.
+    let mut blocks = Vec::new();
+    for (i, t) in truths.iter().enumerate() {
+        for (c, rpm) in SPEEDS.iter().enumerate() {
+            let mut point = vec![speed_set(*rpm)];
+            for (name, m) in &t.effects {
+                let cand = lib.iter().find(|x| &x.name == name).expect("in the library");
+                for f in &cand.fields {
+                    let own = if cand.relative { field_value(&model, f)? } else { 0.0 };
+                    point.push(AxisSpec::Field { field: f.clone(), values: vec![number(cand.value(*m, own))] });
+                }
+            }
+            let seed = 5000 + 10 * i as u64 + c as u64;
+            point.push(AxisSpec::Field {
+                field: "seed".into(),
+                values: vec![AxisValue {
+                    json: serde_json::json!(seed),
+                    label: seed.to_string(),
+                    number: Some(seed as f64),
+                }],
+            });
+            blocks.push(BlockSpec { name: format!("{}|{c}", t.dataset), axes: Vec::new(), extra: vec![point] });
+        }
+    }
+    let twin_study = Study::resolve(
+        StudySpec {
+            name: format!("{tag}-twins"),
+            description: "twin datasets of the gap validation".into(),
+            base: BaseSpec::Inline(Box::new(model.clone())),
+            similarity: None,
+            replicates: 1,
+            blocks,
+        },
+        &model_path,
+    )
+    .map_err(|e| e.to_string())?;
+    let twin_results = granmix::sweep::run_points(&twin_study, &runner, &cache)?;
+
+    // 2. Datasets, measured as a lab would; the truth apart.
+    let data_dir = out.join("data");
+    for t in &truths {
+        let dir = data_dir.join(&t.dataset);
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut conditions = Vec::new();
+        for (c, rpm) in SPEEDS.iter().enumerate() {
+            let block = format!("{}|{c}", t.dataset);
+            let r = twin_results
+                .iter()
+                .find(|r| r.point.blocks.contains(&block))
+                .ok_or_else(|| format!("no twin run for {block}"))?;
+            if !matches!(r.status, PointStatus::Done(_)) {
+                return Err(format!("the twin run {block} did not finish: {:?}", r.status));
+            }
+            let name = format!("{rpm:.0}rpm");
+            let noise = LabNoise {
+                seed: p.truth_seed ^ (977 * (c as u64 + 1)) ^ r.point.key.len() as u64,
+                ..Default::default()
+            };
+            conditions.push(condition_from_run(
+                &cache.join(&r.point.key),
+                &name,
+                Some(format!("speed {rpm:.0} rpm")),
+                vec![speed_set(*rpm)],
+                &dir,
+                &noise,
+            )?);
+        }
+        let spec = DatasetSpec {
+            format: FORMAT,
+            name: t.dataset.clone(),
+            description: "twin dataset: a granmix run measured with lab-like noise".into(),
+            source: "cargo xtask gap-validate".into(),
+            conditions,
+        };
+        let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+        granmix::io::vtk::write_atomic(&dir.join("dataset.ron"), &text).map_err(|e| e.to_string())?;
+    }
+    let truth_json = serde_json::to_string_pretty(&truths).map_err(|e| e.to_string())?;
+    granmix::io::vtk::write_atomic(&out.join("truth.json"), &truth_json).map_err(|e| e.to_string())?;
+
+    // 3. The diagnosis, blind.
+    let mut scored = Vec::new();
+    for t in &truths {
+        let opt = GapOptions {
+            data: data_dir.join(&t.dataset),
+            model: model_path.clone(),
+            candidates: lib.iter().map(|c| c.name.clone()).collect(),
+            replicates: 2,
+            cache: cache.clone(),
+            out: out.join("diagnoses").join(&t.dataset),
+            runner: runner.clone(),
+            dry_run: false,
+            diagnose: Default::default(),
+        };
+        // The CI size runs fewer library levels than the built-in library.
+        let r = run_gap_with(&opt, &lib)?.ok_or("a dry run has no result")?;
+        let d = &r.diagnosis;
+        let first = d.candidates.first().map(|c| (c.name.clone(), c.gap_reduction));
+        let true_candidate = t
+            .effects
+            .first()
+            .and_then(|(n, _)| d.candidates.iter().find(|c| &c.name == n))
+            .map(|c| (c.gap_reduction, c.magnitude));
+        scored.push(Scored {
+            truth: t.clone(),
+            named: d.top.clone(),
+            first,
+            true_candidate,
+            gap: d.r#where.gap,
+            verdict: d.verdict.clone(),
+        });
+    }
+    let wall = started.elapsed().as_secs_f64();
+    write_report(&out, &scored, &lib, p, wall, twin_study.points.len())
+}
+
+fn field_value(s: &Scenario, field: &str) -> Result<f64, String> {
+    let mut json = serde_json::to_value(s).map_err(|e| e.to_string())?;
+    for part in field.split('.') {
+        json = json.get(part).cloned().ok_or_else(|| format!("no field {field}"))?;
+    }
+    json.as_f64().ok_or_else(|| format!("{field} is not a number"))
+}
+
+fn write_report(
+    out: &Path,
+    scored: &[Scored],
+    lib: &[Candidate],
+    p: &Params,
+    wall: f64,
+    twin_runs: usize,
+) -> Result<(), String> {
+    let hidden: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 1).collect();
+    let nulls: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.is_empty()).collect();
+    let doubles: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 2).collect();
+    let correct = hidden.iter().filter(|s| s.named.as_deref() == Some(s.truth.effects[0].0.as_str())).count();
+    let fp = nulls.iter().filter(|s| s.named.is_some()).count();
+    let top1 = correct as f64 / hidden.len().max(1) as f64;
+    let fpr = fp as f64 / nulls.len().max(1) as f64;
+    let mut grs: Vec<f64> = hidden.iter().filter_map(|s| s.first.as_ref().map(|f| f.1)).collect();
+    grs.sort_by(|a, b| a.total_cmp(b));
+    let median = if grs.is_empty() { f64::NAN } else { grs[grs.len() / 2] };
+    let mut true_grs: Vec<f64> = hidden.iter().filter_map(|s| s.true_candidate.map(|t| t.0)).collect();
+    true_grs.sort_by(|a, b| a.total_cmp(b));
+    let true_median = if true_grs.is_empty() { f64::NAN } else { true_grs[true_grs.len() / 2] };
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Gap diagnosis on twin datasets ({:?} size)\n", p.size);
+    let _ = writeln!(
+        md,
+        "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
+         {} twin runs plus the shared candidate library, {:.1} min in all on this machine (cached runs cost nothing).\n",
+        "paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing",
+        twin_runs,
+        wall / 60.0
+    );
+    let _ = writeln!(md, "| measure | reached | target |");
+    let _ = writeln!(md, "|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| top-1 identification over {} hidden cases | {correct}/{} = {:.0} % | ≥ 80 % |",
+        hidden.len(),
+        hidden.len(),
+        100.0 * top1
+    );
+    let _ = writeln!(
+        md,
+        "| false positives over {} nulls | {fp}/{} = {:.0} % | ≤ 10 % |",
+        nulls.len(),
+        nulls.len(),
+        100.0 * fpr
+    );
+    let _ = writeln!(
+        md,
+        "| median held-out gap reduction, first-ranked candidate, hidden cases | {:.0} % | ≥ 50 % |",
+        100.0 * median
+    );
+    let _ = writeln!(md, "| median held-out gap reduction of the true candidate | {:.0} % | — |", 100.0 * true_median);
+    let _ = writeln!(md, "\n## Confusion matrix (rows: hidden effect; columns: named)\n");
+    let mut cols: Vec<String> = lib.iter().map(|c| c.name.clone()).collect();
+    cols.push("none".into());
+    let _ = writeln!(md, "| hidden \\ named | {} |", cols.join(" | "));
+    let _ = writeln!(md, "|---|{}|", cols.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
+    let mut rows: Vec<String> = lib.iter().map(|c| c.name.clone()).collect();
+    rows.push("none (null)".into());
+    for row in &rows {
+        let cases: Vec<&Scored> = scored
+            .iter()
+            .filter(|s| match s.truth.effects.as_slice() {
+                [] => row == "none (null)",
+                [(n, _)] => n == row,
+                _ => false,
+            })
+            .collect();
+        let counts: Vec<String> = cols
+            .iter()
+            .map(|c| cases.iter().filter(|s| s.named.as_deref().unwrap_or("none") == c.as_str()).count().to_string())
+            .collect();
+        let _ = writeln!(md, "| {row} | {} |", counts.join(" | "));
+    }
+    let _ = writeln!(md, "\n## Identification against magnitude (share of the library range)\n");
+    let _ = writeln!(md, "| strength | hidden cases | identified |");
+    let _ = writeln!(md, "|---|---|---|");
+    for (lo, hi) in [(0.25, 0.5), (0.5, 0.75), (0.75, 1.01)] {
+        let inside: Vec<&&Scored> =
+            hidden.iter().filter(|s| s.truth.strength[0] >= lo && s.truth.strength[0] < hi).collect();
+        let ok = inside.iter().filter(|s| s.named.as_deref() == Some(s.truth.effects[0].0.as_str())).count();
+        let _ = writeln!(md, "| {lo:.2}–{:.2} | {} | {ok} |", hi.min(1.0), inside.len());
+    }
+    let _ = writeln!(md, "\nPer candidate, the weakest hidden magnitude identified and the strongest missed:\n");
+    for c in lib {
+        let mine: Vec<&&Scored> = hidden.iter().filter(|s| s.truth.effects[0].0 == c.name).collect();
+        let found = mine
+            .iter()
+            .filter(|s| s.named.as_deref() == Some(c.name.as_str()))
+            .map(|s| s.truth.effects[0].1)
+            .fold(f64::NAN, f64::min);
+        let missed = mine
+            .iter()
+            .filter(|s| s.named.as_deref() != Some(c.name.as_str()))
+            .map(|s| s.truth.effects[0].1)
+            .fold(f64::NAN, f64::max);
+        let _ = writeln!(
+            md,
+            "- {}: identified down to {} {}, missed up to {} (cases: {})",
+            c.name,
+            fmt(found),
+            c.unit,
+            fmt(missed),
+            mine.len()
+        );
+    }
+    if !doubles.is_empty() {
+        let _ = writeln!(md, "\n## Double cases\n");
+        for s in &doubles {
+            let _ = writeln!(
+                md,
+                "- {}: hidden {}; named {}",
+                s.truth.dataset,
+                names(&s.truth),
+                s.named.as_deref().unwrap_or("none")
+            );
+        }
+    }
+    let _ = writeln!(md, "\n## Every case\n");
+    let _ = writeln!(md, "| dataset | hidden | named | first-ranked (GR) | true candidate GR, magnitude | verdict |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for s in scored {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            s.truth.dataset,
+            names(&s.truth),
+            s.named.as_deref().unwrap_or("none"),
+            s.first.as_ref().map_or("-".into(), |(n, g)| format!("{n} ({:.0} %)", 100.0 * g)),
+            s.true_candidate.map_or("-".into(), |(g, m)| format!("{:.0} %, {m:.3}", 100.0 * g)),
+            s.verdict.replace('|', "/")
+        );
+    }
+    granmix::io::vtk::write_atomic(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
+    let json = serde_json::json!({
+        "size": format!("{:?}", p.size),
+        "top1": top1, "false_positive_rate": fpr, "median_gap_reduction": median,
+        "median_true_gap_reduction": true_median, "hidden": hidden.len(), "nulls": nulls.len(),
+        "wall_s": wall, "cases": scored,
+    });
+    granmix::io::vtk::write_atomic(
+        &out.join("validation.json"),
+        &serde_json::to_string_pretty(&json).unwrap_or_default(),
+    )
+    .map_err(|e| e.to_string())?;
+    println!(
+        "gap-validate: top-1 {correct}/{} ({:.0} %), false positives {fp}/{} ({:.0} %), median held-out gap reduction {:.0} %; {}",
+        hidden.len(),
+        100.0 * top1,
+        nulls.len(),
+        100.0 * fpr,
+        100.0 * median,
+        out.join("report.md").display()
+    );
+    Ok(())
+}
+
+fn fmt(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.3}")
+    } else {
+        "-".into()
+    }
+}
+
+fn names(t: &Truth) -> String {
+    if t.effects.is_empty() {
+        "none".into()
+    } else {
+        t.effects.iter().map(|(n, m)| format!("{n} {m:.3}")).collect::<Vec<_>>().join(" + ")
+    }
+}
