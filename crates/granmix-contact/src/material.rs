@@ -40,6 +40,45 @@ pub struct Interaction {
     pub cohesion_energy_density: f64,
 }
 
+impl Interaction {
+    /// The first coefficient outside its range, as `(field, value, allowed range in words)`.
+    pub fn invalid_field(&self) -> Option<(&'static str, f64, &'static str)> {
+        if !(self.restitution > 0.05 && self.restitution <= 1.0) {
+            return Some(("restitution", self.restitution, "above 0.05 and at most 1"));
+        }
+        if !(self.friction >= 0.0 && self.friction.is_finite()) {
+            return Some(("friction", self.friction, "a finite value of at least 0"));
+        }
+        if !(self.rolling_friction >= 0.0 && self.rolling_friction.is_finite()) {
+            return Some(("rolling_friction", self.rolling_friction, "a finite value of at least 0"));
+        }
+        if !(self.cohesion_energy_density >= 0.0 && self.cohesion_energy_density.is_finite()) {
+            return Some((
+                "cohesion_energy_density",
+                self.cohesion_energy_density,
+                "a finite value of at least 0 J/m³",
+            ));
+        }
+        None
+    }
+}
+
+impl Material {
+    /// The first property outside its physical range, as `(field, value, allowed range in words)`.
+    pub fn invalid_field(&self) -> Option<(&'static str, f64, &'static str)> {
+        if !(self.youngs_modulus > 0.0 && self.youngs_modulus.is_finite()) {
+            return Some(("youngs_modulus", self.youngs_modulus, "a finite value above 0 Pa"));
+        }
+        if !(self.poisson_ratio > -1.0 && self.poisson_ratio < 0.5) {
+            return Some(("poisson_ratio", self.poisson_ratio, "between -1 and 0.5 (exclusive)"));
+        }
+        if !(self.density > 0.0 && self.density.is_finite()) {
+            return Some(("density", self.density, "a finite value above 0 kg/m³"));
+        }
+        None
+    }
+}
+
 /// Derived, ready-to-use parameters of one material pair. Built once by [`PairTableBuilder`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairParams {
@@ -170,51 +209,16 @@ impl PairTableBuilder {
     pub fn build(self) -> Result<PairTable, MaterialError> {
         let n = self.materials.len();
         for (k, m) in self.materials.iter().enumerate() {
-            if !(m.youngs_modulus > 0.0 && m.youngs_modulus.is_finite()) {
-                return Err(MaterialError::Material {
-                    material: k,
-                    field: "youngs_modulus",
-                    value: m.youngs_modulus,
-                    allowed: "a finite value above 0 Pa",
-                });
-            }
-            if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
-                return Err(MaterialError::Material {
-                    material: k,
-                    field: "poisson_ratio",
-                    value: m.poisson_ratio,
-                    allowed: "between -1 and 0.5 (exclusive)",
-                });
-            }
-            if !(m.density > 0.0 && m.density.is_finite()) {
-                return Err(MaterialError::Material {
-                    material: k,
-                    field: "density",
-                    value: m.density,
-                    allowed: "a finite value above 0 kg/m³",
-                });
+            if let Some((field, value, allowed)) = m.invalid_field() {
+                return Err(MaterialError::Material { material: k, field, value, allowed });
             }
         }
         let mut entries = Vec::with_capacity(n * n);
         for a in 0..n {
             for b in 0..n {
                 let it = self.pairs[a * n + b].ok_or(MaterialError::MissingPair((a, b)))?;
-                let bad = |field, value, allowed| MaterialError::Interaction { pair: (a, b), field, value, allowed };
-                if !(it.restitution > 0.05 && it.restitution <= 1.0) {
-                    return Err(bad("restitution", it.restitution, "above 0.05 and at most 1"));
-                }
-                if !(it.friction >= 0.0 && it.friction.is_finite()) {
-                    return Err(bad("friction", it.friction, "a finite value of at least 0"));
-                }
-                if !(it.rolling_friction >= 0.0 && it.rolling_friction.is_finite()) {
-                    return Err(bad("rolling_friction", it.rolling_friction, "a finite value of at least 0"));
-                }
-                if !(it.cohesion_energy_density >= 0.0 && it.cohesion_energy_density.is_finite()) {
-                    return Err(bad(
-                        "cohesion_energy_density",
-                        it.cohesion_energy_density,
-                        "a finite value of at least 0 J/m³",
-                    ));
+                if let Some((field, value, allowed)) = it.invalid_field() {
+                    return Err(MaterialError::Interaction { pair: (a, b), field, value, allowed });
                 }
                 entries.push(derive_pair(&self.materials[a], &self.materials[b], it));
             }

@@ -115,13 +115,10 @@ pub fn read_checkpoint_with(path: &Path) -> Result<(World, Vec<u8>), CheckpointE
     let hash = u64::from_le_bytes(bytes[20..28].try_into().expect("8 bytes"));
     let payload = &bytes[HEADER..];
     if payload.len() != len {
-        return Err(invalid(format!(
-            "truncated: {} of {len} payload bytes; use the previous checkpoint",
-            payload.len()
-        )));
+        return Err(invalid(format!("truncated: {} of {len} payload bytes", payload.len())));
     }
     if fnv1a(payload) != hash {
-        return Err(invalid("its checksum does not match (the file is corrupt); use the previous checkpoint".into()));
+        return Err(invalid("its checksum does not match (the file is corrupt)".into()));
     }
     bincode::deserialize::<(World, Vec<u8>)>(payload).map_err(|e| invalid(format!("cannot decode the state: {e}")))
 }

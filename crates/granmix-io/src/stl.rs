@@ -6,7 +6,7 @@ use granmix_tool::{check_mesh, MeshIssue, TriMesh};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Length unit an STL file is written in.
@@ -61,6 +61,13 @@ pub enum StlError {
         /// Total number of problems.
         count: usize,
     },
+    /// The mesh reads, but cannot be used as the part it is meant to be (empty, inside out).
+    Unusable {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong and how to fix it.
+        reason: String,
+    },
     /// Writing failed.
     Write {
         /// The file.
@@ -87,6 +94,7 @@ impl fmt::Display for StlError {
                 }
                 write!(f, "\n  Repair the part in CAD (or a mesh tool) and export it again.")
             }
+            StlError::Unusable { path, reason } => write!(f, "{}: {reason}", path.display()),
             StlError::Write { path, reason } => write!(f, "{}: cannot write STL ({reason})", path.display()),
         }
     }
@@ -110,21 +118,84 @@ pub struct LoadedPart {
     pub warnings: Vec<String>,
 }
 
+/// Why the bytes of a file that should be STL cannot be read, in words a user can act on: an empty
+/// file, a text file that is not ASCII STL, a binary file shorter than its header says, or a
+/// header whose triangle count cannot be right. `None` when the bytes look like STL.
+pub fn diagnose_stl_bytes(bytes: &[u8]) -> Option<String> {
+    const HEADER: usize = 84;
+    const FACET: u64 = 50;
+    if bytes.is_empty() {
+        return Some("the file is empty (0 bytes); export the part again".into());
+    }
+    let len = bytes.len() as u64;
+    let binary_count = (bytes.len() >= HEADER).then(|| u32::from_le_bytes(bytes[80..84].try_into().expect("4 bytes")));
+    // A binary file whose size matches its count is binary, even if its header starts with `solid`.
+    if binary_count.is_some_and(|n| HEADER as u64 + FACET * n as u64 == len) {
+        return None;
+    }
+    let start = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
+    let head = &bytes[start..bytes.len().min(start + 5)];
+    let printable = bytes.iter().take(4096).all(|&b| b.is_ascii_graphic() || b.is_ascii_whitespace() || b >= 0x80);
+    if head.eq_ignore_ascii_case(b"solid") && printable {
+        return None; // ASCII STL: the parser names the line that is wrong
+    }
+    if printable {
+        return Some(
+            "it is a text file but not ASCII STL (which starts with `solid` and lists `facet` blocks); export the \
+             part as STL"
+                .into(),
+        );
+    }
+    match binary_count {
+        None => Some(format!(
+            "it is {len} bytes long, shorter than the {HEADER}-byte header of a binary STL: the file is truncated"
+        )),
+        Some(n) => {
+            let expected = HEADER as u64 + FACET * n as u64;
+            let held = (len - HEADER as u64) / FACET;
+            if expected > len && n as u64 > 16 * held.max(1) {
+                Some(format!(
+                    "its header claims {n} triangles ({:.1} MB) but the file holds {len} bytes ({held} triangles): the \
+                     header is corrupt; export the part again",
+                    expected as f64 / 1e6
+                ))
+            } else if expected > len {
+                Some(format!(
+                    "the file is truncated: it holds {held} of the {n} triangles its header announces ({len} of \
+                     {expected} bytes); copy or export it again"
+                ))
+            } else {
+                Some(format!(
+                    "its header announces {n} triangles ({expected} bytes) but the file is {len} bytes long; export the \
+                     part again"
+                ))
+            }
+        }
+    }
+}
+
 /// Reads an STL file (ASCII or binary) as a triangle soup in metres.
 pub fn read_soup(path: &Path, unit: LengthUnit) -> Result<Vec<[DVec3; 3]>, StlError> {
-    let file = File::open(path).map_err(|e| StlError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
-    let mut reader = BufReader::new(file);
-    let stl = stl_io::create_stl_reader(&mut reader)
-        .map_err(|e| StlError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
+    let read = |reason: String| StlError::Read { path: path.to_path_buf(), reason };
+    let bytes = std::fs::read(path).map_err(|e| read(e.to_string()))?;
+    if let Some(reason) = diagnose_stl_bytes(&bytes) {
+        return Err(read(reason));
+    }
+    let mut reader = std::io::Cursor::new(bytes);
+    let stl = stl_io::create_stl_reader(&mut reader).map_err(|e| read(e.to_string()))?;
     let s = unit.metres();
     let mut soup = Vec::new();
     for t in stl {
-        let t = t.map_err(|e| StlError::Read { path: path.to_path_buf(), reason: e.to_string() })?;
+        let t = t.map_err(|e| read(e.to_string()))?;
         let v = |k: usize| DVec3::new(t.vertices[k][0] as f64, t.vertices[k][1] as f64, t.vertices[k][2] as f64) * s;
-        soup.push([v(0), v(1), v(2)]);
+        let tri = [v(0), v(1), v(2)];
+        if !tri.iter().all(|p| p.is_finite()) {
+            return Err(read(format!("triangle {} has a vertex that is not a finite number", soup.len())));
+        }
+        soup.push(tri);
     }
     if soup.is_empty() {
-        return Err(StlError::Read { path: path.to_path_buf(), reason: "the file holds no triangles".into() });
+        return Err(read("the file holds no triangles".into()));
     }
     Ok(soup)
 }
@@ -158,6 +229,16 @@ pub fn load_part(path: &Path, unit: LengthUnit, req: PartRequirements) -> Result
             keep
         });
     }
+    if mesh.triangles.is_empty() {
+        return Err(StlError::Unusable {
+            path: path.to_path_buf(),
+            reason: format!(
+                "all {} triangles are degenerate (zero area after welding at 1e-7 of the part size): the part is \
+                 empty; export it again with its real geometry (check the unit and the export resolution)",
+                degenerate.len()
+            ),
+        });
+    }
     let issues = check_mesh(&mesh, req.closed);
     if !issues.is_empty() {
         let count = issues.len();
@@ -165,6 +246,26 @@ pub fn load_part(path: &Path, unit: LengthUnit, req: PartRequirements) -> Result
             path: path.to_path_buf(),
             issues: issues.into_iter().take(10).collect(),
             count,
+        });
+    }
+    // A closed solid's triangles are wound counter-clockwise seen from outside (normals out, to
+    // the powder); wound the other way it pushes particles into itself.
+    let volume = mesh.signed_volume();
+    if req.closed && volume < 0.0 {
+        return Err(StlError::Unusable {
+            path: path.to_path_buf(),
+            reason: format!(
+                "the part is inside out: its normals point inward (signed volume {:.4} L), so particles would be pushed \
+                 into the solid. Flip the normals (reverse the triangles' vertex order) in CAD or a mesh tool and \
+                 export it again",
+                volume * 1e3
+            ),
+        });
+    }
+    if req.closed && volume == 0.0 {
+        return Err(StlError::Unusable {
+            path: path.to_path_buf(),
+            reason: "the closed part encloses no volume; export it again with its real geometry".into(),
         });
     }
     Ok(LoadedPart { mesh, warnings })

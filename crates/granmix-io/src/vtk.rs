@@ -183,6 +183,17 @@ pub fn write_particles_vtu(path: &Path, p: &ParticleSet) -> Result<(), VtkError>
     write_atomic(path, &s)
 }
 
+/// Size of the file [`write_particles_vtu`] writes for `n` particles [bytes], for disk estimates:
+/// 105 bytes of arrays per particle, base64 encoded, and the XML around them.
+pub fn particles_vtu_bytes(n: usize) -> u64 {
+    (105 * n as u64 + 9 * 4).div_ceil(3) * 4 + 1200
+}
+
+/// Size of the file [`write_mesh_vtp`] writes for a mesh [bytes], for disk estimates.
+pub fn mesh_vtp_bytes(vertices: usize, triangles: usize) -> u64 {
+    (24 * vertices as u64 + 32 * triangles as u64 + 3 * 4).div_ceil(3) * 4 + 800
+}
+
 /// Writes a tool mesh at `pose` as VTK poly data.
 pub fn write_mesh_vtp(path: &Path, mesh: &TriMesh, pose: &Pose) -> Result<(), VtkError> {
     let nv = mesh.vertices.len();
@@ -253,6 +264,34 @@ mod tests {
         assert!(base64_decode(b"Zm9").is_err());
         assert!(base64_decode(b"Zm9*").is_err());
         assert!(base64_decode(b"Z===").is_err());
+    }
+
+    #[test]
+    fn the_disk_estimates_match_the_files_written() {
+        let dir = std::env::temp_dir().join(format!("granmix-io-size-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut p = ParticleSet::new();
+        for k in 0..1000 {
+            p.push(granmix_sim::ParticleInit {
+                position: DVec3::new(k as f64 * 1e-3, 0.0, 0.0),
+                velocity: DVec3::ZERO,
+                omega: DVec3::ZERO,
+                radius: 1e-3,
+                density: 1500.0,
+                material: granmix_contact::MaterialId(0),
+            });
+        }
+        let path = dir.join("p.vtu");
+        write_particles_vtu(&path, &p).unwrap();
+        let written = std::fs::metadata(&path).unwrap().len() as f64;
+        let estimate = particles_vtu_bytes(p.len()) as f64;
+        assert!((estimate / written - 1.0).abs() < 0.05, "{estimate} against {written}");
+        let mesh = granmix_tool::shapes::cylinder_vessel(0.06, 0.12, 36, true, false);
+        let path = dir.join("m.vtp");
+        write_mesh_vtp(&path, &mesh, &granmix_tool::Pose::IDENTITY).unwrap();
+        let written = std::fs::metadata(&path).unwrap().len() as f64;
+        let estimate = mesh_vtp_bytes(mesh.vertices.len(), mesh.triangles.len()) as f64;
+        assert!((estimate / written - 1.0).abs() < 0.1, "{estimate} against {written}");
     }
 
     #[test]

@@ -69,6 +69,8 @@ pub enum StepError {
         id: ParticleId,
         /// Its position [m].
         position: DVec3,
+        /// Its velocity [m/s].
+        velocity: DVec3,
         /// Step at which it was found.
         step: u64,
     },
@@ -95,11 +97,12 @@ impl fmt::Display for StepError {
                  Check the time step and the initial overlaps.",
                 id.0
             ),
-            StepError::LeftDomain { id, position, step } => write!(
+            StepError::LeftDomain { id, position, velocity, step } => write!(
                 f,
-                "particle {} left the simulation domain at step {step} (position {position:?} m); the run was \
-                 stopped. Check the vessel meshes for gaps, or enlarge the domain.",
-                id.0
+                "particle {} left the simulation domain at step {step} (position {position:?} m, speed {:.3} m/s); \
+                 the run was stopped. Check the vessel meshes for gaps, or enlarge the domain.",
+                id.0,
+                velocity.length()
             ),
             StepError::Escaped { id, position, plane, step } => write!(
                 f,
@@ -215,7 +218,12 @@ impl Pipeline {
         if let Some((lo, hi)) = world.domain {
             let outside = |x: &DVec3| (x.cmplt(lo).any() || x.cmpgt(hi).any()) && sink.is_none_or(|z| x.z >= z);
             if let Some(i) = p.position.iter().position(outside) {
-                return Err(StepError::LeftDomain { id: p.id[i], position: p.position[i], step: world.step });
+                return Err(StepError::LeftDomain {
+                    id: p.id[i],
+                    position: p.position[i],
+                    velocity: p.velocity[i],
+                    step: world.step,
+                });
             }
         }
         for (w, plane) in world.planes.iter().enumerate() {
