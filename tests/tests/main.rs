@@ -2,6 +2,7 @@
 //! conservation laws, thread-count independence and LIGGGHTS reference figures.
 
 mod analyze_run;
+mod bad_input_fields;
 mod checkpoint_resume;
 mod conservation_energy;
 mod determinism_threads;

@@ -39,16 +39,32 @@ fn the_quickstart_is_small() {
 fn bad_inputs_give_clear_errors_naming_file_and_field() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/bad");
     let all = files(&dir);
-    assert_eq!(all.len(), 11);
+    assert_eq!(all.len(), 36);
+    let mut wrong = Vec::new();
     for f in all {
-        let text = std::fs::read_to_string(&f).unwrap();
+        let text = String::from_utf8_lossy(&std::fs::read(&f).unwrap()).into_owned();
         let expect = text.lines().next().unwrap().trim_start_matches("// expect:").trim().to_string();
-        let err =
-            Scenario::load(&f).and_then(|s| s.plan(&f).map(|_| ())).expect_err(&format!("{} must fail", f.display()));
+        let name = f.file_name().unwrap().to_string_lossy().to_string();
+        let Err(err) = Scenario::load(&f).and_then(|s| s.plan(&f).map(|_| ())) else {
+            wrong.push(format!("{name} must fail"));
+            continue;
+        };
         let msg = err.to_string();
         eprintln!("{msg}");
-        let name = f.file_name().unwrap().to_string_lossy().to_string();
-        assert!(msg.contains(&name), "error names the file: {msg}");
-        assert!(msg.contains(&expect), "{name}: expected `{expect}` in: {msg}");
+        if !msg.contains(&name) {
+            wrong.push(format!("error names the file: {msg}"));
+        }
+        if !msg.contains(&expect) {
+            wrong.push(format!("{name}: expected `{expect}` in: {msg}"));
+        }
     }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn a_byte_order_mark_is_skipped() {
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/quickstart.ron");
+    let text = format!("\u{feff}{}", std::fs::read_to_string(&f).unwrap());
+    let s = Scenario::parse(&text, &f).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s, Scenario::load(&f).unwrap());
 }

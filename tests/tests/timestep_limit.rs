@@ -55,4 +55,5 @@ fn a_particle_leaving_the_domain_stops_the_run() {
     eprintln!("{err}");
     assert!(matches!(err, StepError::LeftDomain { .. }), "{err}");
     assert!(err.to_string().contains("left the simulation domain"));
+    assert!(err.to_string().contains("m/s"), "the message gives the speed: {err}");
 }

@@ -5,8 +5,9 @@
 //! * `granmix analyze DIR`: re-run the mixing analysis on a run directory (also done at the end
 //!   of `run`): indices per frame, maps, curves, cell-size study, virtual UV/Vis sampling;
 //! * `granmix check SCENARIO`: validate a scenario file and print what it resolves to: particles
-//!   per species, Rayleigh time, time step, steps, particle-steps and the estimated run time, then
-//!   what coarse graining changed for each powder (real particle against parcel).
+//!   per species, Rayleigh time, time step, steps, particle-steps, the estimated run time and the
+//!   frames' disk use, then what coarse graining changed for each powder (real particle against
+//!   parcel).
 //!
 //! While a run goes on, a progress bar over simulated time shows on a terminal; when stderr is not
 //! a terminal (CI, a pipe, a log file), every frame writes one plain line instead.
@@ -109,6 +110,12 @@ fn check(path: &Path) -> Result<(), String> {
         plan.particle_steps,
         plan.estimated_seconds() / 60.0
     );
+    println!(
+        "disk            {} frames (every {} s), about {} of frames",
+        plan.frames,
+        scenario.output.every,
+        bytes_text(plan.disk_bytes)
+    );
     coarse_graining_table(&scenario, &plan);
     Ok(())
 }
@@ -135,6 +142,17 @@ fn sig4(v: f64) -> String {
         format!("{v:.*}", (3 - magnitude).max(0) as usize)
     } else {
         format!("{v:.3e}")
+    }
+}
+
+/// A size on disk [bytes] in kB, MB or GB.
+fn bytes_text(b: f64) -> String {
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", b / 1e3)
     }
 }
 

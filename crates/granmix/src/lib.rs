@@ -26,6 +26,7 @@ pub use granmix_tool as tool;
 
 pub mod analysis;
 pub mod findings;
+pub mod plausibility;
 pub mod powders;
 pub mod run;
 pub mod scenario;

@@ -8,6 +8,7 @@
 use crate::io::stl::{load_part, unit_warning, LengthUnit, PartRequirements};
 use crate::powders::{mixed_interaction, stainless_steel, CohesionScaling, Powder};
 use crate::tool::{mixer, Phase, SpeedSchedule, TriMesh};
+use glam::DVec3;
 use granmix_contact::timestep::rayleigh_time;
 use granmix_contact::{Interaction, Material, MaterialId, PairTable, PairTableBuilder};
 use serde::{Deserialize, Serialize};
@@ -373,6 +374,31 @@ impl Default for OutputSpec {
     }
 }
 
+/// Limits of cost and speed above which a scenario is refused; raise one deliberately for a run
+/// that needs it (`docs/validation.md`, "Bad input").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsSpec {
+    /// Most parcels of both powders together [-] (default
+    /// [`MAX_PARCELS`](crate::plausibility::MAX_PARCELS)).
+    pub max_parcels: usize,
+    /// Highest blade tip speed [m/s] (default
+    /// [`MAX_TIP_SPEED`](crate::plausibility::MAX_TIP_SPEED)).
+    pub max_tip_speed: f64,
+}
+
+impl Default for LimitsSpec {
+    fn default() -> Self {
+        Self { max_parcels: crate::plausibility::MAX_PARCELS, max_tip_speed: crate::plausibility::MAX_TIP_SPEED }
+    }
+}
+
+impl LimitsSpec {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
 /// A mixer run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -397,6 +423,10 @@ pub struct Scenario {
     pub analysis: AnalysisSpec,
     /// Seed of the random insertion.
     pub seed: u64,
+    /// Limits of cost and speed (left out of the saved scenario while they are the defaults, so
+    /// that study cache keys do not change).
+    #[serde(skip_serializing_if = "LimitsSpec::is_default")]
+    pub limits: LimitsSpec,
 }
 
 impl Default for Scenario {
@@ -412,6 +442,7 @@ impl Default for Scenario {
             output: OutputSpec::default(),
             analysis: AnalysisSpec::default(),
             seed: 1,
+            limits: LimitsSpec::default(),
         }
     }
 }
@@ -434,6 +465,17 @@ impl fmt::Display for ScenarioError {
 }
 
 impl std::error::Error for ScenarioError {}
+
+/// The number with a fractional part that starts at or just before (`line`, `col`) (1-based) of
+/// `text`, when the parser stopped at its `.`: an integer field given as `10.5`.
+fn fractional_number_at(text: &str, line: usize, col: usize) -> Option<String> {
+    let l: Vec<char> = text.lines().nth(line.checked_sub(1)?)?.chars().collect();
+    let at = col.checked_sub(1)?;
+    let dot = (at.saturating_sub(1)..=at.min(l.len().saturating_sub(1))).find(|&k| l.get(k) == Some(&'.'))?;
+    let start = (0..dot).rev().take_while(|&k| l[k].is_ascii_digit() || l[k] == '-').last()?;
+    let end = (dot + 1..l.len()).take_while(|&k| l[k].is_ascii_digit()).last()?;
+    Some(l[start..=end].iter().collect())
+}
 
 /// What a scenario resolves to before any particle moves.
 #[derive(Debug, Clone)]
@@ -466,6 +508,10 @@ pub struct Plan {
     pub table: PairTable,
     /// The vessel's dimensions.
     pub geometry: MixerGeometry,
+    /// Frames the run writes [-].
+    pub frames: u64,
+    /// Estimated size of the frames on disk [bytes].
+    pub disk_bytes: f64,
 }
 
 /// The dimensions of the vessel that the run driver and the analysis need [m]: the generated
@@ -546,21 +592,46 @@ impl Scenario {
         s
     }
 
-    /// Parses `text` as the contents of `file`.
+    /// Parses `text` as the contents of `file` (a UTF-8 byte-order mark is skipped).
     pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
-        ron::from_str::<Scenario>(text).map_err(|e| ScenarioError {
-            file: file.to_path_buf(),
-            location: format!("line {}, column {}", e.span.start.line, e.span.start.col),
-            message: format!("{}; see scenarios/README.md for every field and its default", e.code),
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        ron::from_str::<Scenario>(text).map_err(|e| {
+            let (line, col) = (e.span.start.line, e.span.start.col);
+            let message = match fractional_number_at(text, line, col) {
+                Some(number) => format!(
+                    "`{number}` is not a whole number, and this field expects an integer (e.g. `{}`)",
+                    number.split('.').next().unwrap_or("10")
+                ),
+                None => format!("{}", e.code),
+            };
+            ScenarioError {
+                file: file.to_path_buf(),
+                location: format!("line {line}, column {col}"),
+                message: format!("{message}; see scenarios/README.md for every field and its default"),
+            }
         })
     }
 
     /// Reads and parses a scenario file.
     pub fn load(file: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(file).map_err(|e| ScenarioError {
+        let bytes = std::fs::read(file).map_err(|e| ScenarioError {
             file: file.to_path_buf(),
             location: "file".into(),
             message: format!("cannot read it ({e}); check the path"),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
+            let start = good.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+            let col = String::from_utf8_lossy(&good[start..]).chars().count() + 1;
+            ScenarioError {
+                file: file.to_path_buf(),
+                location: format!("line {line}, column {col}"),
+                message: format!(
+                    "byte 0x{:02x} is not valid UTF-8 (a Latin-1 or Windows-1252 character?); save the file as UTF-8",
+                    e.as_bytes()[good.len()]
+                ),
+            }
         })?;
         Self::parse(&text, file)
     }
@@ -579,6 +650,7 @@ impl Scenario {
                 Err(err(location, format!("{v} {unit} must be a finite value above 0")))
             }
         };
+        crate::plausibility::run_name(&self.name).map_err(|m| err("name", m))?;
         let f = &self.fill;
         positive(f.total_mass, "fill.total_mass", "kg")?;
         if !(f.api_fraction > 0.0 && f.api_fraction < 1.0) {
@@ -587,7 +659,16 @@ impl Scenario {
                 format!("{} must lie between 0 and 1 (e.g. 0.01 for 1 %)", f.api_fraction),
             ));
         }
-        positive(f.coarse_graining, "fill.coarse_graining", "")?;
+        if !(f.coarse_graining >= 1.0 && f.coarse_graining.is_finite()) {
+            return Err(err(
+                "fill.coarse_graining",
+                format!(
+                    "{} must be a finite factor of at least 1: s < 1 makes parcels smaller than the real particles \
+                     (1 = the real particles, the paper uses 6)",
+                    f.coarse_graining
+                ),
+            ));
+        }
         if let Some(r) = f.density_ratio {
             positive(r, "fill.density_ratio", "")?;
         }
@@ -626,6 +707,33 @@ impl Scenario {
                 }
             }
         }
+        // Every interaction and material the user gave, checked where the user wrote it (the pair
+        // table would report a pair, after the mixing rule).
+        let check_interaction = |i: &Interaction, field: &str| match i.invalid_field() {
+            Some((name, v, allowed)) => {
+                Err(err(&format!("{field}.{name}"), format!("{v} is invalid; it must be {allowed}")))
+            }
+            None => Ok(()),
+        };
+        for (spec, field) in
+            [(&self.materials.excipient, "materials.excipient"), (&self.materials.api, "materials.api")]
+        {
+            for (i, name) in
+                [(&spec.self_interaction, "self_interaction"), (&spec.wall_interaction, "wall_interaction")]
+            {
+                if let Some(i) = i {
+                    check_interaction(i, &format!("{field}.{name}"))?;
+                }
+            }
+        }
+        if let Some(i) = &self.materials.excipient_api {
+            check_interaction(i, "materials.excipient_api")?;
+        }
+        if let Some(m) = &self.materials.wall {
+            if let Some((name, v, allowed)) = m.invalid_field() {
+                return Err(err(&format!("materials.wall.{name}"), format!("{v} is invalid; it must be {allowed}")));
+            }
+        }
         let with_factor = |mut p: Powder| {
             p.self_interaction.cohesion_energy_density *= factor;
             p.wall_interaction.cohesion_energy_density *= factor;
@@ -641,6 +749,9 @@ impl Scenario {
             positive(p.true_density, &format!("{field}.true_density"), "kg/m³")?;
             positive(p.bulk_density, &format!("{field}.bulk_density"), "kg/m³")?;
             positive(p.youngs_modulus, &format!("{field}.youngs_modulus"), "Pa")?;
+            if let Some((name, v, allowed)) = p.material().invalid_field() {
+                return Err(err(&format!("{field}.{name}"), format!("{v} is invalid; it must be {allowed}")));
+            }
         }
         let excipient = excipient.coarse_grained(f.coarse_graining, scaling);
         let api = api.coarse_grained(f.coarse_graining, scaling);
@@ -672,8 +783,23 @@ impl Scenario {
                         "time_step.dt",
                         format!(
                             "{dt:.3e} s is {:.0} % of the Rayleigh time {rayleigh:.3e} s; the largest allowed step is {:.3e} s \
-                             (20 %). Lower it, or set `force: true` if you accept an unstable run.",
+                             (20 %). Lower it, or set `force: true` (up to 40 %) if you accept an unstable run.",
                             100.0 * dt / rayleigh,
+                            0.2 * rayleigh
+                        ),
+                    ));
+                }
+                let cap = crate::plausibility::MAX_FORCED_RAYLEIGH_FRACTION;
+                if dt > cap * rayleigh {
+                    return Err(err(
+                        "time_step.dt",
+                        format!(
+                            "{dt:.3e} s is {:.0} % of the Rayleigh time {rayleigh:.3e} s; even with `force: true` a step \
+                             may be at most {:.0} % ({:.3e} s): above it contacts are not resolved and parcels are \
+                             shot out of the vessel. The rule's step is {:.3e} s (20 %).",
+                            100.0 * dt / rayleigh,
+                            100.0 * cap,
+                            cap * rayleigh,
                             0.2 * rayleigh
                         ),
                     ));
@@ -681,14 +807,14 @@ impl Scenario {
                 dt
             }
             None => {
-                if !(self.time_step.rayleigh_fraction > 0.0
-                    && (self.time_step.rayleigh_fraction <= 0.2 || self.time_step.force))
-                {
+                let fraction = self.time_step.rayleigh_fraction;
+                let cap = crate::plausibility::MAX_FORCED_RAYLEIGH_FRACTION;
+                if !(fraction > 0.0 && (fraction <= 0.2 || (self.time_step.force && fraction <= cap))) {
                     return Err(err(
                         "time_step.rayleigh_fraction",
                         format!(
-                            "{} must be above 0 and at most 0.2 (set `force: true` to go above)",
-                            self.time_step.rayleigh_fraction
+                            "{fraction} must be above 0 and at most 0.2 (set `force: true` to go up to {cap}, the most \
+                             any run may take)"
                         ),
                     ));
                 }
@@ -706,12 +832,34 @@ impl Scenario {
                 return Err(err(name, format!("{v} s must be at least 0 s")));
             }
         }
+        if ph.fill + ph.settle + ph.mix + ph.discharge == 0.0 {
+            return Err(err(
+                "phases",
+                "every phase lasts 0 s: the run has nothing to do; give `mix` (and `fill`, `settle`) a duration in \
+                 seconds (default: fill 1, settle 0.5, mix 60, discharge 5)"
+                    .into(),
+            ));
+        }
         if let Some(rpm) = ph.discharge_rpm {
             if !rpm.is_finite() {
                 return Err(err("phases.discharge_rpm", format!("{rpm} rpm must be finite")));
             }
         }
         positive(self.output.every, "output.every", "s")?;
+        for (v, name) in
+            [(self.output.every, "output.every"), (self.output.checkpoint_every, "output.checkpoint_every")]
+        {
+            positive(v, name, "s")?;
+            if v < dt {
+                return Err(err(
+                    name,
+                    format!(
+                        "{v:.3e} s is shorter than the time step {dt:.3e} s: it would write at every step; give an \
+                         interval of many steps (default: frames every 0.05 s, checkpoints every 1 s)"
+                    ),
+                ));
+            }
+        }
         let a = &self.analysis;
         positive(a.cell.0, "analysis.cell", "m")?;
         positive(a.cell.1, "analysis.cell", "m")?;
@@ -730,6 +878,18 @@ impl Scenario {
         }
         if let Some(m) = a.sample_mass {
             positive(m, "analysis.sample_mass", "kg")?;
+            if m * a.samples as f64 > f.total_mass {
+                return Err(err(
+                    "analysis.sample_mass",
+                    format!(
+                        "{} samples of {m} kg need {:.4} kg, more than the whole fill of {} kg; take smaller samples \
+                         (paper: 1 g) or fewer of them",
+                        a.samples,
+                        m * a.samples as f64,
+                        f.total_mass
+                    ),
+                ));
+            }
         }
         for &s in &a.cell_study {
             positive(s, "analysis.cell_study", "")?;
@@ -769,7 +929,13 @@ impl Scenario {
         }
         positive(self.output.checkpoint_every, "output.checkpoint_every", "s")?;
         let schedule = match &self.schedule {
-            ScheduleSpec::Constant(rpm) => Ok(SpeedSchedule::constant(*rpm)),
+            ScheduleSpec::Constant(rpm) if !rpm.is_finite() => {
+                return Err(err(
+                    "schedule",
+                    format!("Constant({rpm}): the stirrer speed must be a finite number of rpm"),
+                ))
+            }
+            ScheduleSpec::Constant(rpm) => SpeedSchedule::phases(vec![Phase { rpm: *rpm, duration: 0.0 }], None),
             ScheduleSpec::Phases { phases, acceleration } => SpeedSchedule::phases(
                 phases.iter().map(|&(rpm, duration)| Phase { rpm, duration }).collect(),
                 *acceleration,
@@ -822,6 +988,7 @@ impl Scenario {
         let vessel = load_all(&self.mixer.vessel, "vessel", false)?;
         let fixed = load_all(&self.mixer.fixed, "fixed", true)?;
         let stirrer = load(&self.mixer.stirrer, "mixer.stirrer", true)?;
+        self.check_parts(file, &vessel, &stirrer, &fixed, &geometry)?;
         // The powder must fit: bulk volume against the generated vessel's volume.
         let generated_vessel = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
         if generated_vessel {
@@ -840,6 +1007,7 @@ impl Scenario {
                 ));
             }
         }
+        self.check_parcel_size(file, &excipient, &api, &stirrer, &geometry)?;
         // Parcels jam in a blade-to-wall gap narrower than their diameter.
         if matches!(self.mixer.stirrer, PartSpec::Generated(_)) && generated_vessel {
             let gap = mixer::BLADE_WALL_CLEARANCE * scale;
@@ -865,8 +1033,42 @@ impl Scenario {
             }
         }
         let seconds = ph.fill + ph.settle + ph.mix + ph.discharge;
+        self.check_cost(file, particles, seconds / dt, &excipient, &api)?;
+        let reach = crate::plausibility::radial_extent(&stirrer);
+        let top_rpm =
+            schedule.phase_list().iter().map(|p| p.rpm.abs()).chain(ph.discharge_rpm.map(f64::abs)).fold(0.0, f64::max);
+        let tip = top_rpm * std::f64::consts::TAU / 60.0 * reach;
+        let max_tip = self.limits.max_tip_speed;
+        if !(max_tip > 0.0 && max_tip.is_finite()) {
+            return Err(err("limits.max_tip_speed", format!("{max_tip} m/s must be a finite speed above 0")));
+        }
+        if tip > max_tip {
+            return Err(err(
+                "schedule",
+                format!(
+                    "{top_rpm} rpm turns the blade tips ({:.1} mm from the axis) at {tip:.1} m/s, above the limit of \
+                     {max_tip} m/s (high-shear granulators run below about 15 m/s, the paper's paddle at 400 rpm at \
+                     4.6 m/s): check the speed's unit (rpm), or raise `limits.max_tip_speed` if you mean it",
+                    reach * 1e3
+                ),
+            ));
+        }
         let steps = (seconds / dt).ceil() as u64;
         let n = (particles.0 + particles.1) as f64;
+        // Frames every `output.every` and the one as mixing ends; each writes the particles and the
+        // stirrer at its pose.
+        let frames = (seconds / self.output.every).floor() as u64 + 2;
+        let frame_bytes = crate::io::vtk::particles_vtu_bytes(particles.0 + particles.1)
+            + crate::io::vtk::mesh_vtp_bytes(stirrer.vertices.len(), stirrer.triangles.len());
+        let disk_bytes = frames as f64 * frame_bytes as f64;
+        if disk_bytes > crate::plausibility::DISK_WARNING_BYTES {
+            warnings.push(format!(
+                "{}: {frames} frames of {:.1} MB write about {:.0} GB; raise `output.every` to write fewer",
+                file.display(),
+                frame_bytes as f64 / 1e6,
+                disk_bytes / 1e9
+            ));
+        }
         Ok(Plan {
             excipient,
             api,
@@ -875,6 +1077,8 @@ impl Scenario {
             dt,
             steps,
             particle_steps: n * steps as f64,
+            frames,
+            disk_bytes,
             vessel,
             stirrer,
             fixed,
@@ -883,6 +1087,216 @@ impl Scenario {
             table,
             geometry,
         })
+    }
+}
+
+impl Scenario {
+    /// The parts against the vessel: STL vessel parts face the powder and lie in the simulation
+    /// domain; the stirrer and the fixed parts fit inside the generated chamber (or the domain).
+    fn check_parts(
+        &self,
+        file: &Path,
+        vessel: &[TriMesh],
+        stirrer: &TriMesh,
+        fixed: &[TriMesh],
+        g: &MixerGeometry,
+    ) -> Result<(), ScenarioError> {
+        use crate::plausibility::{inwardness, solid_in_chamber, unit_hint};
+        let err = |location: &str, message: String| ScenarioError {
+            file: file.to_path_buf(),
+            location: location.into(),
+            message,
+        };
+        let unit_of = |spec: &PartSpec| match spec {
+            PartSpec::Stl { unit, .. } => Some(*unit),
+            PartSpec::Generated(_) => None,
+        };
+        // The domain of the run (`run::build_world`): the generated chamber's box and 20 mm.
+        let (lo, hi) = (g.lower() - DVec3::splat(0.02), g.upper() + DVec3::splat(0.02));
+        let in_domain = |m: &TriMesh, spec: &PartSpec, location: &str| {
+            let (a, b) = m.bounding_box();
+            if a.cmpge(lo).all() && b.cmple(hi).all() {
+                return Ok(());
+            }
+            let ratio = ((b - a).max_element() / (hi - lo).max_element()).max(1.0);
+            Err(err(
+                location,
+                format!(
+                    "the part spans {:.1} × {:.1} × {:.1} mm, but the simulation domain (the generated chamber at scale \
+                     {} and 20 mm around it) is {:.1} × {:.1} × {:.1} mm: parcels beyond it stop the run. Set \
+                     `mixer.scale` to the vessel's size.{}",
+                    (b - a).x * 1e3,
+                    (b - a).y * 1e3,
+                    (b - a).z * 1e3,
+                    g.scale,
+                    (hi - lo).x * 1e3,
+                    (hi - lo).y * 1e3,
+                    (hi - lo).z * 1e3,
+                    unit_of(spec).map_or(String::new(), |u| unit_hint(ratio, u))
+                ),
+            ))
+        };
+        let (vlo, vhi) = vessel
+            .iter()
+            .map(TriMesh::bounding_box)
+            .fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(a, b), (c, d)| {
+                (a.min(c), b.max(d))
+            });
+        let centre = (vlo + vhi) / 2.0;
+        for (k, (m, spec)) in vessel.iter().zip(&self.mixer.vessel).enumerate() {
+            if matches!(spec, PartSpec::Generated(_)) {
+                continue;
+            }
+            let location = format!("mixer.vessel[{k}]");
+            in_domain(m, spec, &location)?;
+            let inward = inwardness(m, centre);
+            if inward < -0.2 {
+                return Err(err(
+                    &location,
+                    format!(
+                        "the part's normals point out of the vessel, away from the powder ({:.0} % of its area faces \
+                         outward), so particles would be pushed through it. Vessel parts need normals towards the \
+                         inside: flip the normals (reverse the triangles' vertex order) in CAD or a mesh tool and \
+                         export it again",
+                        50.0 * (1.0 - inward)
+                    ),
+                ));
+            }
+        }
+        let chamber = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
+        let solids = [(stirrer, &self.mixer.stirrer, "mixer.stirrer".to_string(), true)].into_iter().chain(
+            fixed
+                .iter()
+                .zip(&self.mixer.fixed)
+                .enumerate()
+                .map(|(k, (m, s))| (m, s, format!("mixer.fixed[{k}]"), false)),
+        );
+        for (m, spec, location, is_stirrer) in solids {
+            if chamber {
+                solid_in_chamber(m, is_stirrer, unit_of(spec), g).map_err(|e| err(&location, e))?;
+            } else {
+                in_domain(m, spec, &location)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Parcels against the vessel: none larger than a tenth of the chamber's bottom diameter, and
+    /// an STL stirrer leaves a gap of 1.5 parcel diameters to the generated chamber's wall.
+    fn check_parcel_size(
+        &self,
+        file: &Path,
+        excipient: &Powder,
+        api: &Powder,
+        stirrer: &TriMesh,
+        g: &MixerGeometry,
+    ) -> Result<(), ScenarioError> {
+        let err = |location: &str, message: String| ScenarioError {
+            file: file.to_path_buf(),
+            location: location.into(),
+            message,
+        };
+        let (d, spec, name) = if excipient.diameter >= api.diameter {
+            (excipient.diameter, &self.materials.excipient, "excipient")
+        } else {
+            (api.diameter, &self.materials.api, "api")
+        };
+        let location = match spec.diameter {
+            Some(_) => format!("materials.{name}.diameter"),
+            None => "fill.coarse_graining".into(),
+        };
+        let limit = crate::plausibility::MAX_PARCEL_FRACTION * 2.0 * g.bottom_radius;
+        if d > limit {
+            return Err(err(
+                &location,
+                format!(
+                    "parcels of {:.1} mm ({} × the {name}'s diameter) are larger than {:.0} % of the chamber's bottom \
+                     diameter ({:.1} mm, scale {}): the bed would be a few parcels across. Diameters are in metres \
+                     (SpheroLac 100: 1.3e-4); lower `fill.coarse_graining` or raise `mixer.scale`",
+                    d * 1e3,
+                    self.fill.coarse_graining,
+                    100.0 * crate::plausibility::MAX_PARCEL_FRACTION,
+                    2e3 * g.bottom_radius,
+                    g.scale
+                ),
+            ));
+        }
+        let chamber = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
+        if chamber && matches!(self.mixer.stirrer, PartSpec::Stl { .. }) {
+            let gap = crate::plausibility::wall_clearance(stirrer, g);
+            if gap < 1.5 * d {
+                return Err(err(
+                    "mixer.stirrer",
+                    format!(
+                        "the stirrer comes within {:.1} mm of the chamber wall, less than 1.5 parcel diameters \
+                         ({:.1} mm): parcels would jam; use a stirrer with more clearance or lower \
+                         `fill.coarse_graining`",
+                        gap * 1e3,
+                        d * 1e3
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Cost before the run: parcels that stand for the masses asked for, at most
+    /// `limits.max_parcels` of them, at most [`MAX_STEPS`](crate::plausibility::MAX_STEPS) steps.
+    fn check_cost(
+        &self,
+        file: &Path,
+        particles: (usize, usize),
+        steps: f64,
+        excipient: &Powder,
+        api: &Powder,
+    ) -> Result<(), ScenarioError> {
+        let err = |location: &str, message: String| ScenarioError {
+            file: file.to_path_buf(),
+            location: location.into(),
+            message,
+        };
+        let f = &self.fill;
+        let api_mass = f.total_mass * f.api_fraction;
+        for (p, mass, name) in [(excipient, f.total_mass - api_mass, "excipient"), (api, api_mass, "API")] {
+            let parcel = p.parcel_mass(1.0);
+            if mass < 0.5 * parcel {
+                return Err(err(
+                    "fill.total_mass",
+                    format!(
+                        "the {name} mass of {mass:.3e} kg is less than half of one parcel ({parcel:.3e} kg at s = {}): \
+                         the run would simulate a fill it was not given; raise `fill.total_mass` or lower \
+                         `fill.coarse_graining`",
+                        f.coarse_graining
+                    ),
+                ));
+            }
+        }
+        let total = particles.0 + particles.1;
+        let max = self.limits.max_parcels;
+        if total > max {
+            return Err(err(
+                "fill.coarse_graining",
+                format!(
+                    "{} kg at s = {} gives {total} parcels, above the limit of {max} (`limits.max_parcels`): about \
+                     {:.1e} minutes on this kind of machine. Raise `fill.coarse_graining` (the paper uses 6), or raise \
+                     `limits.max_parcels` if you mean it",
+                    f.total_mass,
+                    f.coarse_graining,
+                    total as f64 * steps / ESTIMATE_PARTICLE_STEPS_PER_S / 60.0
+                ),
+            ));
+        }
+        if steps.is_nan() || steps > crate::plausibility::MAX_STEPS {
+            return Err(err(
+                "phases",
+                format!(
+                    "the phases take {steps:.2e} time steps, above the limit of {:.0e}: shorten the phases or check \
+                     `time_step`",
+                    crate::plausibility::MAX_STEPS
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
