@@ -13,6 +13,7 @@ mod output_vtk;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
+mod run_directory;
 mod run_scenario;
 mod scenario_files;
 mod study_files;

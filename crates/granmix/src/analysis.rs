@@ -449,6 +449,16 @@ fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
             )));
         }
     }
+    // A non-finite position would fall out of every analysis cell and change the mixing degree
+    // without a word.
+    if let Some(i) = f.position.iter().position(|x| !x.is_finite()) {
+        return Err(RunError(format!(
+            "{}: particle {i} has position {:?} m; frames must hold finite positions (the frame is damaged, or the run \
+             that wrote it went unstable)",
+            path.display(),
+            f.position[i]
+        )));
+    }
     Ok(())
 }
 

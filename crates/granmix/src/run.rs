@@ -49,7 +49,38 @@ pub struct RunState {
     pub next_checkpoint: f64,
     /// Rows of `discharge.csv` written (parcels that left).
     pub discharge_rows: usize,
+    /// [`scenario_hash`] of the run directory's `scenario.ron` as the run started: `resume`
+    /// refuses a scenario edited since.
+    pub scenario_hash: [u8; 32],
 }
+
+/// The run state of checkpoints written before [`RunState::scenario_hash`] existed.
+#[derive(Deserialize)]
+struct RunStateWithoutHash {
+    inserted: (usize, usize),
+    rng: u64,
+    frames: Vec<(f64, u32)>,
+    next_output: f64,
+    next_checkpoint: f64,
+    discharge_rows: usize,
+}
+
+/// SHA-256 of what a scenario simulates: all of it but its analysis, which `granmix analyze`
+/// may change after the run.
+pub fn scenario_hash(scenario: &Scenario) -> [u8; 32] {
+    use sha2::{Digest, Sha256};
+    let mut s = scenario.clone();
+    s.analysis = crate::scenario::AnalysisSpec::default();
+    Sha256::digest(serde_json::to_string(&s).unwrap_or_default().as_bytes()).into()
+}
+
+/// The checkpoint kept from before the last one (`checkpoint.bin` is rotated into it).
+pub const PREVIOUS_CHECKPOINT: &str = "checkpoint.prev.bin";
+
+/// Files a run writes into its directory besides the checkpoints: their presence marks a
+/// directory that already holds a run's output.
+const RUN_OUTPUTS: [&str; 6] =
+    ["timeseries.csv", "discharge.csv", "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
 
 /// Where the run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -160,6 +191,14 @@ impl Runner {
                 dir.display()
             )));
         }
+        if let Some(f) = RUN_OUTPUTS.iter().find(|f| dir.join(f).exists()) {
+            return Err(RunError(format!(
+                "{} holds the output of an earlier run ({f}) but no checkpoint to resume; a new run would mix its \
+                 output with the old one. Choose another directory (`--out`, or another `name` in the scenario) or \
+                 remove this one",
+                dir.display()
+            )));
+        }
         std::fs::create_dir_all(dir)
             .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
         // The run directory's copy names STL files by absolute path, so that `resume` and
@@ -167,8 +206,10 @@ impl Runner {
         let saved = scenario.with_absolute_stl_paths(scenario_path);
         let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(err)?;
         write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
+        // The hash of the copy as `resume` will read it back.
+        let hash = scenario_hash(&Scenario::parse(&text, &dir.join("scenario.ron")).map_err(err)?);
         let (world, params) = build_world(&scenario, &plan)?;
-        let state = RunState { rng: scenario.seed, ..Default::default() };
+        let state = RunState { rng: scenario.seed, scenario_hash: hash, ..Default::default() };
         // The fixed parts once, at their place (the stirrer is written with every frame).
         for (k, tool) in world.tools.iter().enumerate() {
             if !matches!(tool.motion, Motion::Fixed) {
@@ -187,8 +228,41 @@ impl Runner {
         let path = dir.join("scenario.ron");
         let scenario = Scenario::load(&path).map_err(err)?;
         let plan = scenario.plan(&path).map_err(err)?;
-        let (world, extra) = read_checkpoint_with(&dir.join("checkpoint.bin")).map_err(err)?;
-        let state: RunState = bincode::deserialize(&extra).map_err(err)?;
+        let (world, extra) = read_checkpoint_with(&dir.join("checkpoint.bin")).map_err(|e| {
+            if dir.join(PREVIOUS_CHECKPOINT).exists() {
+                RunError(format!(
+                    "{e}. The checkpoint before it is kept as {PREVIOUS_CHECKPOINT}: rename it to checkpoint.bin and \
+                     resume again (the run goes back one checkpoint interval)"
+                ))
+            } else {
+                RunError(format!("{e}. No earlier checkpoint is kept: start the run again in a new directory"))
+            }
+        })?;
+        let state = match bincode::deserialize::<RunState>(&extra) {
+            Ok(state) => {
+                if state.scenario_hash != scenario_hash(&scenario) {
+                    return Err(RunError(format!(
+                        "{} was changed after the run started (only its `analysis` may change): the checkpoint holds \
+                         the state of the scenario as it was, and resuming would mix the two. Undo the edit, or start \
+                         the edited scenario as a new run in another directory",
+                        path.display()
+                    )));
+                }
+                state
+            }
+            Err(_) => {
+                let old: RunStateWithoutHash = bincode::deserialize(&extra).map_err(err)?;
+                RunState {
+                    inserted: old.inserted,
+                    rng: old.rng,
+                    frames: old.frames,
+                    next_output: old.next_output,
+                    next_checkpoint: old.next_checkpoint,
+                    discharge_rows: old.discharge_rows,
+                    scenario_hash: scenario_hash(&scenario),
+                }
+            }
+        };
         let (_, params) = build_world(&scenario, &plan)?;
         // Keep one time-series row per frame of the checkpoint; drop rows written after it.
         let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_else(|_| CSV_HEADER.to_string());
@@ -297,7 +371,7 @@ impl Runner {
             }
             steps = steps.min(1000);
             self.particle_steps += self.world.particles.len() as f64 * steps as f64;
-            self.pipeline.run(&mut self.world, &self.params, steps).map_err(err)?;
+            self.pipeline.run(&mut self.world, &self.params, steps).map_err(|e| self.step_error(e))?;
             let mix_end = self.world.time >= self.t_discharge - 1e-12
                 && self.state.frames.last().is_none_or(|&(t, _)| t < self.t_discharge - 1e-12);
             if self.world.time >= self.state.next_output - 1e-12 || mix_end {
@@ -314,6 +388,36 @@ impl Runner {
         }
         self.checkpoint()?;
         Ok(Outcome::Finished)
+    }
+
+    /// A step error with what the run knows about its cause: a parcel that left the domain far
+    /// faster than the stirrer or the fall from the inlets could move it was shot out of an
+    /// overlap (time step, speed, parcel size or mesh unit), a slow one found a gap.
+    fn step_error(&self, e: crate::sim::StepError) -> RunError {
+        let crate::sim::StepError::LeftDomain { velocity, .. } = e else {
+            return err(e);
+        };
+        let t = self.world.time;
+        let omega = self.world.tools[self.stirrer].motion.rpm(t).abs() * std::f64::consts::TAU / 60.0;
+        let tip = omega * crate::plausibility::radial_extent(&self.plan.stirrer);
+        // Parcels enter at 2 m/s and fall at most the vessel's height.
+        let fall = 2.0 + (2.0 * 9.81 * (self.plan.geometry.height + self.plan.geometry.cone_depth)).sqrt();
+        let speed = velocity.length();
+        let cause = if speed > 3.0 * tip.max(fall) {
+            format!(
+                "It moved at {speed:.2} m/s, far faster than the blade tips ({tip:.2} m/s) or the fall from the inlets \
+                 ({fall:.1} m/s) could drive it: it was shot out of a deep overlap, not through a gap. Look for a time \
+                 step forced above the Rayleigh rule, an extreme stirrer speed, parcels too large for the gaps, or a \
+                 mesh in the wrong unit."
+            )
+        } else {
+            format!(
+                "It moved at {speed:.2} m/s, no faster than the stirrer ({tip:.2} m/s at the blade tips) and gravity \
+                 drive the powder: look for a gap in the vessel (a missing cover or plate, an STL part that does not \
+                 close the vessel)."
+            )
+        };
+        RunError(format!("{e} {cause}"))
     }
 
     fn progress(&self, wall: f64) -> Progress {
@@ -487,10 +591,19 @@ impl Runner {
         self.last
     }
 
-    /// Writes `checkpoint.bin` (world + run state) atomically.
+    /// Writes `checkpoint.bin` (world + run state) atomically, keeping the one before as
+    /// [`PREVIOUS_CHECKPOINT`]: a hard link to it is made before the new file replaces it, so a
+    /// kill at any moment leaves `checkpoint.bin` whole.
     pub fn checkpoint(&self) -> Result<(), RunError> {
         let extra = bincode::serialize(&self.state).map_err(err)?;
-        write_checkpoint_with(&self.dir.join("checkpoint.bin"), &self.world, &extra).map_err(err)
+        let (current, previous) = (self.dir.join("checkpoint.bin"), self.dir.join(PREVIOUS_CHECKPOINT));
+        if current.exists() {
+            let _ = std::fs::remove_file(&previous);
+            if std::fs::hard_link(&current, &previous).is_err() {
+                std::fs::copy(&current, &previous).map_err(err)?;
+            }
+        }
+        write_checkpoint_with(&current, &self.world, &extra).map_err(err)
     }
 }
 
