@@ -38,8 +38,7 @@ pub const DISK_WARNING_BYTES: f64 = 20e9;
 /// Checks that `name` can be a directory under `runs/`: not empty, no path separators, no `.` or
 /// `..`, no control characters.
 pub fn run_name(name: &str) -> Result<(), String> {
-    let fix = "the name becomes the run directory under `runs/`: use letters, digits, spaces, `-` and `_` \
-               (or pass `--out DIR`)";
+    let fix = "the name becomes the run directory under `runs/`: use letters, digits, spaces, `-` and `_`";
     if name.trim().is_empty() {
         return Err(format!("the name is empty; {fix}"));
     }
