@@ -2,6 +2,7 @@
 //! conservation laws, thread-count independence and LIGGGHTS reference figures.
 
 mod analyze_run;
+mod bad_input_fields;
 mod checkpoint_resume;
 mod conservation_energy;
 mod determinism_threads;
@@ -13,6 +14,7 @@ mod output_vtk;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
+mod run_directory;
 mod run_scenario;
 mod scenario_effects;
 mod scenario_files;

@@ -28,6 +28,7 @@ pub mod analysis;
 pub mod findings;
 pub mod gap;
 pub mod lognormal;
+pub mod plausibility;
 pub mod powders;
 pub mod run;
 pub mod scenario;
