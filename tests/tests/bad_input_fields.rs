@@ -24,6 +24,7 @@ fn powder_spec(p: &Powder) -> PowderSpec {
         wall_interaction: Some(p.wall_interaction),
         cohesion_energy_density: Some(p.self_interaction.cohesion_energy_density),
         wall_cohesion_energy_density: Some(p.wall_interaction.cohesion_energy_density),
+        size_spread: 0.0,
     }
 }
 
@@ -36,6 +37,9 @@ fn full_scenarios() -> Vec<Scenario> {
     base.materials.api = powder_spec(&Powder::ascorbic_acid());
     base.materials.excipient_api = Some(Powder::ascorbic_acid().self_interaction);
     base.materials.wall = Some(stainless_steel());
+    base.materials.air_drag = 0.5;
+    base.materials.rolling_friction_factor = 1.5;
+    base.materials.wall_cohesion_factor = 2.0;
     base.limits.max_tip_speed = 25.0;
     base.limits.max_parcels = 60_000_000;
     let mut all = Vec::new();

@@ -37,6 +37,17 @@ pub const MODEL: &str = r#"(
     seed: 11,
 )"#;
 
+/// The cheaper model of the CI size: 0.12 kg, shorter filling and mixing.
+pub const MODEL_CI: &str = r#"(
+    name: "gap-twin-model-ci",
+    schedule: Constant(400.0),
+    fill: (total_mass: 0.12, api_fraction: 0.1, coarse_graining: 60.0, mode: Layered),
+    phases: (fill: 0.15, settle: 0.05, mix: 0.25, discharge: 0.0),
+    output: (every: 0.05, checkpoint_every: 0.25),
+    analysis: (cell: (0.02, 0.02, 0.016), sampling: BedLayers, sample_mass: None),
+    seed: 11,
+)"#;
+
 /// The speeds of the three conditions [rpm].
 pub const SPEEDS: [f64; 3] = [100.0, 250.0, 400.0];
 
@@ -174,7 +185,8 @@ pub fn run(p: &Params) -> Result<(), String> {
     let cache = p.cache.clone().unwrap_or_else(crate::sweep::default_cache);
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let model_path = out.join("model.ron");
-    granmix::io::vtk::write_atomic(&model_path, MODEL).map_err(|e| e.to_string())?;
+    let model_text = if p.size == Size::Ci { MODEL_CI } else { MODEL };
+    granmix::io::vtk::write_atomic(&model_path, model_text).map_err(|e| e.to_string())?;
     let model = Scenario::load(&model_path).map_err(|e| e.to_string())?;
     let lib = candidates(p.size);
     let truths = cases(p.size, &lib, p.truth_seed);
@@ -222,7 +234,10 @@ pub fn run(p: &Params) -> Result<(), String> {
 
     // 2. Datasets, measured as a lab would; the truth apart.
     let data_dir = out.join("data");
-    for t in &truths {
+    // A case whose twin runs did not all finish (a blown-up run) is left out and reported.
+    let mut unsimulated: Vec<(Truth, String)> = Vec::new();
+    let mut kept = Vec::new();
+    'case: for t in &truths {
         let dir = data_dir.join(&t.dataset);
         let _ = std::fs::remove_dir_all(&dir);
         let mut conditions = Vec::new();
@@ -232,8 +247,12 @@ pub fn run(p: &Params) -> Result<(), String> {
                 .iter()
                 .find(|r| r.point.blocks.contains(&block))
                 .ok_or_else(|| format!("no twin run for {block}"))?;
+            if let PointStatus::Failed(e) = &r.status {
+                unsimulated.push((t.clone(), format!("{rpm:.0} rpm: {e}")));
+                continue 'case;
+            }
             if !matches!(r.status, PointStatus::Done(_)) {
-                return Err(format!("the twin run {block} did not finish: {:?}", r.status));
+                return Err(format!("the twin run {block} did not run"));
             }
             let name = format!("{rpm:.0}rpm");
             let noise = LabNoise {
@@ -258,13 +277,14 @@ pub fn run(p: &Params) -> Result<(), String> {
         };
         let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
         granmix::io::vtk::write_atomic(&dir.join("dataset.ron"), &text).map_err(|e| e.to_string())?;
+        kept.push(t.clone());
     }
     let truth_json = serde_json::to_string_pretty(&truths).map_err(|e| e.to_string())?;
     granmix::io::vtk::write_atomic(&out.join("truth.json"), &truth_json).map_err(|e| e.to_string())?;
 
     // 3. The diagnosis, blind.
     let mut scored = Vec::new();
-    for t in &truths {
+    for t in &kept {
         let opt = GapOptions {
             data: data_dir.join(&t.dataset),
             model: model_path.clone(),
@@ -295,7 +315,7 @@ pub fn run(p: &Params) -> Result<(), String> {
         });
     }
     let wall = started.elapsed().as_secs_f64();
-    write_report(&out, &scored, &lib, p, wall, twin_study.points.len())
+    write_report(&out, &scored, &unsimulated, &lib, p, wall, twin_study.points.len())
 }
 
 fn field_value(s: &Scenario, field: &str) -> Result<f64, String> {
@@ -309,6 +329,7 @@ fn field_value(s: &Scenario, field: &str) -> Result<f64, String> {
 fn write_report(
     out: &Path,
     scored: &[Scored],
+    unsimulated: &[(Truth, String)],
     lib: &[Candidate],
     p: &Params,
     wall: f64,
@@ -319,6 +340,7 @@ fn write_report(
     let doubles: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 2).collect();
     let correct = hidden.iter().filter(|s| s.named.as_deref() == Some(s.truth.effects[0].0.as_str())).count();
     let fp = nulls.iter().filter(|s| s.named.is_some()).count();
+    let false_gaps = nulls.iter().filter(|s| s.gap).count();
     let top1 = correct as f64 / hidden.len().max(1) as f64;
     let fpr = fp as f64 / nulls.len().max(1) as f64;
     let mut grs: Vec<f64> = hidden.iter().filter_map(|s| s.first.as_ref().map(|f| f.1)).collect();
@@ -334,7 +356,11 @@ fn write_report(
         md,
         "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
          {} twin runs plus the shared candidate library, {:.1} min in all on this machine (cached runs cost nothing).\n",
-        "paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing",
+        if p.size == Size::Ci {
+            "paddle, 0.12 kg, 10 % API fed in layers, s = 60, 0.25 s of mixing"
+        } else {
+            "paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing"
+        },
         twin_runs,
         wall / 60.0
     );
@@ -354,6 +380,8 @@ fn write_report(
         nulls.len(),
         100.0 * fpr
     );
+    let _ =
+        writeln!(md, "| nulls where a gap was found (no candidate need be named) | {false_gaps}/{} | — |", nulls.len());
     let _ = writeln!(
         md,
         "| median held-out gap reduction, first-ranked candidate, hidden cases | {:.0} % | ≥ 50 % |",
@@ -426,6 +454,12 @@ fn write_report(
             );
         }
     }
+    if !unsimulated.is_empty() {
+        let _ = writeln!(md, "\n## Cases left out: a twin run did not finish\n");
+        for (t, e) in unsimulated {
+            let _ = writeln!(md, "- {} ({}): {e}", t.dataset, names(t));
+        }
+    }
     let _ = writeln!(md, "\n## Every case\n");
     let _ = writeln!(md, "| dataset | hidden | named | first-ranked (GR) | true candidate GR, magnitude | verdict |");
     let _ = writeln!(md, "|---|---|---|---|---|---|");
@@ -462,6 +496,15 @@ fn write_report(
         100.0 * median,
         out.join("report.md").display()
     );
+    // A sanity gate, far below the targets: the machinery must find something and must not
+    // name causes for noise.
+    if correct == 0 || 2 * fp > nulls.len() {
+        return Err(format!(
+            "the diagnosis identified {correct} of {} hidden effects and named a cause for {fp} of {} nulls",
+            hidden.len(),
+            nulls.len()
+        ));
+    }
     Ok(())
 }
 

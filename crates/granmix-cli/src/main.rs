@@ -83,6 +83,10 @@ enum Command {
         /// Replicate seeds per library run (at least 2).
         #[arg(long, default_value_t = 2)]
         replicates: u32,
+        /// Library magnitudes per candidate (1 or 2: the first N of each candidate's levels),
+        /// to halve a costly library.
+        #[arg(long, default_value_t = 2)]
+        levels: usize,
         /// Cache of run directories shared with `cargo xtask sweep`.
         #[arg(long, default_value = "runs/cache")]
         cache: PathBuf,
@@ -141,12 +145,15 @@ fn gap(
     data: &Path,
     model: &Path,
     candidates: &[String],
-    replicates: u32,
+    (replicates, levels): (u32, usize),
     cache: &Path,
     out: &Option<PathBuf>,
     (jobs, threads, dry_run): (usize, usize, bool),
 ) -> Result<(), String> {
-    use granmix::gap::{dataset::Dataset, run_gap, GapOptions};
+    use granmix::gap::{dataset::Dataset, effects, run_gap_with, GapOptions};
+    if levels == 0 {
+        return Err("--levels must be at least 1".into());
+    }
     if replicates < 2 {
         return Err("--replicates must be at least 2: the seed spread is the model's noise".into());
     }
@@ -167,7 +174,11 @@ fn gap(
         dry_run,
         diagnose: Default::default(),
     };
-    if let Some(r) = run_gap(&opt)? {
+    let mut lib = effects::select(candidates)?;
+    for c in &mut lib {
+        c.levels.truncate(levels);
+    }
+    if let Some(r) = run_gap_with(&opt, &lib)? {
         let d = &r.diagnosis;
         println!("{}", d.verdict);
         for c in &d.candidates {
@@ -634,8 +645,8 @@ fn main() -> ExitCode {
         Command::Resume { dir, .. } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),
-        Command::Gap { data, model, candidates, replicates, cache, out, jobs, threads, dry_run } => {
-            gap(data, model, candidates, *replicates, cache, out, (*jobs, *threads, *dry_run))
+        Command::Gap { data, model, candidates, replicates, levels, cache, out, jobs, threads, dry_run } => {
+            gap(data, model, candidates, (*replicates, *levels), cache, out, (*jobs, *threads, *dry_run))
         }
         Command::GapExport { runs, out, name, assay_rsd, seed } => gap_export(runs, out, name, *assay_rsd, *seed),
         Command::GapDump { dump, out, api_types, step, unit } => gap_dump(dump, out, api_types, *step, *unit),

@@ -878,9 +878,14 @@ impl Scenario {
         // Parcels are counted by mass: with a size spread, the sampled parcels of each species
         // are added up in insertion order until their mass comes nearest the species' mass.
         let count = |p: &Powder, dist: &SizeDistribution, mass: f64, stream: u64| {
+            // Sampling sizes one by one costs O(parcels): a fill beyond the parcel limit is
+            // estimated instead, and refused below, before any sampling.
+            let estimate = mass / dist.mass_stats(p.true_density).0;
             if dist.sigma == 0.0 {
                 let n = p.parcels_for_mass(mass, 1.0);
                 (n, n as f64 * p.parcel_mass(1.0))
+            } else if estimate.is_nan() || estimate > 2.0 * self.limits.max_parcels as f64 {
+                (estimate.min(1e18) as usize, mass)
             } else {
                 dist.parcels_for_mass(mass, p.true_density, self.seed, stream)
             }

@@ -196,6 +196,9 @@ pub struct SnapshotSpec {
     pub time: f64,
 }
 
+/// One reading of a series: time since mixing began [s], value, its σ where known.
+pub type Reading = (f64, f64, Option<f64>);
+
 /// A read, checked dataset.
 #[derive(Debug, Clone)]
 pub struct Dataset {
@@ -223,7 +226,7 @@ pub struct ConditionData {
     /// Scalars.
     pub scalars: Vec<ScalarSpec>,
     /// Series: quantity and `(time [s], value, sigma)` rows.
-    pub series: Vec<(Quantity, Vec<(f64, f64, Option<f64>)>)>,
+    pub series: Vec<(Quantity, Vec<Reading>)>,
     /// Snapshots: time [s] and particles.
     pub snapshots: Vec<(f64, Snapshot)>,
 }
@@ -466,8 +469,8 @@ struct SeriesRow {
 }
 
 /// Reads a series CSV: `time_s,value[,sigma]`, times rising.
-pub fn read_series(path: &Path) -> Result<Vec<(f64, f64, Option<f64>)>, DatasetError> {
-    let mut out: Vec<(f64, f64, Option<f64>)> = Vec::new();
+pub fn read_series(path: &Path) -> Result<Vec<Reading>, DatasetError> {
+    let mut out: Vec<Reading> = Vec::new();
     for (k, row) in reader(path)?.deserialize::<SeriesRow>().enumerate() {
         let row = row.map_err(|e| csv_err(path, &e))?;
         let line = format!("line {}", k + 2);
@@ -544,7 +547,7 @@ pub fn samples_csv(values: &[f64]) -> String {
 }
 
 /// Writes a series CSV.
-pub fn series_csv(rows: &[(f64, f64, Option<f64>)]) -> String {
+pub fn series_csv(rows: &[Reading]) -> String {
     let mut out = String::from("time_s,value,sigma\n");
     for (t, v, s) in rows {
         out.push_str(&format!("{t:?},{v:?},{}\n", s.map(|s| format!("{s:?}")).unwrap_or_default()));

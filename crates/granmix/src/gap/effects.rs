@@ -70,8 +70,8 @@ pub fn library() -> Vec<Candidate> {
     vec![
         Candidate::new(
             "size_distribution",
-            "size distribution of both powders (log-normal width σ_ln of the real diameter): size segregation and packing",
-            &["materials.excipient.size_spread", "materials.api.size_spread"],
+            "size distribution of the API (log-normal width σ_ln of the real diameter): size segregation and packing of the fines; the excipient keeps one size, since at s = 60 its parcels (6.9 mm) could not spread without jamming the 12 mm blade gap",
+            &["materials.api.size_spread"],
             0.0,
             &[0.2, 0.4],
             false,
@@ -82,7 +82,7 @@ pub fn library() -> Vec<Candidate> {
             "stronger particle–particle cohesion (humidity, liquid bridges): factor on every k_c",
             &["materials.cohesion_factor"],
             1.0,
-            &[3.0, 10.0],
+            &[2.0, 4.0],
             true,
             "× k_c",
         ),
@@ -91,7 +91,7 @@ pub fn library() -> Vec<Candidate> {
             "particle–wall and blade adhesion (residue that stays unmixed): factor on the particle–wall k_c",
             &["materials.wall_cohesion_factor"],
             1.0,
-            &[5.0, 20.0],
+            &[4.0, 10.0],
             true,
             "× k_c,wall",
         ),

@@ -106,7 +106,7 @@ pub fn condition_from_run(
     }
     if let Ok(rows) = run.series(Quantity::Torque) {
         if rows.len() >= 2 {
-            let noisy: Vec<(f64, f64, Option<f64>)> = rows
+            let noisy: Vec<super::dataset::Reading> = rows
                 .iter()
                 .map(|(t, v, _)| (*t, v * (1.0 + noise.torque_rsd * rng.normal()), Some(noise.torque_rsd * v.abs())))
                 .collect();

@@ -9,7 +9,7 @@
 //! model. Variances are compared as excess variances over each side's own random-mixture floor,
 //! so the far fewer parcels in a coarse-grained sample are not blamed on the physics.
 
-use super::dataset::{ConditionData, Quantity, SampleOrder, Snapshot};
+use super::dataset::{ConditionData, Quantity, Reading, SampleOrder, Snapshot};
 use crate::analysis::{Analyzer, RunAnalysis};
 use crate::mixing::{random_mixture_variance, SpeciesMass};
 use crate::run::RunSummary;
@@ -138,19 +138,26 @@ pub fn sample_features(
     out
 }
 
-/// Mean of a series over the transient (first third of mixing) and steady (second half) windows.
-pub fn series_features(q: Quantity, rows: &[(f64, f64, Option<f64>)], mix: f64) -> Vec<Feature> {
+/// Median of a series over the transient (first third of mixing) and steady (second half)
+/// windows.
+pub fn series_features(q: Quantity, rows: &[Reading], mix: f64) -> Vec<Feature> {
     let mut out = Vec::new();
     for (name, lo, hi) in [("transient", 0.0, mix / 3.0), ("steady", mix / 2.0, mix)] {
-        let inside: Vec<&(f64, f64, Option<f64>)> =
+        let inside: Vec<&Reading> =
             rows.iter().filter(|r| r.0 >= lo - 1e-9 && r.0 <= hi + 1e-9).collect();
         if inside.is_empty() {
             continue;
         }
+        // The median: a torque trace of a shallow bed holds rare spikes (a parcel caught between
+        // blade and wall) that would make a mean a lottery.
         let k = inside.len() as f64;
-        let mean = inside.iter().map(|r| r.1).sum::<f64>() / k;
-        let sigma = inside.iter().map(|r| r.2.unwrap_or(0.0).powi(2)).sum::<f64>().sqrt() / k;
-        out.push(Feature::new(format!("{}.{name}", q.key()), mean, sigma).window(name));
+        let mut v: Vec<f64> = inside.iter().map(|r| r.1).collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        let n = v.len();
+        let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+        // The median of k readings has about 1.25 times the error of their mean.
+        let sigma = 1.25 * inside.iter().map(|r| r.2.unwrap_or(0.0).powi(2)).sum::<f64>().sqrt() / k;
+        out.push(Feature::new(format!("{}.{name}", q.key()), median, sigma).window(name));
     }
     out
 }
@@ -246,7 +253,7 @@ pub fn snapshot_features(
 
 /// Name prefix of a snapshot's features.
 pub fn snapshot_tag(time: f64) -> String {
-    format!("snapshot@{time:.2}s")
+    format!("snapshot@{:.0}ms", 1000.0 * time)
 }
 
 fn scalar_default_sigma(value: f64) -> f64 {
@@ -341,11 +348,11 @@ impl RunRecord {
     }
 
     /// A series of the run over mixing: `(time since mixing began [s], value, None)`.
-    pub fn series(&self, q: Quantity) -> Result<Vec<(f64, f64, Option<f64>)>, ObserveError> {
+    pub fn series(&self, q: Quantity) -> Result<Vec<Reading>, ObserveError> {
         let t0 = self.summary.mix_start;
         let t1 = self.summary.mix_end;
         let dir = &self.dir;
-        let csv_column = |file: &str, column: &str| -> Result<Vec<(f64, f64, Option<f64>)>, ObserveError> {
+        let csv_column = |file: &str, column: &str| -> Result<Vec<Reading>, ObserveError> {
             let mut r = csv::Reader::from_path(dir.join(file)).map_err(|e| oerr(dir, format!("{file}: {e}")))?;
             let headers = r.headers().map_err(|e| oerr(dir, format!("{file}: {e}")))?.clone();
             let at =
@@ -361,7 +368,7 @@ impl RunRecord {
             }
             Ok(out)
         };
-        let abs = |mut v: Vec<(f64, f64, Option<f64>)>| {
+        let abs = |mut v: Vec<Reading>| {
             for r in &mut v {
                 r.1 = r.1.abs();
             }
