@@ -143,8 +143,7 @@ pub fn sample_features(
 pub fn series_features(q: Quantity, rows: &[Reading], mix: f64) -> Vec<Feature> {
     let mut out = Vec::new();
     for (name, lo, hi) in [("transient", 0.0, mix / 3.0), ("steady", mix / 2.0, mix)] {
-        let inside: Vec<&Reading> =
-            rows.iter().filter(|r| r.0 >= lo - 1e-9 && r.0 <= hi + 1e-9).collect();
+        let inside: Vec<&Reading> = rows.iter().filter(|r| r.0 >= lo - 1e-9 && r.0 <= hi + 1e-9).collect();
         if inside.is_empty() {
             continue;
         }
