@@ -6,8 +6,9 @@
 //! (appended over attempts), `KEY.lock` the process running it (created exclusively, so two
 //! sweeps never run one point at once). A point whose directory holds `summary.json` is finished
 //! and skipped; one with a checkpoint but no summary is resumed (a sweep killed part way goes on
-//! where it stopped); a crashed point is reported with its error and the others go on. `force`
-//! runs every point again from the start.
+//! where it stopped); a crashed point is reported with its error and the others go on, and
+//! `KEY.failed` remembers the error: the same binary does not run it again (a rebuilt binary
+//! does). `force` runs every point again from the start.
 
 use crate::run::SUMMARY;
 use crate::scenario::Scenario;
@@ -91,6 +92,25 @@ fn cached_result(dir: &Path, point: &StudyPoint, granmix: &Path) -> Result<Optio
     Ok(read_result(dir))
 }
 
+/// The identity of a binary: its path, size and modification time (a rebuilt binary is a new one).
+fn binary_identity(path: &Path) -> String {
+    let meta = std::fs::metadata(path);
+    let size = meta.as_ref().map_or(0, |m| m.len());
+    let mtime = meta
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
+    format!("{}|{size}|{mtime}", path.display())
+}
+
+/// The error of an earlier attempt of a point with the same binary, from its `KEY.failed`.
+fn earlier_failure(file: &Path, binary: &str) -> Option<String> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let (who, error) = text.split_once('\n')?;
+    (who == binary).then(|| error.trim().to_string())
+}
+
 /// The process a lock file names, while it still runs (a killed process that nobody has reaped
 /// yet, a zombie, no longer counts).
 fn lock_holder(lock: &Path) -> Option<u32> {
@@ -165,14 +185,23 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
     // One run per key: points that share a key share its result.
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut seen = std::collections::BTreeSet::new();
+    let binary = binary_identity(&p.granmix);
     for (i, pt) in study.points.iter().enumerate() {
         let dir = cache.join(&pt.key);
+        let failed_file = cache.join(format!("{}.failed", pt.key));
         if p.force && seen.insert(pt.key.clone()) {
             let _ = std::fs::remove_dir_all(&dir);
             let _ = std::fs::remove_file(cache.join(format!("{}.log", pt.key)));
+            let _ = std::fs::remove_file(&failed_file);
         }
         if let Some(s) = cached_result(&dir, pt, &p.granmix)? {
             results[i].status = PointStatus::Done(Box::new(s));
+            results[i].cached = true;
+        } else if let Some(e) = earlier_failure(&failed_file, &binary) {
+            // The same binary failed on the same scenario: running it again fails again.
+            results[i].status = PointStatus::Failed(format!(
+                "{e} (failed in an earlier sweep with this granmix; --force runs it again)"
+            ));
             results[i].cached = true;
         } else if !queue.iter().any(|&j| study.points[j].key == pt.key) {
             queue.push_back(i);
@@ -261,10 +290,19 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
             match (status.success(), read_result(&cache.join(&pt.key))) {
                 (true, Some(s)) => {
                     results[r.point].status = PointStatus::Done(Box::new(s));
+                    let _ = std::fs::remove_file(cache.join(format!("{}.failed", pt.key)));
                     done += 1;
                 }
                 _ => {
                     let e = last_error(&log, r.log_from);
+                    // A run that exited with an error by itself (not killed by a signal) fails
+                    // the same way next time with this binary: remember it.
+                    if status.code().is_some() {
+                        let _ = crate::io::vtk::write_atomic(
+                            &cache.join(format!("{}.failed", pt.key)),
+                            &format!("{binary}\n{e}\n"),
+                        );
+                    }
                     eprintln!(
                         "point {} ({}) failed after {:.0} s: {e}",
                         pt.index,

@@ -194,22 +194,30 @@ pub fn gap_input(
         match &r.status {
             PointStatus::Done(_) => {
                 let ci = condition_of(&r.point);
-                let run = RunRecord::read(&cache.join(&r.point.key)).map_err(|e| e.to_string())?;
-                let f = observe::simulated_features(&run, &data.conditions[ci]).map_err(|e| e.to_string())?;
-                for b in &r.point.blocks {
-                    by_block.entry(b.clone()).or_default().push(f.clone());
+                let measured_run = RunRecord::read(&cache.join(&r.point.key))
+                    .and_then(|run| observe::simulated_features(&run, &data.conditions[ci]));
+                match measured_run {
+                    Ok(f) => {
+                        for b in &r.point.blocks {
+                            by_block.entry(b.clone()).or_default().push(f.clone());
+                        }
+                    }
+                    Err(e) => use_.failed.push(format!("{}: cannot be measured: {e}", r.point.label())),
                 }
             }
             PointStatus::Failed(e) => use_.failed.push(format!("{}: {e}", r.point.label())),
             PointStatus::Missing => use_.failed.push(format!("{}: not run", r.point.label())),
         }
     }
-    // Cells: measured features that every base replicate of the condition has.
+    // Cells: measured features that every run of the condition measured (base and candidates).
     let mut cells = Vec::new();
     for (ci, feats) in measured.iter().enumerate() {
-        let base = by_block.get(&base_block(ci)).cloned().unwrap_or_default();
+        let prefix = format!("c{ci}|");
+        let runs: Vec<&Vec<Feature>> =
+            by_block.iter().filter(|(b, _)| b.starts_with(&prefix)).flat_map(|(_, v)| v.iter()).collect();
+        let has_base = by_block.get(&base_block(ci)).is_some_and(|b| !b.is_empty());
         for f in feats {
-            let everywhere = !base.is_empty() && base.iter().all(|r| r.iter().any(|g| g.name == f.name));
+            let everywhere = has_base && runs.iter().all(|r| r.iter().any(|g| g.name == f.name && g.value.is_finite()));
             if everywhere && f.value.is_finite() {
                 cells.push(Cell {
                     condition: ci,
@@ -220,7 +228,7 @@ pub fn gap_input(
                     sigma_meas: f.sigma,
                 });
             } else {
-                use_.unmatched.push(format!("{}: {}", data.conditions[ci].name, f.name));
+                use_.unmatched.push(format!("{}: {} (not measured by every run)", data.conditions[ci].name, f.name));
             }
         }
     }

@@ -461,9 +461,10 @@ pub fn simulated_features(run: &RunRecord, c: &ConditionData) -> Result<Vec<Feat
         let excess = s.rsd * s.rsd - s.floor_rsd_simulated * s.floor_rsd_simulated;
         out.push(Feature::new("rsd.excess_var", excess, 0.0));
     }
+    // A scalar the run could not measure (a porosity of a bed too thin for interior cells) is
+    // NaN: the diagnosis leaves out a cell that not every run measured.
     for sc in &c.scalars {
-        let v = run.scalar(sc.quantity).ok_or_else(|| oerr(dir, format!("the run has no {}", sc.quantity.key())))?;
-        out.push(Feature::new(sc.quantity.key(), v, 0.0));
+        out.push(Feature::new(sc.quantity.key(), run.scalar(sc.quantity).unwrap_or(f64::NAN), 0.0));
     }
     for (q, _) in &c.series {
         out.extend(series_features(*q, &run.series(*q)?, ctx.mix_duration));
