@@ -19,7 +19,7 @@
 use granmix::gap::dataset::{DatasetSpec, FORMAT};
 use granmix::gap::effects::{self, Candidate};
 use granmix::gap::export::{condition_from_run, LabNoise, Noise};
-use granmix::gap::{run_gap_with, GapOptions};
+use granmix::gap::{field_number, number, run_gap_with, GapOptions};
 use granmix::scenario::Scenario;
 use granmix::study::{AxisSpec, AxisValue, BaseSpec, BlockSpec, PointStatus, Study, StudySpec};
 use serde::{Deserialize, Serialize};
@@ -118,10 +118,6 @@ fn candidates(size: Size) -> Vec<Candidate> {
     }
 }
 
-fn number(v: f64) -> AxisValue {
-    AxisValue { json: serde_json::json!(v), label: format!("{v}"), number: Some(v) }
-}
-
 fn speed_set(rpm: f64) -> AxisSpec {
     let json = serde_json::json!({ "Constant": rpm });
     AxisSpec::Field {
@@ -202,7 +198,7 @@ pub fn run(p: &Params) -> Result<(), String> {
             for (name, m) in &t.effects {
                 let cand = lib.iter().find(|x| &x.name == name).expect("in the library");
                 for f in &cand.fields {
-                    let own = if cand.relative { field_value(&model, f)? } else { 0.0 };
+                    let own = if cand.relative { field_number(&model, f)? } else { 0.0 };
                     point.push(AxisSpec::Field { field: f.clone(), values: vec![number(cand.value(*m, own))] });
                 }
             }
@@ -316,14 +312,6 @@ pub fn run(p: &Params) -> Result<(), String> {
     }
     let wall = started.elapsed().as_secs_f64();
     write_report(&out, &scored, &unsimulated, &lib, p, wall, twin_study.points.len())
-}
-
-fn field_value(s: &Scenario, field: &str) -> Result<f64, String> {
-    let mut json = serde_json::to_value(s).map_err(|e| e.to_string())?;
-    for part in field.split('.') {
-        json = json.get(part).cloned().ok_or_else(|| format!("no field {field}"))?;
-    }
-    json.as_f64().ok_or_else(|| format!("{field} is not a number"))
 }
 
 fn write_report(

@@ -16,6 +16,7 @@
 //!   measurements. A candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
 //!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
 
+use super::export::Noise;
 use crate::mixing::stats::gamma_p;
 use serde::{Deserialize, Serialize};
 
@@ -367,22 +368,6 @@ impl Fitter<'_> {
     }
 }
 
-/// A small, seeded generator of standard normal numbers (xorshift and Box–Muller).
-struct Normal(u64);
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    fn next(&mut self) -> f64 {
-        let (u, v) = (self.uniform(), self.uniform());
-        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
-    }
-}
-
 fn contributions(res: &[Residual], key: impl Fn(&Residual) -> Option<String>) -> Vec<Contribution> {
     let total: f64 = res.iter().map(|r| r.z * r.z).sum::<f64>().max(1e-300);
     let mut map: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
@@ -499,10 +484,10 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let all = vec![true; n];
 
     let mut scores = Vec::new();
-    let mut rng = Normal(opt.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut rng = Noise::new(opt.seed);
     let total_sigma: Vec<f64> = (0..n).map(|c| (input.cells[c].sigma_meas.powi(2) + s.seed_var[c]).sqrt()).collect();
     let draws: Vec<Vec<f64>> =
-        (0..opt.bootstrap).map(|_| (0..n).map(|c| y[c] + total_sigma[c] * rng.next()).collect()).collect();
+        (0..opt.bootstrap).map(|_| (0..n).map(|c| y[c] + total_sigma[c] * rng.normal()).collect()).collect();
     let r_base: Vec<f64> = (0..n).map(|c| (y[c] - s.base[c]) / sigma[c]).collect();
     for (e, cr) in input.candidates.iter().enumerate() {
         let (g0, ge, fold_fits) = fitter.held_out(e, &y, &folds);
@@ -609,13 +594,13 @@ mod tests {
             let sb = if f == 3 { b } else { 0.0 };
             base + sa + sb
         };
-        let mut rng = Normal(seed);
+        let mut rng = Noise::new(seed);
         let mut reps = |a: f64, b: f64| -> Replicates {
             (0..3)
                 .map(|_| {
                     (0..3)
                         .flat_map(|c| (0..4).map(move |f| (c, f)))
-                        .map(|(c, f)| model(c, f, a, b) + noise * rng.next())
+                        .map(|(c, f)| model(c, f, a, b) + noise * rng.normal())
                         .collect()
                 })
                 .collect()
@@ -657,10 +642,10 @@ mod tests {
         noise: f64,
         seed: u64,
     ) {
-        let mut rng = Normal(seed);
+        let mut rng = Noise::new(seed);
         for cell in &mut input.cells {
             let f: usize = cell.feature[1..2].parse().unwrap();
-            cell.measured = model(cell.condition, f, a, b) + noise * rng.next();
+            cell.measured = model(cell.condition, f, a, b) + noise * rng.normal();
         }
     }
 

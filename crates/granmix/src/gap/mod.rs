@@ -71,12 +71,13 @@ fn apply_sampling(s: &mut Scenario, c: &ConditionData) {
     };
 }
 
-fn number(v: f64) -> AxisValue {
+/// A numeric axis value.
+pub fn number(v: f64) -> AxisValue {
     AxisValue { json: serde_json::json!(v), label: format!("{v}"), number: Some(v) }
 }
 
 /// The value of a numeric field of a scenario.
-fn field_number(s: &Scenario, field: &str) -> Result<f64, String> {
+pub fn field_number(s: &Scenario, field: &str) -> Result<f64, String> {
     let mut json = serde_json::to_value(s).map_err(|e| e.to_string())?;
     for part in field.split('.') {
         json = json.get(part).cloned().ok_or_else(|| format!("the scenario has no field `{field}`"))?;
