@@ -98,3 +98,19 @@ pub fn state_hash(world: &World) -> u64 {
     }
     h
 }
+
+/// The smallest scenario that fills, settles and mixes (0.08 kg at s = 60, 0.12 s in all).
+pub const TINY_SCENARIO: &str = r#"(
+    name: "tiny",
+    fill: (total_mass: 0.08, api_fraction: 0.1, coarse_graining: 60.0),
+    phases: (fill: 0.05, settle: 0.04, mix: 0.03, discharge: 0.0),
+    output: (every: 0.01, checkpoint_every: 0.03),
+)"#;
+
+/// A path under the system's temporary folder, `granmix-PREFIX-PID-NAME`, with anything an
+/// earlier test left there removed (the folder itself is not created).
+pub fn fresh_temp_path(prefix: &str, name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("granmix-{prefix}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}

@@ -11,8 +11,7 @@ use granmix::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
 fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granmix-gap-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
+    let d = granmix_tests::fresh_temp_path("gap", name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }

@@ -12,17 +12,10 @@ use granmix::sim::{ParticleInit, ParticleSet};
 use granmix_contact::MaterialId;
 use std::path::{Path, PathBuf};
 
-const TINY: &str = r#"(
-    name: "tiny",
-    fill: (total_mass: 0.08, api_fraction: 0.1, coarse_graining: 60.0),
-    phases: (fill: 0.05, settle: 0.04, mix: 0.03, discharge: 0.0),
-    output: (every: 0.01, checkpoint_every: 0.03),
-)"#;
+use granmix_tests::TINY_SCENARIO as TINY;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granmix-rundir-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    granmix_tests::fresh_temp_path("rundir", name)
 }
 
 fn start(d: &Path) -> Result<Runner, String> {

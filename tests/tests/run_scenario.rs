@@ -8,17 +8,10 @@ use granmix_tests::state_hash;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-const TINY: &str = r#"(
-    name: "tiny",
-    fill: (total_mass: 0.08, api_fraction: 0.1, coarse_graining: 60.0),
-    phases: (fill: 0.05, settle: 0.04, mix: 0.03, discharge: 0.0),
-    output: (every: 0.01, checkpoint_every: 0.03),
-)"#;
+use granmix_tests::TINY_SCENARIO as TINY;
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granmix-run-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    granmix_tests::fresh_temp_path("run", name)
 }
 
 fn start(d: &Path) -> Runner {

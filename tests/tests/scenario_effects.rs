@@ -27,9 +27,7 @@ fn plan(text: &str) -> (Scenario, Plan) {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("granmix-effects-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    granmix_tests::fresh_temp_path("effects", name)
 }
 
 fn table_bits(t: &PairTable) -> Vec<u64> {
