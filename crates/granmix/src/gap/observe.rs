@@ -382,11 +382,11 @@ impl RunRecord {
             Quantity::Porosity => csv_column("mixing.csv", "porosity"),
             Quantity::BedHeight => {
                 let mut out = Vec::new();
+                let (ctx, mut a) = (self.context(), Analyzer::new(&self.scenario, &self.plan));
                 for (t, f) in self.frames()? {
                     if t >= t0 - 1e-9 && t <= t1 + 1e-9 {
                         let snap = self.snapshot_file(&f)?;
-                        let mut a = Analyzer::new(&self.scenario, &self.plan);
-                        let feats = snapshot_features("x", &snap, &self.context(), &mut a, false);
+                        let feats = snapshot_features("x", &snap, &ctx, &mut a, false);
                         if let Some(h) = feats.iter().find(|f| f.name == "x.bed_height") {
                             out.push((t - t0, h.value, None));
                         }
@@ -469,10 +469,11 @@ pub fn simulated_features(run: &RunRecord, c: &ConditionData) -> Result<Vec<Feat
     for (q, _) in &c.series {
         out.extend(series_features(*q, &run.series(*q)?, ctx.mix_duration));
     }
+    let mut analyzer = (!c.snapshots.is_empty()).then(|| Analyzer::new(&run.scenario, &run.plan));
     for (t, _) in &c.snapshots {
         let (_, snap) = run.snapshot(*t)?;
-        let mut a = Analyzer::new(&run.scenario, &run.plan);
-        out.extend(snapshot_features(&snapshot_tag(*t), &snap, &ctx, &mut a, false));
+        let a = analyzer.as_mut().expect("made when there are snapshots");
+        out.extend(snapshot_features(&snapshot_tag(*t), &snap, &ctx, a, false));
     }
     Ok(out)
 }

@@ -187,55 +187,63 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     if has_profile {
         let _ = writeln!(md, "![API profile](api_profile.png)\n");
     }
-    let _ = writeln!(md, "## 2. Which unmodelled effect\n");
-    let _ = writeln!(
-        md,
-        "Each candidate's magnitude is fitted on all groups but one and scored on the withheld group, for every group in turn. \
-         ΔG: held-out Σz² removed; GR = 1 − G_e/G_0 with its 5–95 % bootstrap interval; signature: cosine between the residuals \
-         and the change the candidate makes. A candidate explains the gap when ΔG > 4, the lower bound of GR > 0 and the signature > 0.3.\n"
-    );
-    let _ = writeln!(md, "| rank | candidate | magnitude [interval] | G_0 | G_e | ΔG | GR [5–95 %] | signature | explains | per-fold magnitudes |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
-    for (k, c) in d.candidates.iter().enumerate() {
-        let unit = r.candidates.iter().find(|x| x.name == c.name).map_or("", |x| x.unit.as_str());
+    if r.candidates.is_empty() {
+        let _ = writeln!(md, "## 2. Which unmodelled effect, 3. how far it shrinks\n");
         let _ = writeln!(
             md,
-            "| {} | {} | {:.3} {unit} [{:.3}, {:.3}] | {:.1} | {:.1} | {:+.1} | {} [{}, {}] | {:+.2} | {} | {} |",
-            k + 1,
-            c.name,
-            c.magnitude,
-            c.magnitude_interval.0,
-            c.magnitude_interval.1,
-            c.g0,
-            c.ge,
-            c.delta_g,
-            pct(c.gap_reduction),
-            pct(c.gap_reduction_interval.0),
-            pct(c.gap_reduction_interval.1),
-            c.signature,
-            if c.explains { "**yes**" } else { "no" },
-            c.folds.iter().map(|(g, m)| format!("{g}: {m:.2}")).collect::<Vec<_>>().join(", ")
+            "No candidate effect was tried (`--candidates none`): this report says only where the gap lies."
         );
-    }
-    let _ = writeln!(md, "\n![candidates](candidates.png)\n");
-    let _ = writeln!(md, "## 3. How far it shrinks\n");
-    match d.candidates.first() {
-        Some(c) => {
+    } else {
+        let _ = writeln!(md, "## 2. Which unmodelled effect\n");
+        let _ = writeln!(
+            md,
+            "Each candidate's magnitude is fitted on all groups but one and scored on the withheld group, for every group in turn. \
+             ΔG: held-out Σz² removed; GR = 1 − G_e/G_0 with its 5–95 % bootstrap interval; signature: cosine between the residuals \
+             and the change the candidate makes. A candidate explains the gap when ΔG > 4, the lower bound of GR > 0 and the signature > 0.3.\n"
+        );
+        let _ = writeln!(md, "| rank | candidate | magnitude [interval] | G_0 | G_e | ΔG | GR [5–95 %] | signature | explains | per-fold magnitudes |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+        for (k, c) in d.candidates.iter().enumerate() {
+            let unit = r.candidates.iter().find(|x| x.name == c.name).map_or("", |x| x.unit.as_str());
             let _ = writeln!(
                 md,
-                "On the withheld conditions the gap goes from Σz² = {:.1} (base model) to {:.1} with {} at its fitted magnitudes: \
-                 a reduction of {} (5–95 %: {} to {}).{}",
+                "| {} | {} | {:.3} {unit} [{:.3}, {:.3}] | {:.1} | {:.1} | {:+.1} | {} [{}, {}] | {:+.2} | {} | {} |",
+                k + 1,
+                c.name,
+                c.magnitude,
+                c.magnitude_interval.0,
+                c.magnitude_interval.1,
                 c.g0,
                 c.ge,
-                c.name,
+                c.delta_g,
                 pct(c.gap_reduction),
                 pct(c.gap_reduction_interval.0),
                 pct(c.gap_reduction_interval.1),
-                if c.explains { "" } else { " It does not pass the test above, so this is no explanation." }
+                c.signature,
+                if c.explains { "**yes**" } else { "no" },
+                c.folds.iter().map(|(g, m)| format!("{g}: {m:.2}")).collect::<Vec<_>>().join(", ")
             );
         }
-        None => {
-            let _ = writeln!(md, "No candidate was tried.");
+        let _ = writeln!(md, "\n![candidates](candidates.png)\n");
+        let _ = writeln!(md, "## 3. How far it shrinks\n");
+        match d.candidates.first() {
+            Some(c) => {
+                let _ = writeln!(
+                    md,
+                    "On the withheld conditions the gap goes from Σz² = {:.1} (base model) to {:.1} with {} at its fitted magnitudes: \
+                     a reduction of {} (5–95 %: {} to {}).{}",
+                    c.g0,
+                    c.ge,
+                    c.name,
+                    pct(c.gap_reduction),
+                    pct(c.gap_reduction_interval.0),
+                    pct(c.gap_reduction_interval.1),
+                    if c.explains { "" } else { " It does not pass the test above, so this is no explanation." }
+                );
+            }
+            None => {
+                let _ = writeln!(md, "No candidate was tried.");
+            }
         }
     }
     if !d.pairs.is_empty() {
@@ -260,7 +268,9 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             );
         }
     }
-    let _ = writeln!(md, "\n## Candidates tried\n");
+    if !r.candidates.is_empty() {
+        let _ = writeln!(md, "\n## Candidates tried\n");
+    }
     for c in &r.candidates {
         let _ = writeln!(
             md,
