@@ -77,6 +77,11 @@ pub fn read_dump(path: &Path) -> Result<Vec<DumpFrame>, DumpError> {
     parse_dump(&text).map_err(|(line, reason)| DumpError { path: path.to_path_buf(), line, reason })
 }
 
+/// Parses the text of a dump file; errors carry the 1-based line where known.
+pub fn parse_dump_text(text: &str) -> Result<Vec<DumpFrame>, (Option<usize>, String)> {
+    parse_dump(text)
+}
+
 /// Columns of interest in an `ITEM: ATOMS` header.
 struct Columns {
     count: usize,

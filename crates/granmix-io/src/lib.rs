@@ -10,6 +10,8 @@
 //! * [`vtu_read`]: particle files (`.vtu`, binary, ascii or raw appended) and `.pvd` series read
 //!   back for post-processing;
 //! * [`dump`]: LIGGGHTS/LAMMPS `dump custom` text files read, to compare with reference runs;
+//! * [`positions`]: particle positions and species to start a run from: LIGGGHTS data files,
+//!   dump frames and CSV tables, gzip or not;
 //! * [`maps`]: pictures without external tools: map slices as SVG (axes in mm, colour bar) or
 //!   PNG, and line charts as SVG;
 //! * [`charts`]: line and bar charts for parameter-study reports (error bars, legend, round
@@ -22,6 +24,7 @@ pub mod charts;
 pub mod checkpoint;
 pub mod dump;
 pub mod maps;
+pub mod positions;
 pub mod stl;
 pub mod vti;
 pub mod vtk;

@@ -60,7 +60,7 @@ impl Analyzer {
     pub fn new(scenario: &Scenario, plan: &Plan) -> Self {
         let a = &scenario.analysis;
         let cell = DVec3::new(a.cell.0, a.cell.1, a.cell.2);
-        let g = plan.geometry;
+        let g = &plan.geometry;
         let grid = AnalysisGrid::covering(g.lower(), g.upper() - cell * 1e-9, cell);
         let parcel_mass = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
         Self {

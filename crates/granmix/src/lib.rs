@@ -36,6 +36,7 @@ pub mod stir;
 pub mod study;
 pub mod summary;
 pub mod sweep;
+pub mod vessel;
 
 /// The README's code examples, compiled and run as doctests.
 #[doc = include_str!("../../../README.md")]

@@ -6,7 +6,7 @@
 //! The limits are stated here once; `docs/validation.md` ("Bad input") lists them.
 
 use crate::io::stl::LengthUnit;
-use crate::scenario::MixerGeometry;
+use crate::scenario::{MixerGeometry, VesselSource};
 use crate::tool::TriMesh;
 use glam::DVec3;
 
@@ -59,17 +59,6 @@ pub fn radial_extent(mesh: &TriMesh) -> f64 {
     mesh.vertices.iter().map(|v| v.truncate().length()).fold(0.0, f64::max)
 }
 
-/// Radius of the generated chamber's or cone's wall at height `z` [m] (`None` outside both).
-fn wall_radius(g: &MixerGeometry, z: f64) -> Option<f64> {
-    if (0.0..=g.height).contains(&z) {
-        Some(g.bottom_radius + (g.top_radius - g.bottom_radius) * z / g.height)
-    } else if (-g.cone_depth..0.0).contains(&z) {
-        Some(g.outlet_radius + (g.bottom_radius - g.outlet_radius) * (z + g.cone_depth) / g.cone_depth)
-    } else {
-        None
-    }
-}
-
 /// Smallest horizontal clearance of the mesh's vertices from the generated chamber and cone wall
 /// [m] (negative: a vertex outside the wall), ignoring vertices above the chamber (a shaft
 /// through the top cover). The inside of chamber and cone is convex, so the clearance of a
@@ -77,10 +66,10 @@ fn wall_radius(g: &MixerGeometry, z: f64) -> Option<f64> {
 pub fn wall_clearance(mesh: &TriMesh, g: &MixerGeometry) -> f64 {
     mesh.vertices
         .iter()
-        .map(|v| match wall_radius(g, v.z) {
+        .map(|v| match g.wall_radius_within(v.z) {
             Some(r) => r - v.truncate().length(),
-            None if v.z > g.height => g.top_radius - v.truncate().length(),
-            None => -(-g.cone_depth - v.z),
+            None if v.z > g.upper().z => g.top_radius() - v.truncate().length(),
+            None => -(g.lower().z - v.z),
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -108,15 +97,25 @@ pub fn solid_in_chamber(
     let reach = radial_extent(mesh);
     let (lo, hi) = mesh.bounding_box();
     let hint = |ratio: f64| unit.map_or(String::new(), |u| unit_hint(ratio, u));
-    let vessel = format!(
-        "the chamber (scale {}) is {:.1} mm in radius at the top, {:.1} mm at the bottom and {:.1} mm tall above a \
-         {:.1} mm cone",
-        g.scale,
-        g.top_radius * 1e3,
-        g.bottom_radius * 1e3,
-        g.height * 1e3,
-        g.cone_depth * 1e3
-    );
+    let vessel = match g.source {
+        VesselSource::Generated => format!(
+            "the chamber (scale {}) is {:.1} mm in radius at the top, {:.1} mm at the bottom and {:.1} mm tall above a \
+             {:.1} mm cone",
+            g.scale,
+            g.top_radius() * 1e3,
+            g.floor_radius * 1e3,
+            g.upper().z * 1e3,
+            -g.lower().z * 1e3
+        ),
+        VesselSource::Meshes => format!(
+            "the vessel of `mixer.vessel` is {:.1} mm in radius at its widest, {:.1} mm at its floor and spans z = \
+             {:.1} to {:.1} mm",
+            g.max_radius() * 1e3,
+            g.floor_radius * 1e3,
+            g.lower().z * 1e3,
+            g.upper().z * 1e3
+        ),
+    };
     let read = unit.map_or(String::new(), |u| format!(" (read in {u})"));
     if wall_clearance(mesh, g) < 0.0 {
         return Err(format!(
@@ -125,14 +124,14 @@ pub fn solid_in_chamber(
             reach * 1e3,
             lo.z * 1e3,
             hi.z * 1e3,
-            hint(reach / g.top_radius)
+            hint(reach / g.top_radius())
         ));
     }
-    if stirrer && reach < 0.25 * g.bottom_radius {
+    if stirrer && reach < 0.25 * g.floor_radius {
         return Err(format!(
             "the stirrer reaches only {:.2} mm from the axis{read}, but {vessel}: it is far too small to stir it.{}",
             reach * 1e3,
-            hint(reach / g.top_radius)
+            hint(reach / g.top_radius())
         ));
     }
     Ok(())

@@ -8,7 +8,7 @@ use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pv
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario, SIZE_STREAM_API, SIZE_STREAM_EXCIPIENT};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
 pub use crate::summary::RunSummary;
-use crate::tool::{mixer, Motion, Phase, SpeedSchedule, Tool};
+use crate::tool::{mixer, Motion, Phase, Sidedness, SpeedSchedule, Tool};
 use glam::DVec3;
 use granmix_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
@@ -203,7 +203,7 @@ impl Runner {
             .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
         // The run directory's copy names STL files by absolute path, so that `resume` and
         // `analyze` find them from there.
-        let saved = scenario.with_absolute_stl_paths(scenario_path);
+        let saved = scenario.with_absolute_paths(scenario_path);
         let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(err)?;
         write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
         // The hash of the copy as `resume` will read it back.
@@ -357,7 +357,7 @@ impl Runner {
             }
             let feeding = matches!(self.phase(), RunPhase::Fill | RunPhase::Settle);
             if filling && feeding {
-                self.insert();
+                self.insert()?;
             }
             // Step up to the next event: a frame, a checkpoint, the end, or one step while filling.
             let mut next_event = self.state.next_output.min(self.state.next_checkpoint).min(self.t_end);
@@ -401,7 +401,7 @@ impl Runner {
         let omega = self.world.tools[self.stirrer].motion.rpm(t).abs() * std::f64::consts::TAU / 60.0;
         let tip = omega * crate::plausibility::radial_extent(&self.plan.stirrer);
         // Parcels enter at 2 m/s and fall at most the vessel's height.
-        let fall = 2.0 + (2.0 * 9.81 * (self.plan.geometry.height + self.plan.geometry.cone_depth)).sqrt();
+        let fall = 2.0 + (2.0 * 9.81 * self.plan.geometry.depth()).sqrt();
         let speed = velocity.length();
         let cause = if speed > 3.0 * tip.max(fall) {
             format!(
@@ -437,28 +437,34 @@ impl Runner {
     /// Inserts the parcels due by the end of this step in the columns under the two inlets
     /// (100 mm tall, falling at 2 m/s); a crowded column defers the rest to the next step, and
     /// parcels not in by the end of filling follow during settling.
-    fn insert(&mut self) {
+    fn insert(&mut self) -> Result<(), RunError> {
+        if self.plan.initial.is_some() {
+            return self.insert_bed();
+        }
         let (n_exc, n_api) = self.plan.particles;
         let total = n_exc + n_api;
         let due =
             ((total as f64) * ((self.world.time + self.params.dt) / self.t_fill.max(1e-300)).min(1.0)).round() as usize;
         let r_max = self.plan.max_parcel_diameter() / 2.0;
-        let g = self.plan.geometry;
-        let top = g.height - r_max - 0.5e-3;
-        let column = 0.100 * g.scale;
+        let g = &self.plan.geometry;
+        let top = g.feed_top(r_max);
+        let column = g.feed_column();
         if self.state.inserted.0 + self.state.inserted.1 >= due {
-            return;
+            return Ok(());
         }
         // Only particles within reach of the two insertion columns can overlap a new parcel:
         // gather them once per step instead of testing every particle for every insertion.
-        let reach = g.inlet_radius + 2.0 * r_max + 1e-6;
         let near = &mut self.near_inlets;
         near.clear();
         let p = &self.world.particles;
         for (q, rq) in p.position.iter().zip(&p.radius) {
             let in_height = q.z > top - column - 2.0 * r_max - 1e-6 && q.z < top + 2.0 * r_max + 1e-6;
-            let dx = q.x.abs() - g.inlet_offset;
-            if in_height && dx * dx + q.y * q.y < reach * reach {
+            let near_inlet = g.inlets.iter().any(|i| {
+                let reach = i.radius + 2.0 * r_max + 1e-6;
+                let (dx, dy) = (q.x - i.x, q.y - i.y);
+                dx * dx + dy * dy < reach * reach
+            });
+            if in_height && near_inlet {
                 near.push((*q, *rq));
             }
         }
@@ -469,6 +475,7 @@ impl Runner {
                     ia < n_api && (ie >= n_exc || (ia + 1) as f64 * n_exc as f64 <= (ie + 1) as f64 * n_api as f64)
                 }
                 FillMode::Layered => ie >= n_exc / 2 && ia < n_api,
+                FillMode::Positions { .. } => unreachable!("a positions fill is placed by insert_bed"),
             };
             let powder = if api { &self.plan.api } else { &self.plan.excipient };
             // Parcel k of a species has the k-th size of its stream, the one the plan counted.
@@ -477,14 +484,15 @@ impl Runner {
             } else {
                 self.plan.sizes.0.diameter(self.scenario.seed, SIZE_STREAM_EXCIPIENT, ie as u64) / 2.0
             };
-            let inlet = if (ie + ia) % 2 == 0 { 1.0 } else { -1.0 };
-            let r_in = (g.inlet_radius - radius - 0.5e-3).max(0.0);
+            // The inlets take turns.
+            let inlet = g.inlets[(ie + ia) % g.inlets.len()];
+            let r_in = (inlet.radius - radius - 0.5e-3).max(0.0);
             let mut placed = false;
             for _ in 0..8 {
                 let (u, v, w) =
                     (splitmix(&mut self.state.rng), splitmix(&mut self.state.rng), splitmix(&mut self.state.rng));
                 let (rr, a) = (r_in * u.sqrt(), std::f64::consts::TAU * v);
-                let x = DVec3::new(inlet * g.inlet_offset + rr * a.cos(), rr * a.sin(), top - column * w);
+                let x = DVec3::new(inlet.x + rr * a.cos(), inlet.y + rr * a.sin(), top - column * w);
                 let free =
                     self.near_inlets.iter().all(|(q, rq)| (*q - x).length_squared() >= (radius + rq) * (radius + rq))
                         && clear_of_tools(&self.world, x, radius);
@@ -511,6 +519,52 @@ impl Runner {
                 break; // the inlet is crowded: the rest waits for the next step
             }
         }
+        Ok(())
+    }
+
+    /// Places the particles of a positions fill at rest, all at once; refuses a particle that
+    /// lies outside the domain or cuts deep into a part (a tenth of its radius).
+    fn insert_bed(&mut self) -> Result<(), RunError> {
+        let Some(bed) = &self.plan.initial else { return Ok(()) };
+        let (lo, hi) = self.world.domain.unwrap_or((DVec3::splat(f64::NEG_INFINITY), DVec3::splat(f64::INFINITY)));
+        let mut out = [crate::tool::MeshContact::NONE; crate::tool::MAX_CONTACTS_PER_TOOL];
+        for k in 0..bed.position.len() {
+            let (x, radius, api) = (bed.position[k], bed.radius[k], bed.api[k]);
+            let fail = |what: String| {
+                RunError(format!(
+                    "{}: particle {} at ({:.2}, {:.2}, {:.2}) mm {what}; fix the file or the vessel (`fill.mode`)",
+                    bed.file.display(),
+                    bed.id[k],
+                    x.x * 1e3,
+                    x.y * 1e3,
+                    x.z * 1e3
+                ))
+            };
+            if !(x.cmpge(lo).all() && x.cmple(hi).all()) {
+                return Err(fail("lies outside the simulation domain around the vessel".into()));
+            }
+            let w = &self.world;
+            for t in w.tools.iter().filter(|t| t.is_active(w.time)) {
+                if t.contacts(x, 0.9 * radius, &t.motion.pose(w.time), &mut out) > 0 {
+                    return Err(fail(format!("cuts into `{}` by more than a tenth of its radius", t.name)));
+                }
+            }
+            let powder = if api { &self.plan.api } else { &self.plan.excipient };
+            self.world.particles.push(ParticleInit {
+                position: x,
+                velocity: DVec3::ZERO,
+                omega: DVec3::ZERO,
+                radius,
+                density: powder.true_density,
+                material: if api { API } else { EXCIPIENT },
+            });
+            if api {
+                self.state.inserted.1 += 1;
+            } else {
+                self.state.inserted.0 += 1;
+            }
+        }
+        Ok(())
     }
 
     fn frame(&mut self) -> Result<(), RunError> {
@@ -767,7 +821,17 @@ fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
 
 /// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.
 fn sink_height(plan: &Plan) -> f64 {
-    -plan.geometry.cone_depth - plan.max_parcel_diameter() - 1e-3
+    let g = &plan.geometry;
+    g.outlet.map_or(g.lower().z, |o| o.z) - plan.max_parcel_diameter() - 1e-3
+}
+
+/// How particles touch a part: on both faces when the scenario says so (`two_sided`).
+fn sidedness(spec: &PartSpec) -> Sidedness {
+    if spec.two_sided() {
+        Sidedness::TwoSided
+    } else {
+        Sidedness::OneSided
+    }
 }
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
@@ -783,7 +847,8 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     let ph = &scenario.phases;
     let t_open = ph.fill + ph.settle + ph.mix;
     for (k, (m, spec)) in plan.vessel.iter().zip(&scenario.mixer.vessel).enumerate() {
-        let mut tool = Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin);
+        let mut tool =
+            Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin).with_sidedness(sidedness(spec));
         if *spec == PartSpec::Generated(GeneratedPart::OutletPlate) && ph.discharge > 0.0 {
             // The lower cover opens when mixing ends.
             tool = tool.with_active_until(t_open);
@@ -815,21 +880,25 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     let rpm = ph.discharge_rpm.unwrap_or_else(|| plan.schedule.rpm(ph.mix));
     phases.push(Phase { rpm, duration: ph.discharge.max(1e-9) });
     let schedule = SpeedSchedule::phases(phases, plan.schedule.acceleration()).map_err(err)?;
-    world.add_tool(Tool::new(
-        "stirrer",
-        plan.stirrer.clone(),
-        Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
-        WALL.0,
-        margin,
-    ));
-    for (k, m) in plan.fixed.iter().enumerate() {
-        world.add_tool(Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL.0, margin));
+    world.add_tool(
+        Tool::new(
+            "stirrer",
+            plan.stirrer.clone(),
+            Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
+            WALL.0,
+            margin,
+        )
+        .with_sidedness(sidedness(&scenario.mixer.stirrer)),
+    );
+    for (k, (m, spec)) in plan.fixed.iter().zip(&scenario.mixer.fixed).enumerate() {
+        world.add_tool(
+            Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL.0, margin).with_sidedness(sidedness(spec)),
+        );
     }
-    let g = plan.geometry;
-    let reach = g.top_radius + 0.02;
+    let (lo, hi) = plan.geometry.bounds;
     world.domain = Some((
-        DVec3::new(-reach, -reach, (-g.cone_depth - 0.02).min(sink_height(plan) - 0.01)),
-        DVec3::new(reach, reach, g.height + 0.02),
+        DVec3::new(lo.x - 0.02, lo.y - 0.02, (lo.z - 0.02).min(sink_height(plan) - 0.01)),
+        DVec3::new(hi.x + 0.02, hi.y + 0.02, hi.z + 0.02),
     ));
     // The sink opens with the outlet (`Runner::run`): before that a parcel below the cone is a
     // leak and stops the run.

@@ -29,7 +29,23 @@ pub enum PartSpec {
         file: String,
         /// Length unit of the file.
         unit: LengthUnit,
+        /// Touch particles on both faces of every triangle, whichever way its normal points (as
+        /// LIGGGHTS does): for meshes whose normals face away from the powder, such as a vessel
+        /// exported with outward normals. Default: one-sided, normals towards the powder.
+        #[serde(default, skip_serializing_if = "is_false")]
+        two_sided: bool,
     },
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+impl PartSpec {
+    /// Whether particles touch both faces of the part's triangles.
+    pub fn two_sided(&self) -> bool {
+        matches!(self, PartSpec::Stl { two_sided: true, .. })
+    }
 }
 
 /// The generated parts.
@@ -233,13 +249,57 @@ impl Default for MaterialsSpec {
 }
 
 /// How the powders enter the chamber.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum FillMode {
-    /// Both powders at once through the two top inlets (the paper's method).
+    /// Both powders at once through the two top inlets (the paper's method); in a vessel of STL
+    /// parts, through one column over its cross-section under its top.
     #[default]
     Inlets,
-    /// API between two lactose layers (the paper's first trial).
+    /// API between two lactose layers (the paper's first trial), through the same inlets.
     Layered,
+    /// The particles of a file, placed at rest as the run starts, then left to settle through
+    /// `phases.fill` and `phases.settle`: so that a model starts from the arrangement of an
+    /// experiment or of another code. The file is a LIGGGHTS data file (atom style `granular`
+    /// or `atomic`), a `dump custom` file (its last frame; named `*.dump`, `*.lammpstrj` or
+    /// `dump*`), or a CSV table `id,species,x,y,z[,radius]` (`*.csv`; species `excipient` or
+    /// `api`); `.gz` is read through gzip. Radii come from the file where it has them, else from
+    /// the powders' parcel diameters; densities are always the powders' true densities.
+    /// `fill.total_mass` and `fill.api_fraction` must match the file's particles within 1 %.
+    Positions {
+        /// Path of the file, relative to the scenario file.
+        file: String,
+        /// Atom types of a data or dump file that are the API; every other type is the
+        /// excipient (default `[2]`).
+        #[serde(default = "default_api_types")]
+        api_types: Vec<i32>,
+    },
+}
+
+fn default_api_types() -> Vec<i32> {
+    vec![2]
+}
+
+/// The particles a positions fill starts from (`FillMode::Positions`), in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialBed {
+    /// The file they come from.
+    pub file: PathBuf,
+    /// Identifier in the file [-].
+    pub id: Vec<u64>,
+    /// `true` for the API.
+    pub api: Vec<bool>,
+    /// Centre [m].
+    pub position: Vec<DVec3>,
+    /// Radius [m].
+    pub radius: Vec<f64>,
+}
+
+impl InitialBed {
+    /// Largest radius [m].
+    pub fn max_radius(&self) -> f64 {
+        self.radius.iter().copied().fold(0.0, f64::max)
+    }
 }
 
 /// What goes in.
@@ -535,73 +595,15 @@ pub struct Plan {
     pub air_drag: Option<AirDrag>,
     /// The vessel's dimensions.
     pub geometry: MixerGeometry,
+    /// The particles a positions fill starts from; `None` for a fill through inlets.
+    pub initial: Option<InitialBed>,
     /// Frames the run writes [-].
     pub frames: u64,
     /// Estimated size of the frames on disk [bytes].
     pub disk_bytes: f64,
 }
 
-/// The dimensions of the vessel that the run driver and the analysis need [m]: the generated
-/// chamber's, times the scenario's `mixer.scale`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct MixerGeometry {
-    /// Geometric scale λ against the paper-sized chamber [-].
-    pub scale: f64,
-    /// Chamber radius at its top [m].
-    pub top_radius: f64,
-    /// Chamber radius at its bottom (z = 0) [m].
-    pub bottom_radius: f64,
-    /// Chamber height above z = 0 [m].
-    pub height: f64,
-    /// Depth of the bottom cone below z = 0 [m].
-    pub cone_depth: f64,
-    /// Outlet radius [m].
-    pub outlet_radius: f64,
-    /// Feed inlet radius [m].
-    pub inlet_radius: f64,
-    /// Distance of the two inlets from the axis [m].
-    pub inlet_offset: f64,
-    /// Volume of chamber and cone [m³].
-    pub capacity: f64,
-}
-
-impl MixerGeometry {
-    /// The generated chamber scaled by `scale`.
-    pub fn generated(scale: f64) -> Self {
-        Self {
-            scale,
-            top_radius: mixer::CHAMBER_TOP_RADIUS * scale,
-            bottom_radius: mixer::CHAMBER_BOTTOM_RADIUS * scale,
-            height: mixer::CHAMBER_HEIGHT * scale,
-            cone_depth: mixer::CONE_DEPTH * scale,
-            outlet_radius: mixer::OUTLET_RADIUS * scale,
-            inlet_radius: mixer::INLET.0 * scale,
-            inlet_offset: mixer::INLET.1 * scale,
-            capacity: (mixer::chamber_volume() + mixer::cone_volume()) * scale.powi(3),
-        }
-    }
-
-    /// Radius of the vessel's wall at height `z` [m] (z = 0 at the top of the cone): the chamber
-    /// above, the cone below.
-    pub fn wall_radius(&self, z: f64) -> f64 {
-        if z >= 0.0 {
-            self.bottom_radius + (self.top_radius - self.bottom_radius) * (z / self.height).min(1.0)
-        } else {
-            self.outlet_radius
-                + (self.bottom_radius - self.outlet_radius) * ((z + self.cone_depth) / self.cone_depth).max(0.0)
-        }
-    }
-
-    /// Lower corner of the box holding the vessel's inside [m].
-    pub fn lower(&self) -> glam::DVec3 {
-        glam::DVec3::new(-self.top_radius, -self.top_radius, -self.cone_depth)
-    }
-
-    /// Upper corner of the box holding the vessel's inside [m].
-    pub fn upper(&self) -> glam::DVec3 {
-        glam::DVec3::new(self.top_radius, self.top_radius, self.height)
-    }
-}
+pub use crate::vessel::{Inlet, MixerGeometry, Outlet, VesselSource};
 
 /// Material id of the excipient in a scenario's pair table.
 pub const EXCIPIENT: MaterialId = MaterialId(0);
@@ -618,7 +620,8 @@ pub const SIZE_STREAM_API: u64 = 1;
 impl Plan {
     /// Largest possible parcel diameter of either species [m].
     pub fn max_parcel_diameter(&self) -> f64 {
-        self.sizes.0.max().max(self.sizes.1.max())
+        let file = self.initial.as_ref().map_or(0.0, |b| 2.0 * b.max_radius());
+        self.sizes.0.max().max(self.sizes.1.max()).max(file)
     }
 }
 
@@ -628,9 +631,10 @@ impl Plan {
 pub const ESTIMATE_PARTICLE_STEPS_PER_S: f64 = 5.5e6;
 
 impl Scenario {
-    /// The scenario with every STL path made absolute against the folder of `scenario_path`, so
-    /// that it runs from anywhere (a run directory's copy, a study point's file).
-    pub fn with_absolute_stl_paths(&self, scenario_path: &Path) -> Scenario {
+    /// The scenario with every STL path and the positions file made absolute against the folder
+    /// of `scenario_path`, so that it runs from anywhere (a run directory's copy, a study point's
+    /// file).
+    pub fn with_absolute_paths(&self, scenario_path: &Path) -> Scenario {
         let mut s = self.clone();
         let base = scenario_path.parent().unwrap_or(Path::new("."));
         for part in s.mixer.vessel.iter_mut().chain(s.mixer.fixed.iter_mut()).chain([&mut s.mixer.stirrer]) {
@@ -638,6 +642,10 @@ impl Scenario {
                 let full = base.join(&*file);
                 *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
             }
+        }
+        if let FillMode::Positions { file, .. } = &mut s.fill.mode {
+            let full = base.join(&*file);
+            *file = std::fs::canonicalize(&full).unwrap_or(full).to_string_lossy().into_owned();
         }
         s
     }
@@ -829,8 +837,54 @@ impl Scenario {
                 return Err(err(&format!("{field}.{name}"), format!("{v} is invalid; it must be {allowed}")));
             }
         }
-        let excipient = excipient.coarse_grained(f.coarse_graining, scaling);
-        let api = api.coarse_grained(f.coarse_graining, scaling);
+        let mut warnings = Vec::new();
+        let mut excipient = excipient.coarse_grained(f.coarse_graining, scaling);
+        let mut api = api.coarse_grained(f.coarse_graining, scaling);
+        // A positions fill: its file's particles are the parcels.
+        let initial = match &f.mode {
+            FillMode::Positions { file: name, api_types } => {
+                let bed = self.read_initial_bed(file, name, api_types, &excipient, &api)?;
+                for (powder, is_api, spec, field) in [
+                    (&mut excipient, false, &m.excipient, "materials.excipient"),
+                    (&mut api, true, &m.api, "materials.api"),
+                ] {
+                    if spec.size_spread != 0.0 {
+                        return Err(err(
+                            &format!("{field}.size_spread"),
+                            "a positions fill takes its sizes from its file: leave `size_spread` at 0".into(),
+                        ));
+                    }
+                    // The parcel diameter of the mean parcel mass.
+                    let cubes: Vec<f64> = bed
+                        .radius
+                        .iter()
+                        .zip(&bed.api)
+                        .filter(|(_, a)| **a == is_api)
+                        .map(|(r, _)| 8.0 * r * r * r)
+                        .collect();
+                    if !cubes.is_empty() {
+                        let d = (cubes.iter().sum::<f64>() / cubes.len() as f64).cbrt();
+                        let expected = powder.diameter;
+                        if (d / expected - 1.0).abs() > 0.05 {
+                            warnings.push(format!(
+                                "{}: the file's {} parcels are {:.3} mm, but s × d = {} × {:.3} mm = {:.3} mm: \
+                                 `fill.coarse_graining` should be {:.2} for cohesion scaling and sample counts to match",
+                                file.display(),
+                                if is_api { "API" } else { "excipient" },
+                                d * 1e3,
+                                f.coarse_graining,
+                                expected / f.coarse_graining * 1e3,
+                                expected * 1e3,
+                                f.coarse_graining * d / expected
+                            ));
+                        }
+                        powder.diameter = d;
+                    }
+                }
+                Some(bed)
+            }
+            FillMode::Inlets | FillMode::Layered => None,
+        };
         let excipient_api = match self.materials.excipient_api {
             Some(i) => Interaction { cohesion_energy_density: i.cohesion_energy_density * factor, ..i },
             None => mixed_interaction(&excipient.self_interaction, &api.self_interaction),
@@ -890,11 +944,27 @@ impl Scenario {
                 dist.parcels_for_mass(mass, p.true_density, self.seed, stream)
             }
         };
-        let (n_exc, m_exc) = count(&excipient, &sizes.0, f.total_mass - api_mass, SIZE_STREAM_EXCIPIENT);
-        let (n_api, m_api) = count(&api, &sizes.1, api_mass, SIZE_STREAM_API);
+        let ((n_exc, m_exc), (n_api, m_api)) = match &initial {
+            None => (
+                count(&excipient, &sizes.0, f.total_mass - api_mass, SIZE_STREAM_EXCIPIENT),
+                count(&api, &sizes.1, api_mass, SIZE_STREAM_API),
+            ),
+            Some(bed) => self.check_bed_masses(file, bed, &excipient, &api)?,
+        };
         let particles = (n_exc, n_api);
-        let rayleigh = rayleigh_time(sizes.0.min() / 2.0, &excipient.material())
-            .min(rayleigh_time(sizes.1.min() / 2.0, &api.material()));
+        // The smallest parcel of each species sets its Rayleigh time.
+        let smallest = |is_api: bool, dist: &SizeDistribution| {
+            initial.as_ref().map_or(dist.min() / 2.0, |b| {
+                b.radius
+                    .iter()
+                    .zip(&b.api)
+                    .filter(|(_, a)| **a == is_api)
+                    .map(|(r, _)| *r)
+                    .fold(f64::INFINITY, f64::min)
+            })
+        };
+        let rayleigh = rayleigh_time(smallest(false, &sizes.0).min(sizes.0.min() / 2.0), &excipient.material())
+            .min(rayleigh_time(smallest(true, &sizes.1).min(sizes.1.min() / 2.0), &api.material()));
         let limit = self.time_step.rayleigh_fraction * rayleigh;
         let dt = match self.time_step.dt {
             Some(dt) => {
@@ -1021,25 +1091,6 @@ impl Scenario {
                 format!("{}: a cell needs at least 2 particles to have a composition (default 10)", a.min_population),
             ));
         }
-        // The finest grid of the analysis must fit in memory.
-        let finest = a.cell_study.iter().copied().fold(1.0, f64::min);
-        let geometry = MixerGeometry::generated(scale);
-        let cells = crate::mixing::grid::AnalysisGrid::cell_count(
-            geometry.lower(),
-            geometry.upper(),
-            glam::DVec3::new(a.cell.0, a.cell.1, a.cell.2) * finest,
-        );
-        if cells > crate::mixing::grid::AnalysisGrid::MAX_CELLS {
-            return Err(err(
-                "analysis.cell",
-                format!(
-                    "{:?} m cells scaled down to {finest} in `cell_study` give {cells:.2e} cells over the chamber; \
-                     the analysis holds at most {:.0e}: use larger cells (paper: (0.010, 0.010, 0.008))",
-                    a.cell,
-                    crate::mixing::grid::AnalysisGrid::MAX_CELLS
-                ),
-            ));
-        }
         if ph.discharge > 0.0 && !self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::OutletPlate)) {
             return Err(err(
                 "phases.discharge",
@@ -1067,7 +1118,6 @@ impl Scenario {
             }
         }
         .map_err(|e| err("schedule", e.to_string()))?;
-        let mut warnings = Vec::new();
         if ph.discharge_rpm.is_some() && ph.discharge == 0.0 {
             warnings.push(format!(
                 "{}: phases.discharge_rpm is set but phases.discharge is 0 s: there is no discharge to stir",
@@ -1079,8 +1129,10 @@ impl Scenario {
             match spec {
                 PartSpec::Generated(g) if scale == 1.0 => Ok(g.mesh()),
                 PartSpec::Generated(g) => Ok(g.mesh().scaled(scale)),
-                PartSpec::Stl { file: f, unit } => {
+                PartSpec::Stl { file: f, unit, two_sided } => {
                     let path = dir.join(f);
+                    // A two-sided part is touched on both faces: it need not enclose a volume.
+                    let closed = closed && !two_sided;
                     let part = load_part(&path, *unit, PartRequirements { closed })
                         .map_err(|e| err(location, e.to_string()))?;
                     let (lo, hi) = part.mesh.bounding_box();
@@ -1109,22 +1161,51 @@ impl Scenario {
         let vessel = load_all(&self.mixer.vessel, "vessel", false)?;
         let fixed = load_all(&self.mixer.fixed, "fixed", true)?;
         let stirrer = load(&self.mixer.stirrer, "mixer.stirrer", true)?;
-        self.check_parts(file, &vessel, &stirrer, &fixed, &geometry)?;
-        // The powder must fit: bulk volume against the generated vessel's volume.
+        // The vessel's dimensions: the generated chamber's, or measured from the meshes.
         let generated_vessel = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
-        if generated_vessel {
+        let geometry = if generated_vessel {
+            MixerGeometry::generated(scale)
+        } else {
+            MixerGeometry::from_meshes(&vessel, scale).map_err(|m| err("mixer.vessel", m))?
+        };
+        // The finest grid of the analysis must fit in memory.
+        let finest = a.cell_study.iter().copied().fold(1.0, f64::min);
+        let cells = crate::mixing::grid::AnalysisGrid::cell_count(
+            geometry.lower(),
+            geometry.upper(),
+            glam::DVec3::new(a.cell.0, a.cell.1, a.cell.2) * finest,
+        );
+        if cells > crate::mixing::grid::AnalysisGrid::MAX_CELLS {
+            return Err(err(
+                "analysis.cell",
+                format!(
+                    "{:?} m cells scaled down to {finest} in `cell_study` give {cells:.2e} cells over the chamber; \
+                     the analysis holds at most {:.0e}: use larger cells (paper: (0.010, 0.010, 0.008))",
+                    a.cell,
+                    crate::mixing::grid::AnalysisGrid::MAX_CELLS
+                ),
+            ));
+        }
+        self.check_parts(file, &vessel, &stirrer, &fixed, &geometry)?;
+        // The powder must fit: bulk volume against the vessel's volume.
+        {
             let bulk = f.total_mass * (1.0 - f.api_fraction) / excipient.bulk_density + api_mass / api.bulk_density;
             let capacity = geometry.capacity;
             if bulk > capacity {
+                let holder = match geometry.source {
+                    VesselSource::Generated => {
+                        format!("the chamber holds {:.2} L (scale {scale}); lower the mass (4 kg nearly fills the paper-sized chamber)", capacity * 1e3)
+                    }
+                    VesselSource::Meshes => {
+                        format!(
+                            "the vessel of `mixer.vessel` holds {:.2} L (measured from its meshes); lower the mass",
+                            capacity * 1e3
+                        )
+                    }
+                };
                 return Err(err(
                     "fill.total_mass",
-                    format!(
-                        "{} kg occupies {:.2} L at bulk density but the chamber holds {:.2} L (scale {scale}); lower the \
-                         mass (4 kg nearly fills the paper-sized chamber)",
-                        f.total_mass,
-                        bulk * 1e3,
-                        capacity * 1e3
-                    ),
+                    format!("{} kg occupies {:.2} L at bulk density but {holder}", f.total_mass, bulk * 1e3),
                 ));
             }
         }
@@ -1226,6 +1307,7 @@ impl Scenario {
             warnings,
             table,
             geometry,
+            initial,
             sizes,
             fill_masses: (m_exc, m_api),
             air_drag,
@@ -1234,8 +1316,99 @@ impl Scenario {
 }
 
 impl Scenario {
+    /// Reads the particles of a positions fill from `name` (relative to the scenario `file`):
+    /// the API are the atoms of `api_types` (data and dump files) or of species `api` (CSV);
+    /// radii missing from the file are the powders' parcel radii.
+    fn read_initial_bed(
+        &self,
+        file: &Path,
+        name: &str,
+        api_types: &[i32],
+        excipient: &Powder,
+        api: &Powder,
+    ) -> Result<InitialBed, ScenarioError> {
+        let location = "fill.mode.Positions.file";
+        let err = |message: String| ScenarioError { file: file.to_path_buf(), location: location.into(), message };
+        let path = file.parent().unwrap_or(Path::new(".")).join(name);
+        let p = crate::io::positions::read_positions(&path).map_err(|e| err(e.to_string()))?;
+        let csv = crate::io::positions::PositionsFormat::of(&path) == crate::io::positions::PositionsFormat::Csv;
+        let is_api: Vec<bool> = p.species.iter().map(|s| if csv { *s == 1 } else { api_types.contains(s) }).collect();
+        let n_api = is_api.iter().filter(|a| **a).count();
+        if n_api == 0 || n_api == is_api.len() {
+            let mut types: Vec<i32> = p.species.clone();
+            types.sort_unstable();
+            types.dedup();
+            return Err(ScenarioError {
+                file: file.to_path_buf(),
+                location: if csv { location.into() } else { "fill.mode.Positions.api_types".into() },
+                message: format!(
+                    "{} holds {} API and {} excipient particles: both powders are needed (the file's types are \
+                     {types:?}; `api_types` {api_types:?} names the API's)",
+                    path.display(),
+                    n_api,
+                    is_api.len() - n_api
+                ),
+            });
+        }
+        let radius = match &p.radius {
+            Some(r) => r.clone(),
+            None => is_api.iter().map(|a| 0.5 * if *a { api.diameter } else { excipient.diameter }).collect(),
+        };
+        Ok(InitialBed { file: path, id: p.id, api: is_api, position: p.position, radius })
+    }
+
+    /// The parcels and masses of a positions fill, `((excipient parcels, mass [kg]), (API …))`,
+    /// checked against `fill.total_mass` and `fill.api_fraction` (within 1 %).
+    #[allow(clippy::type_complexity)]
+    fn check_bed_masses(
+        &self,
+        file: &Path,
+        bed: &InitialBed,
+        excipient: &Powder,
+        api: &Powder,
+    ) -> Result<((usize, f64), (usize, f64)), ScenarioError> {
+        let (mut n, mut m) = ([0usize; 2], [0.0f64; 2]);
+        for (r, a) in bed.radius.iter().zip(&bed.api) {
+            let rho = if *a { api.true_density } else { excipient.true_density };
+            let k = usize::from(*a);
+            n[k] += 1;
+            m[k] += rho * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        }
+        let total = m[0] + m[1];
+        let f = &self.fill;
+        let err = |location: &str, message: String| ScenarioError {
+            file: file.to_path_buf(),
+            location: location.into(),
+            message,
+        };
+        if (f.total_mass / total - 1.0).abs() > 0.01 {
+            return Err(err(
+                "fill.total_mass",
+                format!(
+                    "{} kg, but the {} particles of {} weigh {total:.6} kg at the powders' true densities: set \
+                     `total_mass: {total:.6}`",
+                    f.total_mass,
+                    bed.radius.len(),
+                    bed.file.display()
+                ),
+            ));
+        }
+        let fraction = m[1] / total;
+        if (f.api_fraction / fraction - 1.0).abs() > 0.01 {
+            return Err(err(
+                "fill.api_fraction",
+                format!(
+                    "{}, but the API particles of {} are {fraction:.6} of its mass: set `api_fraction: {fraction:.6}`",
+                    f.api_fraction,
+                    bed.file.display()
+                ),
+            ));
+        }
+        Ok(((n[0], m[0]), (n[1], m[1])))
+    }
+
     /// The parts against the vessel: STL vessel parts face the powder and lie in the simulation
-    /// domain; the stirrer and the fixed parts fit inside the generated chamber (or the domain).
+    /// domain; the stirrer and the fixed parts fit inside the vessel's wall and the domain.
     fn check_parts(
         &self,
         file: &Path,
@@ -1254,7 +1427,7 @@ impl Scenario {
             PartSpec::Stl { unit, .. } => Some(*unit),
             PartSpec::Generated(_) => None,
         };
-        // The domain of the run (`run::build_world`): the generated chamber's box and 20 mm.
+        // The domain of the run (`run::build_world`): the vessel's box and 20 mm.
         let (lo, hi) = (g.lower() - DVec3::splat(0.02), g.upper() + DVec3::splat(0.02));
         let in_domain = |m: &TriMesh, spec: &PartSpec, location: &str| {
             let (a, b) = m.bounding_box();
@@ -1265,16 +1438,22 @@ impl Scenario {
             Err(err(
                 location,
                 format!(
-                    "the part spans {:.1} × {:.1} × {:.1} mm, but the simulation domain (the generated chamber at scale \
-                     {} and 20 mm around it) is {:.1} × {:.1} × {:.1} mm: parcels beyond it stop the run. Set \
-                     `mixer.scale` to the vessel's size.{}",
+                    "the part spans {:.1} × {:.1} × {:.1} mm, but the simulation domain ({} and 20 mm around it) is \
+                     {:.1} × {:.1} × {:.1} mm: parcels beyond it stop the run. {}{}",
                     (b - a).x * 1e3,
                     (b - a).y * 1e3,
                     (b - a).z * 1e3,
-                    g.scale,
+                    match g.source {
+                        VesselSource::Generated => format!("the generated chamber at scale {}", g.scale),
+                        VesselSource::Meshes => "the box of the vessel's meshes".to_string(),
+                    },
                     (hi - lo).x * 1e3,
                     (hi - lo).y * 1e3,
                     (hi - lo).z * 1e3,
+                    match g.source {
+                        VesselSource::Generated => "Set `mixer.scale` to the vessel's size.",
+                        VesselSource::Meshes => "Check that the part belongs inside the vessel, in the same unit.",
+                    },
                     unit_of(spec).map_or(String::new(), |u| unit_hint(ratio, u))
                 ),
             ))
@@ -1293,14 +1472,14 @@ impl Scenario {
             let location = format!("mixer.vessel[{k}]");
             in_domain(m, spec, &location)?;
             let inward = inwardness(m, centre);
-            if inward < -0.2 {
+            if inward < -0.2 && !spec.two_sided() {
                 return Err(err(
                     &location,
                     format!(
                         "the part's normals point out of the vessel, away from the powder ({:.0} % of its area faces \
                          outward), so particles would be pushed through it. Vessel parts need normals towards the \
                          inside: flip the normals (reverse the triangles' vertex order) in CAD or a mesh tool and \
-                         export it again",
+                         export it again, or set `two_sided: true` on the part",
                         50.0 * (1.0 - inward)
                     ),
                 ));
@@ -1315,11 +1494,10 @@ impl Scenario {
                 .map(|(k, (m, s))| (m, s, format!("mixer.fixed[{k}]"), false)),
         );
         for (m, spec, location, is_stirrer) in solids {
-            if chamber {
-                solid_in_chamber(m, is_stirrer, unit_of(spec), g).map_err(|e| err(&location, e))?;
-            } else {
+            if !chamber {
                 in_domain(m, spec, &location)?;
             }
+            solid_in_chamber(m, is_stirrer, unit_of(spec), g).map_err(|e| err(&location, e))?;
         }
         Ok(())
     }
@@ -1348,7 +1526,7 @@ impl Scenario {
             Some(_) => format!("materials.{name}.diameter"),
             None => "fill.coarse_graining".into(),
         };
-        let limit = crate::plausibility::MAX_PARCEL_FRACTION * 2.0 * g.bottom_radius;
+        let limit = crate::plausibility::MAX_PARCEL_FRACTION * 2.0 * g.floor_radius;
         if d > limit {
             return Err(err(
                 &location,
@@ -1359,13 +1537,12 @@ impl Scenario {
                     d * 1e3,
                     self.fill.coarse_graining,
                     100.0 * crate::plausibility::MAX_PARCEL_FRACTION,
-                    2e3 * g.bottom_radius,
+                    2e3 * g.floor_radius,
                     g.scale
                 ),
             ));
         }
-        let chamber = self.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::Chamber));
-        if chamber && matches!(self.mixer.stirrer, PartSpec::Stl { .. }) {
+        if matches!(self.mixer.stirrer, PartSpec::Stl { .. }) {
             let gap = crate::plausibility::wall_clearance(stirrer, g);
             if gap < 1.5 * d {
                 return Err(err(

@@ -500,7 +500,7 @@ pub fn apply_similarity(mut s: Scenario, lambda: f64) -> Scenario {
 
 /// The cache key of a resolved scenario: SHA-256 over the granmix version, the scenario (its
 /// name and its analysis left out: they do not change what is simulated), the contents of the
-/// STL files it reads and the triangles of the generated parts it uses.
+/// STL files and the positions file it reads and the triangles of the generated parts it uses.
 pub fn cache_key(scenario: &Scenario, scenario_path: &Path, version: &str) -> String {
     let mut s = scenario.clone();
     s.name = String::new();
@@ -534,6 +534,10 @@ pub fn cache_key(scenario: &Scenario, scenario_path: &Path, version: &str) -> St
                 }
             }
         }
+    }
+    if let crate::scenario::FillMode::Positions { file, .. } = &s.fill.mode {
+        h.update([3]);
+        h.update(std::fs::read(dir.join(file)).unwrap_or_default());
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect::<String>()[..16].to_string()
 }

@@ -45,7 +45,7 @@ pub fn minutes(s: f64) -> String {
 
 /// The point's scenario with every STL path absolute, so it runs from any folder.
 pub fn portable_scenario(study: &Study, point: &StudyPoint) -> Scenario {
-    point.scenario.with_absolute_stl_paths(&study.scenario_path)
+    point.scenario.with_absolute_paths(&study.scenario_path)
 }
 
 /// Writes a point's scenario file.

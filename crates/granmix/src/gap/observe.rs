@@ -79,7 +79,7 @@ impl Context {
             densities: (plan.api.true_density, plan.excipient.true_density),
             fill_mass: scenario.fill.total_mass,
             mix_duration: scenario.phases.mix,
-            geometry: plan.geometry,
+            geometry: plan.geometry.clone(),
         }
     }
 }
@@ -231,7 +231,7 @@ pub fn snapshot_features(
             out.push(Feature::new(format!("{tag}.slab{}", slab + 1), v, sig).region(names[slab]));
         }
     }
-    let g = ctx.geometry;
+    let g = &ctx.geometry;
     let rel = |k: usize| {
         let q = s.position[k];
         (q.x * q.x + q.y * q.y).sqrt() / g.wall_radius(q.z).max(1e-12)
