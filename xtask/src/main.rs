@@ -11,6 +11,7 @@
 //! * `gap-validate [--size ci|full]`: the gap diagnosis checked blind on twin datasets.
 
 mod bench;
+mod gap_liggghts;
 mod gap_validate;
 mod geometry;
 mod liggghts;
@@ -108,6 +109,16 @@ enum Command {
         #[arg(long)]
         check: bool,
     },
+    /// Gap datasets from LIGGGHTS (a code granmix did not write): a stirred two-species bed with
+    /// and without an effect the model leaves out, and the model scenario (`data/liggghts-stir/`).
+    GapLiggghts {
+        /// Output folder.
+        #[arg(long, default_value = "data/liggghts-stir")]
+        out: PathBuf,
+        /// LIGGGHTS working folder.
+        #[arg(long, default_value = "target/gap-liggghts")]
+        work: PathBuf,
+    },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
     GapValidate {
         /// `ci` (small, for CI) or `full` (the shipped size).
@@ -147,6 +158,10 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
+        Command::GapLiggghts { out, work } => {
+            let root = project_root();
+            gap_liggghts::run(&root.join(out), &root.join(work))
+        }
         Command::GapValidate { size, jobs, out, cache, truth_seed } => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
             gap_validate::run(&gap_validate::Params { size, jobs, out, cache, truth_seed })

@@ -526,10 +526,18 @@ impl Runner {
     /// lies outside the domain or cuts deep into a part (a tenth of its radius).
     fn insert_bed(&mut self) -> Result<(), RunError> {
         let Some(bed) = &self.plan.initial else { return Ok(()) };
+        let jitter = match &self.scenario.fill.mode {
+            FillMode::Positions { jitter, .. } => *jitter,
+            _ => 0.0,
+        };
         let (lo, hi) = self.world.domain.unwrap_or((DVec3::splat(f64::NEG_INFINITY), DVec3::splat(f64::INFINITY)));
         let mut out = [crate::tool::MeshContact::NONE; crate::tool::MAX_CONTACTS_PER_TOOL];
         for k in 0..bed.position.len() {
-            let (x, radius, api) = (bed.position[k], bed.radius[k], bed.api[k]);
+            let (mut x, radius, api) = (bed.position[k], bed.radius[k], bed.api[k]);
+            if jitter > 0.0 {
+                let mut u = || 2.0 * splitmix(&mut self.state.rng) - 1.0;
+                x += jitter * DVec3::new(u(), u(), u());
+            }
             let fail = |what: String| {
                 RunError(format!(
                     "{}: particle {} at ({:.2}, {:.2}, {:.2}) mm {what}; fix the file or the vessel (`fill.mode`)",

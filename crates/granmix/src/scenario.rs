@@ -249,7 +249,7 @@ impl Default for MaterialsSpec {
 }
 
 /// How the powders enter the chamber.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum FillMode {
     /// Both powders at once through the two top inlets (the paper's method); in a vessel of STL
@@ -273,7 +273,16 @@ pub enum FillMode {
         /// excipient (default `[2]`).
         #[serde(default = "default_api_types")]
         api_types: Vec<i32>,
+        /// Half-width of a uniform random displacement of every particle in x, y and z, drawn
+        /// from `seed` [m] (default 0: the file's positions exactly). A sub-micron jitter turns
+        /// one arrangement into an ensemble of runs that differ only by chaos.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        jitter: f64,
     },
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_api_types() -> Vec<i32> {
@@ -842,7 +851,17 @@ impl Scenario {
         let mut api = api.coarse_grained(f.coarse_graining, scaling);
         // A positions fill: its file's particles are the parcels.
         let initial = match &f.mode {
-            FillMode::Positions { file: name, api_types } => {
+            FillMode::Positions { file: name, api_types, jitter } => {
+                if !(jitter.is_finite() && *jitter >= 0.0 && *jitter < 0.1 * excipient.diameter.min(api.diameter)) {
+                    return Err(err(
+                        "fill.mode.Positions.jitter",
+                        format!(
+                            "{jitter} m must be at least 0 and below a tenth of a parcel diameter ({:.3e} m): it \
+                             perturbs the file's positions, it must not rearrange them",
+                            0.1 * excipient.diameter.min(api.diameter)
+                        ),
+                    ));
+                }
                 let bed = self.read_initial_bed(file, name, api_types, &excipient, &api)?;
                 for (powder, is_api, spec, field) in [
                     (&mut excipient, false, &m.excipient, "materials.excipient"),

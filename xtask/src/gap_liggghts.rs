@@ -1,0 +1,333 @@
+//! `cargo xtask gap-liggghts`: gap datasets that granmix did not make. LIGGGHTS 3.8 (Debian
+//! package `liggghts`) stirs a two-species bed in the reference cylinder (radius 60 mm, lid at
+//! 120 mm, two-blade paddle; `granmix::stir::reference_meshes`) at 100, 250 and 400 rpm, once
+//! with an effect granmix's model leaves out (rolling friction μ_r = 0.5 on every pair instead of
+//! 0.2) and once without it (a null dataset, the same model in the other code). Both start from
+//! one layered lattice (excipient below, API on top) that granmix reads as a positions fill.
+//!
+//! Written to `data/liggghts-stir/`: the meshes (STL), the lattice (`bed.data`), the model
+//! scenario (`model.ron`), and per variant a dataset (`rolling/`, `null/`): two snapshots of every
+//! particle (0.1 and 0.2 s into mixing), the paddle torque over mixing, and ten thief samples of
+//! the bed as mixing ended (equal-mass layers, bottom up). Run the diagnosis with
+//! `granmix gap data/liggghts-stir/rolling --model data/liggghts-stir/model.ron`.
+
+use granmix::gap::dataset::{
+    series_csv, ConditionSpec, DatasetSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec, SeriesSpec, Snapshot,
+    SnapshotSpec, FORMAT,
+};
+use granmix::gap::export::snapshot_from_dump;
+use granmix::study::{AxisSpec, AxisValue};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Particles of the bed [-].
+const PARTICLES: usize = 6000;
+/// Share of them, from the bottom, that is excipient; the rest, on top, is the API [-].
+const EXCIPIENT_SHARE: f64 = 0.6;
+/// Time step of both codes [s].
+const DT: f64 = 1.0e-5;
+/// Settling steps with the paddle at rest, then mixing steps [-].
+const SETTLE_STEPS: u64 = 8_000;
+const MIX_STEPS: u64 = 20_000;
+/// Snapshot times into mixing [s].
+const SNAPSHOTS: [f64; 2] = [0.1, 0.2];
+/// Paddle speeds [rpm].
+const SPEEDS: [f64; 3] = [100.0, 250.0, 400.0];
+/// Rolling friction of the model and of the hidden effect [-].
+const ROLLING_MODEL: f64 = 0.2;
+const ROLLING_EFFECT: f64 = 0.5;
+/// Diameter and density of every particle [m], [kg/m³].
+const DIAMETER: f64 = 4.0e-3;
+const DENSITY: f64 = 1536.0;
+
+/// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
+/// datasets under `out`; LIGGGHTS works in `work`.
+pub fn run(out: &Path, work: &Path) -> Result<(), String> {
+    let io = |e: std::io::Error| e.to_string();
+    std::fs::create_dir_all(out.join("meshes")).map_err(io)?;
+    std::fs::create_dir_all(work).map_err(io)?;
+    let meshes = granmix::stir::reference_meshes();
+    for (name, mesh) in [("container", &meshes.container), ("lid", &meshes.lid), ("paddle", &meshes.paddle)] {
+        granmix::io::stl::write_binary(&out.join(format!("meshes/{name}.stl")), mesh, granmix::io::stl::LengthUnit::M)
+            .map_err(|e| e.to_string())?;
+    }
+    let mut lattice = granmix::stir::lattice();
+    lattice.truncate(PARTICLES);
+    lattice.sort_by(|a, b| a.z.total_cmp(&b.z));
+    let n_exc = (EXCIPIENT_SHARE * PARTICLES as f64).round() as usize;
+    let bed = granmix::io::positions::Positions {
+        id: (1..=PARTICLES as u64).collect(),
+        species: (0..PARTICLES).map(|k| if k < n_exc { 1 } else { 2 }).collect(),
+        position: lattice.clone(),
+        radius: Some(vec![DIAMETER / 2.0; PARTICLES]),
+        density: None,
+    };
+    let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
+    granmix::io::positions::write_data(&out.join("bed.data"), &bed, &[DENSITY; PARTICLES], lo, hi, 3)
+        .map_err(|e| e.to_string())?;
+    std::fs::write(out.join("model.ron"), model(n_exc)).map_err(io)?;
+    crate::liggghts::Liggghts::prepare(work)?;
+    for (variant, rolling) in [("rolling", ROLLING_EFFECT), ("null", ROLLING_MODEL)] {
+        let mut conditions = Vec::new();
+        let dir = out.join(variant);
+        std::fs::create_dir_all(&dir).map_err(io)?;
+        for rpm in SPEEDS {
+            let name = format!("{rpm:.0}rpm");
+            let run = work.join(format!("{variant}_{name}"));
+            std::fs::create_dir_all(&run).map_err(io)?;
+            let text = input(out, rolling, rpm);
+            // A finished run of the same input is kept.
+            let done = std::fs::read_to_string(run.join("in.gap")).is_ok_and(|t| t == text)
+                && std::fs::read_to_string(run.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
+            if done {
+                eprintln!("[gap-liggghts] {variant} {name}: done before, kept");
+            } else {
+                eprintln!("[gap-liggghts] {variant} {name}: LIGGGHTS…");
+                let started = std::time::Instant::now();
+                std::fs::write(run.join("in.gap"), &text).map_err(io)?;
+                let status = Command::new("liggghts")
+                    .args(["-in", "in.gap", "-log", "log.lammps", "-echo", "none"])
+                    .current_dir(&run)
+                    .stdout(std::process::Stdio::null())
+                    .status()
+                    .map_err(|e| format!("cannot run liggghts: {e}"))?;
+                if !status.success() {
+                    return Err(format!("LIGGGHTS failed in {}; see its log.lammps", run.display()));
+                }
+                eprintln!("[gap-liggghts] {variant} {name}: {:.0} s", started.elapsed().as_secs_f64());
+            }
+            conditions.push(condition(&run, &dir, &name, rpm)?);
+        }
+        let spec = DatasetSpec {
+            format: FORMAT,
+            name: format!("liggghts-stir-{variant}"),
+            description: if variant == "null" {
+                format!(
+                    "LIGGGHTS 3.8 stirring a layered two-species bed ({PARTICLES} spheres of 4 mm) in the reference \
+                     cylinder at 100/250/400 rpm with the model's own contact law (rolling friction {ROLLING_MODEL}): \
+                     a null dataset, the same physics in another code."
+                )
+            } else {
+                format!(
+                    "LIGGGHTS 3.8 stirring a layered two-species bed ({PARTICLES} spheres of 4 mm) in the reference \
+                     cylinder at 100/250/400 rpm with rolling friction {ROLLING_EFFECT} on every pair, where the model \
+                     has {ROLLING_MODEL}: one effect the model leaves out."
+                )
+            },
+            source: "cargo xtask gap-liggghts (LIGGGHTS 3.8.0, Debian package liggghts)".into(),
+            conditions,
+        };
+        let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+        std::fs::write(dir.join("dataset.ron"), text).map_err(io)?;
+    }
+    eprintln!("[gap-liggghts] datasets in {}", out.display());
+    Ok(())
+}
+
+/// The granmix model of the LIGGGHTS case: the same meshes, lattice, materials, contact law and
+/// time step; a sub-micron jitter of the lattice makes its seeds an ensemble.
+fn model(n_exc: usize) -> String {
+    let volume = std::f64::consts::PI / 6.0 * DIAMETER.powi(3);
+    let total = PARTICLES as f64 * DENSITY * volume;
+    let api_fraction = (PARTICLES - n_exc) as f64 / PARTICLES as f64;
+    let settle = SETTLE_STEPS as f64 * DT;
+    let mix = MIX_STEPS as f64 * DT;
+    format!(
+        r#"// The granmix model of the LIGGGHTS datasets in this folder (cargo xtask gap-liggghts): the
+// reference cylinder, lid and paddle, {PARTICLES} spheres of 4 mm (the lattice of bed.data: excipient
+// below, API on top), E = 26 MPa, ν = 0.3, e = 0.17, μ = 0.6 (particles) and 0.4 (walls),
+// μ_r = {ROLLING_MODEL}, k_c = 4000 J/m³, Δt = 10 µs, the paddle at rest for {settle} s, then {mix} s of
+// stirring. Not coarse grained (s = 1: the spheres are what LIGGGHTS simulates).
+(
+    name: "liggghts-stir-model",
+    mixer: (
+        vessel: [
+            Stl(file: "meshes/container.stl", unit: m, two_sided: true),
+            Stl(file: "meshes/lid.stl", unit: m, two_sided: true),
+        ],
+        stirrer: Stl(file: "meshes/paddle.stl", unit: m, two_sided: true),
+    ),
+    schedule: Constant(400.0),
+    materials: (
+        excipient: (
+            diameter: Some({DIAMETER:?}), true_density: Some({DENSITY:?}), bulk_density: Some(900.0),
+            youngs_modulus: Some(2.6e7), poisson_ratio: Some(0.3),
+            self_interaction: Some((restitution: 0.17, friction: 0.6, rolling_friction: {ROLLING_MODEL:?}, cohesion_energy_density: 4000.0)),
+            wall_interaction: Some((restitution: 0.17, friction: 0.4, rolling_friction: {ROLLING_MODEL:?}, cohesion_energy_density: 4000.0)),
+        ),
+        api: (
+            diameter: Some({DIAMETER:?}), true_density: Some({DENSITY:?}), bulk_density: Some(900.0),
+            youngs_modulus: Some(2.6e7), poisson_ratio: Some(0.3),
+            self_interaction: Some((restitution: 0.17, friction: 0.6, rolling_friction: {ROLLING_MODEL:?}, cohesion_energy_density: 4000.0)),
+            wall_interaction: Some((restitution: 0.17, friction: 0.4, rolling_friction: {ROLLING_MODEL:?}, cohesion_energy_density: 4000.0)),
+        ),
+        excipient_api: Some((restitution: 0.17, friction: 0.6, rolling_friction: {ROLLING_MODEL:?}, cohesion_energy_density: 4000.0)),
+        wall: Some((youngs_modulus: 2.6e7, poisson_ratio: 0.3, density: {DENSITY:?})),
+    ),
+    fill: (total_mass: {total:.9}, api_fraction: {api_fraction:.9}, coarse_graining: 1.0,
+           mode: Positions(file: "bed.data", api_types: [2], jitter: 1e-7)),
+    time_step: (dt: Some({DT:?})),
+    phases: (fill: 0.0, settle: {settle:?}, mix: {mix:?}, discharge: 0.0),
+    output: (every: 0.01, checkpoint_every: 0.1),
+    analysis: (cell: (0.012, 0.012, 0.012), sampling: BedLayers, sample_mass: None),
+    seed: 1,
+)
+"#
+    )
+}
+
+/// The LIGGGHTS input of one run: the same lattice, meshes and contact law, `rolling` as every
+/// pair's rolling friction, settling with the paddle at rest, then stirring at `rpm` with the
+/// snapshots dumped and the paddle torque in the log.
+fn input(out: &Path, rolling: f64, rpm: f64) -> String {
+    let out = out.canonicalize().unwrap_or_else(|_| out.to_path_buf());
+    let meshes = out.join("meshes");
+    let m = |name: &str| meshes.join(name).display().to_string();
+    let r = rolling;
+    let period = 60.0 / rpm;
+    // A frame every 50 ms of mixing; the snapshots are frames.
+    let every = (0.05 / DT).round() as u64;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "# granmix gap dataset: two-species layered bed in the reference cylinder (cargo xtask gap-liggghts)
+atom_style granular
+atom_modify map array
+boundary f f f
+newton off
+communicate single vel yes
+units si
+read_data {data}
+neighbor 0.001 bin
+neigh_modify delay 0
+fix m1 all property/global youngsModulus peratomtype 2.6e7 2.6e7 2.6e7
+fix m2 all property/global poissonsRatio peratomtype 0.3 0.3 0.3
+fix m3 all property/global coefficientRestitution peratomtypepair 3 0.17 0.17 0.17 0.17 0.17 0.17 0.17 0.17 0.17
+fix m4 all property/global coefficientFriction peratomtypepair 3 0.6 0.6 0.4 0.6 0.6 0.4 0.4 0.4 0.4
+fix m5 all property/global coefficientRollingFriction peratomtypepair 3 {r} {r} {r} {r} {r} {r} {r} {r} {r}
+fix m6 all property/global cohesionEnergyDensity peratomtypepair 3 4000 4000 4000 4000 4000 4000 4000 4000 4000
+pair_style gran model hertz tangential history cohesion sjkr rolling_friction epsd2
+pair_coeff * *
+timestep {DT:e}
+fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
+fix container all mesh/surface file {container} type 3
+fix lid all mesh/surface file {lid} type 3
+fix paddle all mesh/surface/stress file {paddle} type 3 reference_point 0. 0. 0.
+fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 3 meshes container lid paddle
+fix integr all nve/sphere
+thermo_style custom step atoms ke
+thermo 1000
+thermo_modify lost ignore norm no
+run {SETTLE_STEPS}
+fix rot all move/mesh mesh paddle rotate origin 0. 0. 0. axis 0. 0. 1. period {period}
+dump snap all custom {every} dump.mix id type x y z radius
+dump_modify snap first no
+variable tz equal f_paddle[6]
+thermo_style custom step atoms ke v_tz
+thermo 100
+run {MIX_STEPS}
+",
+        data = out.join("bed.data").display(),
+        container = m("container.stl"),
+        lid = m("lid.stl"),
+        paddle = m("paddle.stl"),
+    );
+    s
+}
+
+/// One condition of a dataset from the LIGGGHTS run in `run`: snapshots, torque, thief samples.
+fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSpec, String> {
+    let io = |e: std::io::Error| e.to_string();
+    let dump = run.join("dump.mix");
+    let mut snapshots = Vec::new();
+    let mut last: Option<Snapshot> = None;
+    for t in SNAPSHOTS {
+        let step = SETTLE_STEPS + (t / DT).round() as u64;
+        let snap = snapshot_from_dump(&dump, Some(step), &[2], 1.0)?;
+        let file = format!("{name}_snapshot_{:.0}ms.csv", t * 1e3);
+        std::fs::write(dir.join(&file), compact_snapshot_csv(&snap)).map_err(io)?;
+        snapshots.push(SnapshotSpec { file: PathBuf::from(file), time: t });
+        last = Some(snap);
+    }
+    // The paddle torque about z through mixing, from the log's thermo rows (magnitude).
+    let log = std::fs::read_to_string(run.join("log.lammps")).map_err(io)?;
+    let mut rows = Vec::new();
+    let mut in_mix = false;
+    for line in log.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        if w.first() == Some(&"Step") {
+            in_mix = w.contains(&"tz") || w.contains(&"v_tz");
+            continue;
+        }
+        if in_mix && w.len() == 4 {
+            if let (Ok(step), Ok(tz)) = (w[0].parse::<u64>(), w[3].parse::<f64>()) {
+                if step > SETTLE_STEPS {
+                    rows.push(((step - SETTLE_STEPS) as f64 * DT, tz.abs(), None));
+                }
+            }
+        }
+    }
+    if rows.len() < 10 {
+        return Err(format!("{}: the log holds {} torque rows; expected about 200", run.display(), rows.len()));
+    }
+    let torque = format!("{name}_torque.csv");
+    std::fs::write(dir.join(&torque), series_csv(&rows)).map_err(io)?;
+    // Ten thief samples of the bed as mixing ended: equal-count (equal-mass) layers, bottom up.
+    let snap = last.expect("two snapshots");
+    let mut order: Vec<usize> = (0..snap.position.len()).collect();
+    order.sort_by(|&a, &b| snap.position[a].z.total_cmp(&snap.position[b].z));
+    let per = order.len() / 10;
+    let mut samples = String::from("sample,api_mass_fraction\n");
+    for k in 0..10 {
+        let layer = &order[k * per..if k == 9 { order.len() } else { (k + 1) * per }];
+        let api = layer.iter().filter(|&&i| snap.api[i]).count();
+        let _ = writeln!(samples, "{},{:?}", k + 1, api as f64 / layer.len() as f64);
+    }
+    let samples_file = format!("{name}_samples.csv");
+    std::fs::write(dir.join(&samples_file), samples).map_err(io)?;
+    let mass = DENSITY * std::f64::consts::PI / 6.0 * DIAMETER.powi(3);
+    Ok(ConditionSpec {
+        name: name.to_string(),
+        group: Some(name.to_string()),
+        set: vec![AxisSpec::Field {
+            field: "schedule".into(),
+            values: vec![AxisValue {
+                json: serde_json::json!({ "Constant": rpm }),
+                label: format!("{rpm} rpm"),
+                number: Some(rpm),
+            }],
+        }],
+        measured: MeasuredSpec {
+            samples: Some(SamplesSpec {
+                file: PathBuf::from(samples_file),
+                sample_mass: None,
+                order: SampleOrder::BedLayers,
+                assay_rsd: 0.0,
+                particle_masses: Some((mass, mass)),
+            }),
+            rsd: None,
+            scalars: Vec::new(),
+            series: vec![SeriesSpec { quantity: Quantity::Torque, file: PathBuf::from(torque) }],
+            snapshots,
+        },
+    })
+}
+
+/// A snapshot as CSV with positions to 0.1 µm (smaller files than full precision).
+fn compact_snapshot_csv(s: &Snapshot) -> String {
+    let mut out = String::from("id,species,x,y,z\n");
+    for k in 0..s.id.len() {
+        let p = s.position[k];
+        let _ = writeln!(
+            out,
+            "{},{},{:.7},{:.7},{:.7}",
+            s.id[k],
+            if s.api[k] { "api" } else { "excipient" },
+            p.x,
+            p.y,
+            p.z
+        );
+    }
+    out
+}
