@@ -11,6 +11,7 @@ mod gap_dataset;
 mod mixer_stirred;
 mod neighbor_history;
 mod output_vtk;
+mod positions_fill;
 mod quirk_wall_rolling;
 mod reference_settle_liggghts;
 mod reference_stir_liggghts;
