@@ -22,24 +22,24 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Particles of the bed [-].
-const PARTICLES: usize = 6000;
+pub(crate) const PARTICLES: usize = 6000;
 /// Share of them, from the bottom, that is excipient; the rest, on top, is the API [-].
 const EXCIPIENT_SHARE: f64 = 0.6;
 /// Time step of both codes [s].
-const DT: f64 = 1.0e-5;
+pub(crate) const DT: f64 = 1.0e-5;
 /// Settling steps with the paddle at rest, then mixing steps [-].
-const SETTLE_STEPS: u64 = 8_000;
-const MIX_STEPS: u64 = 20_000;
+pub(crate) const SETTLE_STEPS: u64 = 8_000;
+pub(crate) const MIX_STEPS: u64 = 20_000;
 /// Snapshot times into mixing [s].
-const SNAPSHOTS: [f64; 2] = [0.1, 0.2];
+pub(crate) const SNAPSHOTS: [f64; 2] = [0.1, 0.2];
 /// Paddle speeds [rpm].
 const SPEEDS: [f64; 3] = [100.0, 250.0, 400.0];
 /// Rolling friction of the model and of the hidden effect [-].
-const ROLLING_MODEL: f64 = 0.2;
+pub(crate) const ROLLING_MODEL: f64 = 0.2;
 const ROLLING_EFFECT: f64 = 0.5;
 /// Diameter and density of every particle [m], [kg/m³].
-const DIAMETER: f64 = 4.0e-3;
-const DENSITY: f64 = 1536.0;
+pub(crate) const DIAMETER: f64 = 4.0e-3;
+pub(crate) const DENSITY: f64 = 1536.0;
 
 /// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
 /// datasets under `out`; LIGGGHTS works in `work`.
@@ -181,13 +181,26 @@ fn model(n_exc: usize) -> String {
 /// pair's rolling friction, settling with the paddle at rest, then stirring at `rpm` with the
 /// snapshots dumped and the paddle torque in the log.
 fn input(out: &Path, rolling: f64, rpm: f64) -> String {
+    input_for(out, &out.join("bed.data"), rolling, rpm, false)
+}
+
+/// The LIGGGHTS input of one run from the lattice `data`; `ensemble` adds the contacts per
+/// particle and the mean height to the thermo rows (`cargo xtask ensemble`).
+pub(crate) fn input_for(out: &Path, data: &Path, rolling: f64, rpm: f64, ensemble: bool) -> String {
     let out = out.canonicalize().unwrap_or_else(|_| out.to_path_buf());
+    let data = data.canonicalize().unwrap_or_else(|_| data.to_path_buf());
     let meshes = out.join("meshes");
     let m = |name: &str| meshes.join(name).display().to_string();
     let r = rolling;
     let period = 60.0 / rpm;
     // A frame every 50 ms of mixing; the snapshots are frames.
     let every = (0.05 / DT).round() as u64;
+    let thermo = if ensemble {
+        "compute cn all contact/atom/gran\nvariable nc atom c_cn\ncompute cnave all reduce ave v_nc\nvariable zr atom z\n\
+         compute zave all reduce ave v_zr\nthermo_style custom step atoms ke v_tz c_cnave c_zave"
+    } else {
+        "thermo_style custom step atoms ke v_tz"
+    };
     let mut s = String::new();
     let _ = write!(
         s,
@@ -224,11 +237,11 @@ fix rot all move/mesh mesh paddle rotate origin 0. 0. 0. axis 0. 0. 1. period {p
 dump snap all custom {every} dump.mix id type x y z radius
 dump_modify snap first no
 variable tz equal f_paddle[6]
-thermo_style custom step atoms ke v_tz
+{thermo}
 thermo 100
 run {MIX_STEPS}
 ",
-        data = out.join("bed.data").display(),
+        data = data.display(),
         container = m("container.stl"),
         lid = m("lid.stl"),
         paddle = m("paddle.stl"),

@@ -11,6 +11,7 @@
 //! * `gap-validate [--size ci|full]`: the gap diagnosis checked blind on twin datasets.
 
 mod bench;
+mod ensemble;
 mod gap_liggghts;
 mod gap_validate;
 mod geometry;
@@ -119,6 +120,25 @@ enum Command {
         #[arg(long, default_value = "target/gap-liggghts")]
         work: PathBuf,
     },
+    /// Stirred parity with LIGGGHTS as ensembles: both codes from jittered copies of one lattice,
+    /// observables compared with Welch's test (`reports/ensemble/`).
+    Ensemble {
+        /// Runs per code.
+        #[arg(long, default_value_t = 8)]
+        members: usize,
+        /// Paddle speed [rpm].
+        #[arg(long, default_value_t = 400.0)]
+        rpm: f64,
+        /// Report folder.
+        #[arg(long, default_value = "reports/ensemble")]
+        out: PathBuf,
+        /// Working folder of the runs.
+        #[arg(long, default_value = "target/ensemble")]
+        work: PathBuf,
+        /// granmix runs at once.
+        #[arg(long, default_value_t = 2)]
+        jobs: usize,
+    },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
     GapValidate {
         /// `ci` (small, for CI) or `full` (the shipped size).
@@ -158,6 +178,10 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
+        Command::Ensemble { members, rpm, out, work, jobs } => {
+            let root = project_root();
+            ensemble::run(&ensemble::Params { members, rpm, out: root.join(out), work: root.join(work), jobs })
+        }
         Command::GapLiggghts { out, work } => {
             let root = project_root();
             gap_liggghts::run(&root.join(out), &root.join(work))

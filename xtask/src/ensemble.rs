@@ -1,0 +1,430 @@
+//! `cargo xtask ensemble`: stirred parity with LIGGGHTS as ensembles, not single runs. A stirred
+//! bed is chaotic, so one run of each code says little; here each code runs the same case from
+//! `members` perturbed copies of one initial state (the lattice of `data/liggghts-stir/bed.data`,
+//! every sphere displaced by a seeded uniform jitter of ±0.1 µm), and their distributions are
+//! compared observable by observable with Welch's two-sample t-test.
+//!
+//! The case is the LIGGGHTS gap model (`data/liggghts-stir/model.ron`, written by `cargo xtask
+//! gap-liggghts`): 6000 spheres of 4 mm in the reference cylinder, excipient below and API on
+//! top, the paddle at rest for 0.08 s, then 0.2 s at `rpm`. The observables, each computed the
+//! same way from both codes' outputs sampled every 10 ms of mixing:
+//!
+//! * paddle torque about z (magnitude), mean and standard deviation over 0.05–0.2 s [N m];
+//! * translational kinetic energy, mean over that window [J];
+//! * contacts per particle (particle–particle), mean over that window [-];
+//! * mean particle height at the end [m] and the bed height (95 % of the volume below) [m];
+//! * the cell mixing degree at 0.1 and 0.2 s (the model's analysis cells) [-];
+//! * the vertical API profile at 0.2 s: the API share of four equal-height slabs over the bed's
+//!   own, minus one, and of the axis core and the wall annulus (`granmix::gap::observe`).
+//!
+//! A difference counts when the Holm-corrected two-sided p-value is below 0.05 over all
+//! observables; every difference is reported with its 95 % interval. Writes `report.md` and
+//! `ensemble.json` to `reports/ensemble/`.
+
+use crate::gap_liggghts::{input_for, DT, MIX_STEPS, ROLLING_MODEL, SETTLE_STEPS, SNAPSHOTS};
+use granmix::analysis::Analyzer;
+use granmix::gap::dataset::Quantity;
+use granmix::gap::export::snapshot_from_dump;
+use granmix::gap::observe::{snapshot_features, Context, RunRecord};
+use granmix::scenario::{ScheduleSpec, Scenario};
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// What `cargo xtask ensemble` runs.
+pub struct Params {
+    /// Runs per code [-].
+    pub members: usize,
+    /// Paddle speed [rpm].
+    pub rpm: f64,
+    /// Report folder.
+    pub out: PathBuf,
+    /// Working folder of both codes' runs.
+    pub work: PathBuf,
+    /// granmix runs at once [-].
+    pub jobs: usize,
+}
+
+/// Mixing window over which time series are averaged [s] (from the start of mixing).
+const WINDOW: (f64, f64) = (0.05, 0.2);
+/// Sampling interval of every time series [s].
+const EVERY: f64 = 0.01;
+/// Level of the Holm-corrected test.
+const LEVEL: f64 = 0.05;
+
+/// One code's values of every observable, member by member.
+type Table = Vec<(String, Vec<f64>)>;
+
+/// One observable compared.
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// Observable.
+    pub name: String,
+    /// Mean and standard deviation over the granmix members.
+    pub granmix: (f64, f64),
+    /// Mean and standard deviation over the LIGGGHTS members.
+    pub liggghts: (f64, f64),
+    /// granmix − LIGGGHTS and its 95 % interval.
+    pub difference: (f64, f64, f64),
+    /// Difference relative to the LIGGGHTS mean [-].
+    pub relative: f64,
+    /// Welch's two-sided p-value, and Holm-corrected over all observables.
+    pub p: (f64, f64),
+    /// Whether the difference counts.
+    pub significant: bool,
+}
+
+/// Runs both ensembles (runs already finished are kept) and writes the comparison.
+pub fn run(p: &Params) -> Result<(), String> {
+    let root = crate::project_root();
+    let data = root.join("data/liggghts-stir");
+    let model_file = data.join("model.ron");
+    if !model_file.exists() {
+        return Err(format!("{} is missing: run `cargo xtask gap-liggghts` first", model_file.display()));
+    }
+    let io = |e: std::io::Error| e.to_string();
+    std::fs::create_dir_all(&p.work).map_err(io)?;
+    let bed = granmix::io::positions::read_positions(&data.join("bed.data")).map_err(|e| e.to_string())?;
+    crate::liggghts::Liggghts::prepare(&p.work)?;
+    // LIGGGHTS members: one jittered lattice each.
+    for k in 0..p.members {
+        let dir = p.work.join(format!("liggghts_{k}"));
+        std::fs::create_dir_all(&dir).map_err(io)?;
+        let mut jittered = bed.clone();
+        let mut state = 0x5eed_0000 + k as u64;
+        for q in &mut jittered.position {
+            let mut u = || 2.0 * uniform(&mut state) - 1.0;
+            *q += 1e-7 * glam::DVec3::new(u(), u(), u());
+        }
+        let density = jittered.density.clone().unwrap_or_default();
+        let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
+        let data_file = dir.join("bed.data");
+        let text = input_for(&data, &data_file, ROLLING_MODEL, p.rpm, true);
+        let done = std::fs::read_to_string(dir.join("in.ens")).is_ok_and(|t| t == text)
+            && std::fs::read_to_string(dir.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
+        if done {
+            continue;
+        }
+        granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3).map_err(|e| e.to_string())?;
+        std::fs::write(dir.join("in.ens"), &text).map_err(io)?;
+        eprintln!("[ensemble] LIGGGHTS member {}/{}…", k + 1, p.members);
+        let status = Command::new("liggghts")
+            .args(["-in", "in.ens", "-log", "log.lammps", "-echo", "none"])
+            .current_dir(&dir)
+            .stdout(std::process::Stdio::null())
+            .status()
+            .map_err(|e| format!("cannot run liggghts: {e}"))?;
+        if !status.success() {
+            return Err(format!("LIGGGHTS failed in {}; see its log.lammps", dir.display()));
+        }
+    }
+    // granmix members: the model at the speed, one seed each (the seed draws the jitter).
+    let model = Scenario::load(&model_file).map_err(|e| e.to_string())?;
+    let exe = root.join("target/release/granmix");
+    if !exe.exists() {
+        return Err(format!("{} is missing: cargo build --release -p granmix-cli", exe.display()));
+    }
+    let mut todo = Vec::new();
+    for k in 0..p.members {
+        let dir = p.work.join(format!("granmix_{k}"));
+        std::fs::create_dir_all(&dir).map_err(io)?;
+        let mut s = model.with_absolute_paths(&model_file);
+        s.name = format!("ensemble-{k}");
+        s.schedule = ScheduleSpec::Constant(p.rpm);
+        s.seed = 1000 + k as u64;
+        let file = dir.join("scenario.ron");
+        let text = ron::ser::to_string_pretty(&s, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+        let same = std::fs::read_to_string(&file).is_ok_and(|t| t == text);
+        if same && dir.join("run/summary.json").exists() {
+            continue;
+        }
+        std::fs::write(&file, text).map_err(io)?;
+        let _ = std::fs::remove_dir_all(dir.join("run"));
+        todo.push(dir);
+    }
+    let queue = std::sync::Mutex::new(todo);
+    let failed = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..p.jobs.max(1) {
+            scope.spawn(|| loop {
+                let Some(dir) = queue.lock().expect("queue").pop() else { break };
+                eprintln!("[ensemble] granmix {}…", dir.display());
+                let ok = Command::new(&exe)
+                    .args(["run", "scenario.ron", "--out", "run", "--threads", "1"])
+                    .current_dir(&dir)
+                    .stdout(std::process::Stdio::null())
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success());
+                if !ok {
+                    failed.lock().expect("failed").push(dir.display().to_string());
+                }
+            });
+        }
+    });
+    let failed = failed.into_inner().expect("failed");
+    if !failed.is_empty() {
+        return Err(format!("granmix runs failed: {}", failed.join(", ")));
+    }
+    // Observables.
+    let plan = model.plan(&model_file).map_err(|e| e.to_string())?;
+    let ctx = Context::new(&model, &plan);
+    let mut analyzer = Analyzer::new(&model, &plan);
+    let mut g_table: Table = Vec::new();
+    let mut l_table: Table = Vec::new();
+    for k in 0..p.members {
+        let g = granmix_member(&p.work.join(format!("granmix_{k}/run")), &ctx, &mut analyzer)?;
+        let l = liggghts_member(&p.work.join(format!("liggghts_{k}")), &ctx, &mut analyzer)?;
+        push(&mut g_table, g);
+        push(&mut l_table, l);
+    }
+    let comparisons = compare(&g_table, &l_table)?;
+    std::fs::create_dir_all(&p.out).map_err(io)?;
+    let json = serde_json::json!({
+        "case": "data/liggghts-stir/model.ron",
+        "rpm": p.rpm,
+        "members": p.members,
+        "level": LEVEL,
+        "comparisons": comparisons,
+        "granmix": g_table,
+        "liggghts": l_table,
+    });
+    std::fs::write(p.out.join("ensemble.json"), serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(io)?;
+    std::fs::write(p.out.join("report.md"), report(p, &comparisons)).map_err(io)?;
+    let n = comparisons.iter().filter(|c| c.significant).count();
+    eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
+    println!("{}", report(p, &comparisons));
+    Ok(())
+}
+
+fn push(table: &mut Table, member: Vec<(String, f64)>) {
+    for (name, v) in member {
+        match table.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, vs)) => vs.push(v),
+            None => table.push((name, vec![v])),
+        }
+    }
+}
+
+fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Mean and standard deviation of the values of `rows` (time since mixing began, value) inside
+/// the window.
+fn window_stats(rows: &[(f64, f64)]) -> (f64, f64) {
+    let v: Vec<f64> =
+        rows.iter().filter(|(t, _)| *t >= WINDOW.0 - 1e-9 && *t <= WINDOW.1 + 1e-9).map(|r| r.1).collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (mean, var.sqrt())
+}
+
+fn snapshot_observables(
+    snaps: &[(f64, granmix::gap::dataset::Snapshot)],
+    ctx: &Context,
+    analyzer: &mut Analyzer,
+) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    for (k, (t, s)) in snaps.iter().enumerate() {
+        let last = k + 1 == snaps.len();
+        let tag = format!("{:.0} ms", t * 1e3);
+        for f in snapshot_features("s", s, ctx, analyzer, false) {
+            let key = f.name.trim_start_matches("s.");
+            if key == "mixing_degree" || (last && key != "mixing_degree") {
+                out.push((format!("{key} @ {tag}"), f.value));
+            }
+        }
+        if last {
+            let mean_z = s.position.iter().map(|p| p.z).sum::<f64>() / s.position.len() as f64;
+            out.push((format!("mean height @ {tag} [m]"), mean_z));
+        }
+    }
+    out
+}
+
+fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Vec<(String, f64)>, String> {
+    let run = RunRecord::read(dir).map_err(|e| e.to_string())?;
+    let torque: Vec<(f64, f64)> =
+        run.series(Quantity::Torque).map_err(|e| e.to_string())?.iter().map(|r| (r.0, r.1.abs())).collect();
+    // Kinetic energy and contacts from the time series, by column name.
+    let text = std::fs::read_to_string(dir.join("timeseries.csv")).map_err(|e| e.to_string())?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("timeseries.csv has no {name}"));
+    let (ct, cke, cc, ce, ca) = (
+        col("time_s")?,
+        col("kinetic_energy_J")?,
+        col("contacts")?,
+        col("excipient_parcels")?,
+        col("api_parcels")?,
+    );
+    let mix_start = run.summary.mix_start;
+    let (mut ke, mut cn) = (Vec::new(), Vec::new());
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let num = |c: usize| f.get(c).and_then(|v| v.parse::<f64>().ok());
+        if let (Some(t), Some(e), Some(c), Some(ne), Some(na)) = (num(ct), num(cke), num(cc), num(ce), num(ca)) {
+            ke.push((t - mix_start, e));
+            cn.push((t - mix_start, 2.0 * c / (ne + na)));
+        }
+    }
+    let mut snaps = Vec::new();
+    for t in SNAPSHOTS {
+        snaps.push(run.snapshot(t).map_err(|e| e.to_string())?);
+    }
+    Ok(member(window_stats(&torque), window_stats(&ke).0, window_stats(&cn).0, snapshot_observables(&snaps, ctx, analyzer)))
+}
+
+fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Vec<(String, f64)>, String> {
+    let log = std::fs::read_to_string(dir.join("log.lammps")).map_err(|e| e.to_string())?;
+    let (mut torque, mut ke, mut cn) = (Vec::new(), Vec::new(), Vec::new());
+    let mut cols: Option<(usize, usize, usize)> = None;
+    let every = (EVERY / DT).round() as u64;
+    for line in log.lines() {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        if w.first() == Some(&"Step") {
+            let at = |n: &str| w.iter().position(|x| *x == n);
+            cols = match (at("KinEng"), at("tz").or(at("v_tz")), at("c_cnave")) {
+                (Some(a), Some(b), Some(c)) => Some((a, b, c)),
+                _ => None,
+            };
+            continue;
+        }
+        let Some((a, b, c)) = cols else { continue };
+        let Ok(step) = w.first().map_or(Err(()), |s| s.parse::<u64>().map_err(|_| ())) else { continue };
+        let num = |k: usize| w.get(k).and_then(|v| v.parse::<f64>().ok());
+        if let (Some(e), Some(tz), Some(c)) = (num(a), num(b), num(c)) {
+            // The same sampling as granmix's time series: every 10 ms of mixing.
+            if step > SETTLE_STEPS && (step - SETTLE_STEPS) % every == 0 {
+                let t = (step - SETTLE_STEPS) as f64 * DT;
+                torque.push((t, tz.abs()));
+                ke.push((t, e));
+                cn.push((t, c));
+            }
+        }
+    }
+    if torque.len() < 10 {
+        return Err(format!("{}: {} thermo rows of mixing; the run is incomplete", dir.display(), torque.len()));
+    }
+    let mut snaps = Vec::new();
+    for t in SNAPSHOTS {
+        let step = SETTLE_STEPS + (t / DT).round() as u64;
+        snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
+    }
+    let _ = MIX_STEPS;
+    Ok(member(window_stats(&torque), window_stats(&ke).0, window_stats(&cn).0, snapshot_observables(&snaps, ctx, analyzer)))
+}
+
+fn member(torque: (f64, f64), ke: f64, cn: f64, snaps: Vec<(String, f64)>) -> Vec<(String, f64)> {
+    let mut out = vec![
+        ("torque mean [N m]".to_string(), torque.0),
+        ("torque std [N m]".to_string(), torque.1),
+        ("kinetic energy [J]".to_string(), ke),
+        ("contacts per particle".to_string(), cn),
+    ];
+    out.extend(snaps);
+    out
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+}
+
+/// Welch's test of every observable, Holm-corrected.
+fn compare(g: &Table, l: &Table) -> Result<Vec<Comparison>, String> {
+    let mut out = Vec::new();
+    for (name, gv) in g {
+        let Some((_, lv)) = l.iter().find(|(n, _)| n == name) else { continue };
+        let ((mg, sg), (ml, sl)) = (mean_sd(gv), mean_sd(lv));
+        let (ng, nl) = (gv.len() as f64, lv.len() as f64);
+        let (vg, vl) = (sg * sg / ng, sl * sl / nl);
+        let se = (vg + vl).sqrt();
+        let d = mg - ml;
+        let df = if se > 0.0 { (vg + vl).powi(2) / (vg * vg / (ng - 1.0) + vl * vl / (nl - 1.0)) } else { 1.0 };
+        let t = StudentsT::new(0.0, 1.0, df.max(1.0)).map_err(|e| e.to_string())?;
+        let p = if se > 0.0 { 2.0 * (1.0 - t.cdf((d / se).abs())) } else if d == 0.0 { 1.0 } else { 0.0 };
+        let half = t.inverse_cdf(0.975) * se;
+        out.push(Comparison {
+            name: name.clone(),
+            granmix: (mg, sg),
+            liggghts: (ml, sl),
+            difference: (d, d - half, d + half),
+            relative: if ml != 0.0 { d / ml.abs() } else { f64::NAN },
+            p: (p, p),
+            significant: false,
+        });
+    }
+    // Holm: the k-th smallest p times (m − k), made monotone.
+    let m = out.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| out[a].p.0.total_cmp(&out[b].p.0));
+    let mut running = 0.0f64;
+    for (k, &i) in order.iter().enumerate() {
+        running = running.max(((m - k) as f64 * out[i].p.0).min(1.0));
+        out[i].p.1 = running;
+        out[i].significant = running < LEVEL;
+    }
+    Ok(out)
+}
+
+fn report(p: &Params, c: &[Comparison]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Stirred parity with LIGGGHTS as ensembles\n");
+    let _ = writeln!(
+        s,
+        "`cargo xtask ensemble --members {} --rpm {}`: the case of `data/liggghts-stir/model.ron` (6000 spheres of \
+         4 mm, layered, in the reference cylinder; paddle at rest 0.08 s, then 0.2 s at {} rpm), {} runs of each code \
+         from jittered copies of one lattice (±0.1 µm). Time series sampled every 10 ms of mixing and averaged over \
+         {}–{} s. Welch's two-sided t-test per observable; a difference counts when its Holm-corrected p-value over \
+         all {} observables is below {LEVEL}.\n",
+        p.members,
+        p.rpm,
+        p.rpm,
+        p.members,
+        WINDOW.0,
+        WINDOW.1,
+        c.len()
+    );
+    let _ =
+        writeln!(s, "| observable | granmix (mean ± sd) | LIGGGHTS (mean ± sd) | granmix − LIGGGHTS [95 % CI] | relative | p | p (Holm) | counts |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for x in c {
+        let _ = writeln!(
+            s,
+            "| {} | {} ± {} | {} ± {} | {} [{}, {}] | {:+.1} % | {:.3} | {:.3} | {} |",
+            x.name,
+            g4(x.granmix.0),
+            g4(x.granmix.1),
+            g4(x.liggghts.0),
+            g4(x.liggghts.1),
+            g4(x.difference.0),
+            g4(x.difference.1),
+            g4(x.difference.2),
+            100.0 * x.relative,
+            x.p.0,
+            x.p.1,
+            if x.significant { "**yes**" } else { "no" }
+        );
+    }
+    s
+}
+
+/// Four significant digits.
+fn g4(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
