@@ -26,7 +26,7 @@ use granmix::analysis::Analyzer;
 use granmix::gap::dataset::Quantity;
 use granmix::gap::export::snapshot_from_dump;
 use granmix::gap::observe::{snapshot_features, Context, RunRecord};
-use granmix::scenario::{ScheduleSpec, Scenario};
+use granmix::scenario::{Scenario, ScheduleSpec};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::fmt::Write as _;
@@ -260,13 +260,8 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("timeseries.csv has no {name}"));
-    let (ct, cke, cc, ce, ca) = (
-        col("time_s")?,
-        col("kinetic_energy_J")?,
-        col("contacts")?,
-        col("excipient_parcels")?,
-        col("api_parcels")?,
-    );
+    let (ct, cke, cc, ce, ca) =
+        (col("time_s")?, col("kinetic_energy_J")?, col("contacts")?, col("excipient_parcels")?, col("api_parcels")?);
     let mix_start = run.summary.mix_start;
     let (mut ke, mut cn) = (Vec::new(), Vec::new());
     for l in lines {
@@ -281,7 +276,12 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     for t in SNAPSHOTS {
         snaps.push(run.snapshot(t).map_err(|e| e.to_string())?);
     }
-    Ok(member(window_stats(&torque), window_stats(&ke).0, window_stats(&cn).0, snapshot_observables(&snaps, ctx, analyzer)))
+    Ok(member(
+        window_stats(&torque),
+        window_stats(&ke).0,
+        window_stats(&cn).0,
+        snapshot_observables(&snaps, ctx, analyzer),
+    ))
 }
 
 fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Vec<(String, f64)>, String> {
@@ -321,7 +321,12 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
-    Ok(member(window_stats(&torque), window_stats(&ke).0, window_stats(&cn).0, snapshot_observables(&snaps, ctx, analyzer)))
+    Ok(member(
+        window_stats(&torque),
+        window_stats(&ke).0,
+        window_stats(&cn).0,
+        snapshot_observables(&snaps, ctx, analyzer),
+    ))
 }
 
 fn member(torque: (f64, f64), ke: f64, cn: f64, snaps: Vec<(String, f64)>) -> Vec<(String, f64)> {
@@ -353,7 +358,13 @@ fn compare(g: &Table, l: &Table) -> Result<Vec<Comparison>, String> {
         let d = mg - ml;
         let df = if se > 0.0 { (vg + vl).powi(2) / (vg * vg / (ng - 1.0) + vl * vl / (nl - 1.0)) } else { 1.0 };
         let t = StudentsT::new(0.0, 1.0, df.max(1.0)).map_err(|e| e.to_string())?;
-        let p = if se > 0.0 { 2.0 * (1.0 - t.cdf((d / se).abs())) } else if d == 0.0 { 1.0 } else { 0.0 };
+        let p = if se > 0.0 {
+            2.0 * (1.0 - t.cdf((d / se).abs()))
+        } else if d == 0.0 {
+            1.0
+        } else {
+            0.0
+        };
         let half = t.inverse_cdf(0.975) * se;
         out.push(Comparison {
             name: name.clone(),
