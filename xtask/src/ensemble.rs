@@ -239,7 +239,7 @@ fn snapshot_observables(
         let tag = format!("{:.0} ms", t * 1e3);
         for f in snapshot_features("s", s, ctx, analyzer, false) {
             let key = f.name.trim_start_matches("s.");
-            if key == "mixing_degree" || (last && key != "mixing_degree") {
+            if key == "mixing_degree" || last {
                 out.push((format!("{key} @ {tag}"), f.value));
             }
         }
@@ -304,7 +304,7 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         let num = |k: usize| w.get(k).and_then(|v| v.parse::<f64>().ok());
         if let (Some(e), Some(tz), Some(c)) = (num(a), num(b), num(c)) {
             // The same sampling as granmix's time series: every 10 ms of mixing.
-            if step > SETTLE_STEPS && (step - SETTLE_STEPS) % every == 0 {
+            if step > SETTLE_STEPS && (step - SETTLE_STEPS).is_multiple_of(every) {
                 let t = (step - SETTLE_STEPS) as f64 * DT;
                 torque.push((t, tz.abs()));
                 ke.push((t, e));
