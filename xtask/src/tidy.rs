@@ -17,7 +17,8 @@ const KERNELS: &[(&str, &[&str])] = &[
 ];
 
 /// External crates a kernel may use.
-const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "criterion", "proptest"];
+// `statrs` is numerics only (distributions and special functions), no I/O.
+const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "statrs", "criterion", "proptest"];
 
 /// Calls a kernel source must not contain.
 const FORBIDDEN: &[&str] = &["std::fs", "File::", "println!", "eprintln!", "std::env", "std::process", "print!("];
