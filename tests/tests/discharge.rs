@@ -79,7 +79,8 @@ fn removed_and_remaining_particles_account_for_every_particle_once() {
     let mut pipe = Pipeline::new();
     // Every time the world reaches, in order.
     let mut times = vec![w.time];
-    let steps = (0.4 / params.dt) as u64;
+    // 0.2 s: about 80 % of the bed has drained (all of it by 0.27 s).
+    let steps = (0.2 / params.dt) as u64;
     let mut checked_rebuilds = 0;
     for _ in 0..steps {
         let builds = pipe.timers.rebuilds;

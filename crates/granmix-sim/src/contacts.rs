@@ -106,6 +106,7 @@ impl ContactState {
         collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
 
         let n = particles.len();
+        let mut removed_any = false;
         if self.wall_history.len() != n * self.n_planes {
             self.wall_history.resize(n * self.n_planes, ContactHistory::ZERO);
         }
@@ -124,6 +125,7 @@ impl ContactState {
                 let p = &*particles;
                 let mut leaving: Vec<usize> = (0..n).filter(|&i| p.position[i].z < z).collect();
                 if !leaving.is_empty() {
+                    removed_any = true;
                     self.order.retain(|&o| p.position[o as usize].z >= z);
                     leaving.sort_by(|&a, &b| p.position[a].z.total_cmp(&p.position[b].z).then(p.id[a].cmp(&p.id[b])));
                     removed.extend(leaving.iter().map(|&i| RemovedParticle {
@@ -154,7 +156,12 @@ impl ContactState {
         }
         let n = particles.len();
         self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
-        self.list.build_with(grid, &particles.position, &particles.radius, skin, n > 0 && order.is_none());
+        // The remaining particles are in the cell order of the grid binned before the removal;
+        // the grid binned after it spans a smaller box, so its cells can order them differently
+        // and the build may not rely on cell order (it would skip pairs whose later particle
+        // lies in an earlier cell).
+        let sorted_by_cell = n > 0 && order.is_none() && !removed_any;
+        self.list.build_with(grid, &particles.position, &particles.radius, skin, sorted_by_cell);
         self.wall_candidates.clear();
         for (i, (x, r)) in particles.position.iter().zip(&particles.radius).enumerate() {
             for (w, plane) in planes.iter().enumerate() {
