@@ -4,6 +4,7 @@
 mod analyze_run;
 mod bad_input_fields;
 mod checkpoint_resume;
+mod cohesive_blade_spin;
 mod conservation_energy;
 mod determinism_threads;
 mod discharge;

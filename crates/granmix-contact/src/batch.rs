@@ -350,6 +350,7 @@ pub fn contact_sphere_sphere_x4(law: &ContactLaw, batch: &mut SpherePairBatch, d
         let wt = rel_w - n.scale(rel_w.dot(n));
         let kr = st * r_eff * r_eff;
         let m = rolling + wt.scale(F4::splat(dt) * kr);
+        let m = m - n.scale(m.dot(n));
         let limit = fn_limit.abs() * r_eff * b.rolling_friction;
         let mag2 = m.dot(m);
         let capped = m.scale(limit / mag2.sqrt());
