@@ -52,10 +52,29 @@ pub fn ln_gamma(x: f64) -> f64 {
     statrs::function::gamma::ln_gamma(x)
 }
 
-/// Quantile of the χ² distribution with `dof` degrees of freedom (`statrs`).
+/// Quantile of the χ² distribution with `dof` degrees of freedom: the Wilson–Hilferty value
+/// refined by bisection on `statrs`' regularised gamma `P(dof/2, x/2)` to a relative 1e-12
+/// (`statrs`' own generic inverse stops at about 1e-3).
 pub fn chi2_quantile(prob: f64, dof: f64) -> f64 {
-    use statrs::distribution::{ChiSquared, ContinuousCDF};
-    ChiSquared::new(dof).map_or(f64::NAN, |d| d.inverse_cdf(prob))
+    let z = normal_quantile(prob);
+    let a = 2.0 / (9.0 * dof);
+    let guess = dof * (1.0 - a + z * a.sqrt()).powi(3).max(1e-3);
+    let (mut lo, mut hi) = (0.0, guess.max(1.0));
+    while gamma_p(0.5 * dof, 0.5 * hi) < prob {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if gamma_p(0.5 * dof, 0.5 * mid) < prob {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo < 1e-12 * hi {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Band `[lo, hi]` that holds the true standard deviation with probability `level` (e.g. 0.95)
@@ -115,5 +134,11 @@ mod tests {
         assert!((lo - 0.69).abs() < 0.005 && (hi - 1.83).abs() < 0.01, "{lo} {hi}");
         assert!((normal_quantile(0.975) - 1.959_964).abs() < 1e-6);
         assert!((normal_quantile(0.001) + 3.090_232).abs() < 1e-5);
+        // Against statrs' χ² CDF.
+        use statrs::distribution::{ChiSquared, ContinuousCDF};
+        for (p, dof) in [(0.025, 9.0), (0.975, 9.0), (0.5, 1.0), (0.999, 44.0), (0.01, 3.0)] {
+            let x = chi2_quantile(p, dof);
+            assert!((ChiSquared::new(dof).unwrap().cdf(x) - p).abs() < 1e-10, "{p} {dof}");
+        }
     }
 }

@@ -31,6 +31,15 @@ pub use pipeline::{Pipeline, StageTimers, StepError};
 pub use walls::PlaneWall;
 pub use world::{RemovedParticle, World};
 
+/// Revision of the engine's results: raised by every change that alters trajectories (a contact
+/// law, the integrator, the neighbour search), so that cached runs of an earlier revision are
+/// not taken for runs of this one (`granmix::study::cache_key`).
+///
+/// * 1: the engine as validated against LIGGGHTS;
+/// * 2: the EPSD2 rolling torque kept in the tangent plane of the current normal; neighbour
+///   rebuilds after removals at the sink search every neighbouring cell.
+pub const PHYSICS_REVISION: u32 = 2;
+
 pub mod settle;
 
 pub use granmix_tool as tool;

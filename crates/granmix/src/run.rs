@@ -745,6 +745,7 @@ impl Runner {
         let mut manifest = serde_json::json!({
             "scenario": self.scenario.name,
             "granmix_version": env!("CARGO_PKG_VERSION"),
+            "physics_revision": crate::sim::PHYSICS_REVISION,
             "git_revision": options.revision.unwrap_or_else(|| "unknown".into()),
             "seed": self.scenario.seed,
             "particles": self.world.particles.len(),

@@ -498,6 +498,13 @@ pub fn apply_similarity(mut s: Scenario, lambda: f64) -> Scenario {
     s
 }
 
+/// The version a cache key is made with: the package version and the engine's
+/// [`PHYSICS_REVISION`](crate::sim::PHYSICS_REVISION), so that a change of results invalidates
+/// the cached runs.
+pub fn cache_version() -> String {
+    format!("{}+physics.{}", env!("CARGO_PKG_VERSION"), crate::sim::PHYSICS_REVISION)
+}
+
 /// The cache key of a resolved scenario: SHA-256 over the granmix version, the scenario (its
 /// name and its analysis left out: they do not change what is simulated), the contents of the
 /// STL files and the positions file it reads and the triangles of the generated parts it uses.
@@ -597,7 +604,7 @@ impl Study {
                 format!("`{}`: use letters, digits, `_` and `-` (it names the report folder)", spec.name),
             ));
         }
-        let version = env!("CARGO_PKG_VERSION");
+        let version = &cache_version();
         // Settings in order of first appearance; one setting may come from several blocks.
         let mut settings: Vec<(Vec<String>, Setting)> = Vec::new();
         for (b, block) in spec.blocks.iter().enumerate() {
