@@ -58,7 +58,7 @@ fn funnel(layers: usize) -> (World, StepParams) {
     let table = three_materials();
     let params = StepParams::from_rayleigh(&p, &table, 0.2);
     let mut w = World::new(p, vec![], table, ContactLaw::paper());
-    w.add_tool(Tool::new("cone", mixer::bottom_cone(), Motion::Fixed, 1, 2.4e-3 + params.skin));
+    w.add_tool(Tool::new("cone", mixer::bottom_cone(), Motion::Fixed, MaterialId(1), 2.4e-3 + params.skin));
     w.sink_below = Some(FUNNEL_SINK);
     w.domain = Some((DVec3::new(-0.1, -0.1, FUNNEL_SINK), DVec3::new(0.1, 0.1, 0.1)));
     (w, params)
@@ -277,7 +277,7 @@ fn resting_pair(fallers: usize) -> (World, StepParams) {
     let params = StepParams::from_rayleigh(&p, &table, 0.2);
     let mut w = World::new(p, vec![wall], table, ContactLaw::paper());
     w.gravity = DVec3::new(-2.0, 0.5, -9.81);
-    w.add_tool(Tool::new("plate", mixer::outlet_plate(), Motion::Fixed, 1, r + params.skin));
+    w.add_tool(Tool::new("plate", mixer::outlet_plate(), Motion::Fixed, MaterialId(1), r + params.skin));
     (w, params)
 }
 

@@ -49,7 +49,7 @@ pub(crate) fn stirred(rpm: f64) -> World {
     let it = Interaction { restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy_density: 0.0 };
     let mut w = World::new(particles, vec![], table(it), ContactLaw::paper());
     let vessel = shapes::cylinder_vessel(VESSEL_R, VESSEL_H, 48, true, true);
-    w.add_tool(Tool::new("vessel", vessel, Motion::Fixed, 1, 3e-3));
+    w.add_tool(Tool::new("vessel", vessel, Motion::Fixed, MaterialId(1), 3e-3));
     let paddle = shapes::paddle(TIP, BLADE_T, BLADE_Z.0, BLADE_Z.1, SHAFT, VESSEL_H - 1e-4);
     let schedule =
         SpeedSchedule::phases(vec![Phase { rpm: 0.0, duration: SETTLE }, Phase { rpm, duration: 10.0 }], None).unwrap();
@@ -57,10 +57,9 @@ pub(crate) fn stirred(rpm: f64) -> World {
         "paddle",
         paddle,
         Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
-        1,
+        MaterialId(1),
         3e-3,
     ));
-    let _ = MaterialId(0);
     w
 }
 
@@ -134,7 +133,7 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
     let paddle = mixer::paddle();
     let margin = r + 1e-3;
     let probe_vessel: Vec<Tool> =
-        vessel_parts.iter().map(|m| Tool::new("part", m.clone(), Motion::Fixed, 1, margin)).collect();
+        vessel_parts.iter().map(|m| Tool::new("part", m.clone(), Motion::Fixed, MaterialId(1), margin)).collect();
     let inside_vessel = |x: DVec3| {
         let rmax = if x.z >= 0.0 {
             mixer::wall_radius(x.z)
@@ -147,7 +146,7 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
     // Fill: a lattice, keeping sites inside the vessel, clear of every wall and of the paddle.
     let mut particles = ParticleSet::new();
     let a = 2.0 * r + 0.4e-3;
-    let probe_paddle = Tool::new("paddle", paddle.clone(), Motion::Fixed, 1, margin);
+    let probe_paddle = Tool::new("paddle", paddle.clone(), Motion::Fixed, MaterialId(1), margin);
     let mut buf = [granmix_tool::MeshContact::NONE; granmix_tool::MAX_CONTACTS_PER_TOOL];
     let pose = granmix_tool::Pose::IDENTITY;
     'fill: for k in 0..60 {
@@ -171,7 +170,7 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
     let it = Interaction { restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy_density: 0.0 };
     let mut w = World::new(particles, vec![], table(it), ContactLaw::paper());
     for m in vessel_parts {
-        w.add_tool(Tool::new("vessel", m, Motion::Fixed, 1, margin));
+        w.add_tool(Tool::new("vessel", m, Motion::Fixed, MaterialId(1), margin));
     }
     let settle = 0.06;
     let schedule =
@@ -181,7 +180,7 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
         "paddle",
         paddle.clone(),
         Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
-        1,
+        MaterialId(1),
         margin,
     ));
     let params = StepParams::from_rayleigh(&w.particles, &w.materials, 0.2);

@@ -20,7 +20,7 @@ fn stirred_case_matches_liggghts() {
     for _ in 0..5 {
         pipe.run(&mut w, &params, 1000).unwrap();
         ke.push(w.kinetic_energy());
-        assert!(w.tool_loads[2].power > 0.0, "the paddle drives the bed");
+        assert!(w.tool_load("paddle").unwrap().power > 0.0, "the paddle drives the bed");
     }
     let rel = |a: f64, b: f64| (a - b) / b;
     eprintln!("settled top centre {:.2} mm (LIGGGHTS 94.9 mm)", settled * 1e3);

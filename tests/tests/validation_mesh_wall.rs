@@ -24,7 +24,7 @@ fn with_floor_and(mesh: bool, x0: DVec3, v0: DVec3, omega0: DVec3, it: Interacti
     let mut w = world(&[s], planes, table(it), ContactLaw::paper());
     if mesh {
         let floor = shapes::floor((-0.05, 0.05), (-0.05, 0.05), 0.0, 7, 7);
-        w.add_tool(Tool::new("floor", floor, Motion::Fixed, 1, 4e-3));
+        w.add_tool(Tool::new("floor", floor, Motion::Fixed, MaterialId(1), 4e-3));
     }
     w.gravity = -DVec3::Z * 9.81;
     w

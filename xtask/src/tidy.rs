@@ -11,7 +11,7 @@ use std::path::Path;
 const KERNELS: &[(&str, &[&str])] = &[
     ("granmix-contact", &[]),
     ("granmix-grid", &[]),
-    ("granmix-tool", &[]),
+    ("granmix-tool", &["granmix-contact"]),
     ("granmix-mixing", &[]),
     ("granmix-sim", &["granmix-contact", "granmix-grid", "granmix-tool"]),
 ];

@@ -7,7 +7,10 @@
 //! * [`PlaneWall`]: analytic plane walls (triangle-mesh tools come from the tool crate);
 //! * [`World`] (state) + [`StepParams`] (inputs) + [`Pipeline`] (scratch and timers):
 //!   [`Pipeline::step`] runs the named stages of one velocity-Verlet step (LIGGGHTS
-//!   `nve/sphere`).
+//!   `nve/sphere`);
+//! * [`diagnostics`]: per-species figures (mean height, energy, contacts) and the thief-sample
+//!   slab profile;
+//! * [`settle`]: the reference settle case and its parameterised builder ([`settle::SettleCase`]).
 //!
 //! Results are bit-identical for any number of rayon threads.
 
@@ -29,8 +32,9 @@ pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarg
 pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};
 pub use pipeline::{Pipeline, StageTimers, StepError};
 pub use walls::PlaneWall;
-pub use world::{RemovedParticle, World};
+pub use world::{RemovedParticle, StartMotionError, World};
 
+pub mod diagnostics;
 pub mod settle;
 
 pub use granmix_tool as tool;

@@ -7,7 +7,7 @@
 
 use crate::particles::ParticleSet;
 use glam::DVec3;
-use granmix_contact::{contact_sphere_wall, ContactHistory, ContactLaw, MaterialId, PairTable, SphereState, WallPoint};
+use granmix_contact::{contact_sphere_wall, ContactHistory, ContactLaw, PairTable, SphereState, WallPoint};
 use granmix_tool::{MeshContact, Pose, Tool, MAX_CONTACTS_PER_TOOL};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -131,7 +131,7 @@ pub fn mesh_forces(
                             velocity: c.velocity,
                             omega: pose.omega,
                         };
-                        let params = table.get(material[i], MaterialId(tool.material));
+                        let params = table.get(material[i], tool.material);
                         if let Some(out) = contact_sphere_wall(law, params, &sphere, &wall, hist, dt) {
                             f[k] += out.force_on_i;
                             t[k] += out.torque_on_i;

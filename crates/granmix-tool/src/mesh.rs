@@ -94,6 +94,41 @@ impl TriMesh {
         omega / (4.0 * std::f64::consts::PI)
     }
 
+    /// Fraction of the surface area [-] whose normals face the point `p` [m]: the area of the
+    /// triangles with `(p - centroid) · normal > 0`, over the total area (0 for an empty mesh).
+    ///
+    /// Seen from a point where particles will be (inside a vessel, above a floor), 1 means the
+    /// normals point to the particles, as [`Sidedness::OneSided`](crate::Sidedness) contacts
+    /// need, and 0 that they all point away (an outward-normal vessel: flip it or use two-sided
+    /// contacts); values in between mean mixed orientations or a point that sees part of the
+    /// surface from behind (for a convex vessel every wall faces an inside point). For a closed
+    /// solid (a blade) [`TriMesh::signed_volume`] says more: positive for outward normals.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use granmix_tool::shapes;
+    /// let vessel = shapes::cylinder_vessel(0.06, 0.12, 36, true, false); // inward normals
+    /// assert_eq!(vessel.facing_fraction(DVec3::new(0.01, 0.0, 0.03)), 1.0);
+    /// assert_eq!(vessel.flipped().facing_fraction(DVec3::new(0.01, 0.0, 0.03)), 0.0);
+    /// ```
+    pub fn facing_fraction(&self, p: DVec3) -> f64 {
+        let (mut facing, mut total) = (0.0, 0.0);
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.corners(t);
+            let n = (b - a).cross(c - a);
+            let area = 0.5 * n.length();
+            total += area;
+            if (p - (a + b + c) / 3.0).dot(n) > 0.0 {
+                facing += area;
+            }
+        }
+        if total > 0.0 {
+            facing / total
+        } else {
+            0.0
+        }
+    }
+
     /// Total surface area [m²].
     pub fn area(&self) -> f64 {
         (0..self.triangles.len()).map(|t| 0.5 * self.area_normal(t).length()).sum()

@@ -82,6 +82,17 @@ impl Motion {
         }
     }
 
+    /// The same motion started `t0` [s] later: a rotation rests until `t0` and then follows
+    /// its schedule as from time 0 ([`SpeedSchedule::delayed`]); a fixed tool stays fixed.
+    pub fn delayed(&self, t0: f64) -> Result<Motion, crate::ScheduleError> {
+        Ok(match self {
+            Motion::Fixed => Motion::Fixed,
+            Motion::Rotation { origin, axis, schedule } => {
+                Motion::Rotation { origin: *origin, axis: *axis, schedule: schedule.delayed(t0)? }
+            }
+        })
+    }
+
     /// Speed at time `t` [rpm] (0 for a fixed tool).
     pub fn rpm(&self, t: f64) -> f64 {
         match self {

@@ -157,6 +157,31 @@ impl SpeedSchedule {
         .expect("the preset is valid")
     }
 
+    /// The same schedule started `t0` [s] later: the stirrer rests until `t0`, then runs this
+    /// schedule (with its motor ramp, from rest) as if `t0` were its time 0. It is how a motion
+    /// is started after a settle of a length known only once it is over (see
+    /// `World::start_motion` in `granmix-sim`).
+    ///
+    /// ```
+    /// use granmix_tool::SpeedSchedule;
+    /// let s = SpeedSchedule::constant(60.0).delayed(0.5).unwrap();
+    /// assert_eq!(s.rpm(0.25), 0.0);
+    /// assert_eq!(s.rpm(0.75), 60.0);
+    /// assert!((s.angle(1.5) - std::f64::consts::TAU).abs() < 1e-12); // one turn in the second after 0.5 s
+    /// ```
+    pub fn delayed(&self, t0: f64) -> Result<Self, ScheduleError> {
+        let mut phases = Vec::with_capacity(self.phases.len() + 1);
+        phases.push(Phase { rpm: 0.0, duration: t0 });
+        phases.extend_from_slice(&self.phases);
+        Self::phases(phases, self.acceleration).map_err(|e| match e {
+            ScheduleError::BadDuration { phase, value } if phase > 0 => {
+                ScheduleError::BadDuration { phase: phase - 1, value }
+            }
+            ScheduleError::BadSpeed { phase } if phase > 0 => ScheduleError::BadSpeed { phase: phase - 1 },
+            e => e,
+        })
+    }
+
     /// The phases as given.
     pub fn phase_list(&self) -> &[Phase] {
         &self.phases

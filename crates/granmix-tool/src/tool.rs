@@ -3,6 +3,7 @@
 use crate::grid::TriangleGrid;
 use crate::{closest_point_triangle, Feature, MeshTopology, Motion, Pose, TriMesh};
 use glam::DVec3;
+use granmix_contact::MaterialId;
 use serde::{Deserialize, Serialize};
 
 /// Index of a tool in a world. Index newtype.
@@ -12,14 +13,45 @@ pub struct ToolId(pub u16);
 /// Most contacts one sphere can have with one tool (the closest are kept).
 pub const MAX_CONTACTS_PER_TOOL: usize = 4;
 
-/// Which side of the triangles particles may be on.
+/// Which side of a tool's triangles particles may be on.
+///
+/// The normal of a triangle follows the right-hand rule on its vertex order. Which sidedness a
+/// part needs depends on how its normals point:
+///
+/// * [`Sidedness::OneSided`] (the default) when the normals point to the particles: outward on
+///   a closed blade or shaft (`TriMesh::signed_volume() > 0`), inward on a vessel (the parts
+///   `granmix-tool` generates and `cargo xtask geometry` writes are all oriented so). It is the
+///   safer choice: a centre that crossed the surface is pushed back to the particle side, so a
+///   fast particle cannot tunnel through a thin blade.
+/// * [`Sidedness::TwoSided`] when the normals point away from the particles or their
+///   orientation is unknown: STL vessels from other tools often have outward normals (the
+///   LIGGGHTS reference cylinder and lid do), open sheets have no inside. A sphere is then
+///   pushed away from the surface on whichever side its centre is, so a centre that passes
+///   through the surface stays on the far side.
+///
+/// [`TriMesh::facing_fraction`] tells which case a vessel is: seen from a point where particles
+/// will be, 1 means its normals face the particles (one-sided works), 0 that they all face away
+/// (flip the mesh with [`TriMesh::flipped`], or use two-sided contacts).
+///
+/// ```
+/// use glam::DVec3;
+/// use granmix_tool::{shapes, Sidedness, TriMesh};
+/// // A closed box has outward normals: from inside, none of them face the particles.
+/// let shell: TriMesh = shapes::box_solid(DVec3::ZERO, DVec3::splat(0.1));
+/// let inside = DVec3::new(0.02, -0.03, 0.05);
+/// assert_eq!(shell.facing_fraction(inside), 0.0);
+/// assert_eq!(shell.flipped().facing_fraction(inside), 1.0);
+/// let side = if shell.facing_fraction(inside) > 0.99 { Sidedness::OneSided } else { Sidedness::TwoSided };
+/// assert_eq!(side, Sidedness::TwoSided);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 pub enum Sidedness {
     /// Particles are on the side the normals point to. A centre that crossed the surface (by
     /// less than its radius) is pushed back out: nothing leaks through a thin blade.
     #[default]
     OneSided,
-    /// Both sides are particle sides (open sheets whose orientation is unknown).
+    /// Both sides are particle sides: for parts whose normals point away from the particles
+    /// (outward-normal STL vessels) and open sheets whose orientation is unknown.
     TwoSided,
 }
 
@@ -66,8 +98,8 @@ pub struct Tool {
     pub topology: MeshTopology,
     /// Motion.
     pub motion: Motion,
-    /// Wall material index (into the world's material table).
-    pub material: u16,
+    /// Wall material (an index into the world's material table).
+    pub material: MaterialId,
     /// Which side particles are on.
     pub sidedness: Sidedness,
     /// Time from which the tool takes part [s] (0: always); e.g. caps closing the feed inlets
@@ -114,9 +146,21 @@ impl Candidate {
 }
 
 impl Tool {
-    /// A tool whose grid finds every triangle within `margin` [m] (at least the largest particle
-    /// radius plus the Verlet skin).
-    pub fn new(name: &str, mesh: TriMesh, motion: Motion, material: u16, margin: f64) -> Self {
+    /// A tool named `name` (found again with `World::tool_id`), with its `mesh` in the body
+    /// frame [m], its `motion`, its wall `material` (must be in the world's material table) and a
+    /// triangle grid that finds every triangle within `margin` [m] (at least the largest particle
+    /// radius plus the Verlet skin). Contacts are one-sided; see [`Tool::with_sidedness`].
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use granmix_contact::MaterialId;
+    /// use granmix_tool::{shapes, Motion, SpeedSchedule, Tool};
+    /// let blade = shapes::paddle(0.05, 0.006, 0.008, 0.028, 0.004, 0.12);
+    /// let motion = Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: SpeedSchedule::constant(400.0) };
+    /// let paddle = Tool::new("paddle", blade, motion, MaterialId(1), 2.0e-3 + 1.0e-3);
+    /// assert_eq!(paddle.material, MaterialId(1));
+    /// ```
+    pub fn new(name: &str, mesh: TriMesh, motion: Motion, material: MaterialId, margin: f64) -> Self {
         let topology = MeshTopology::build(&mesh, DEFAULT_SMOOTH_ANGLE_DEG.to_radians());
         let grid = TriangleGrid::build(&mesh, margin);
         Self {
@@ -150,7 +194,10 @@ impl Tool {
         t >= self.active_from && t < self.active_until
     }
 
-    /// Sets which side of the surface particles may be on.
+    /// Sets which side of the surface particles may be on: keep [`Sidedness::OneSided`] when the
+    /// mesh's normals point to the particles, take [`Sidedness::TwoSided`] when they point away
+    /// (e.g. an STL vessel with outward normals) or are unknown. [`TriMesh::facing_fraction`]
+    /// tells which; see [`Sidedness`].
     pub fn with_sidedness(mut self, s: Sidedness) -> Self {
         self.sidedness = s;
         self
@@ -314,7 +361,7 @@ mod tests {
 
     #[test]
     fn one_contact_on_a_tessellated_floor_at_faces_edges_and_vertices() {
-        let tool = Tool::new("floor", floor(4), Motion::Fixed, 0, 0.1);
+        let tool = Tool::new("floor", floor(4), Motion::Fixed, MaterialId(0), 0.1);
         for p in [
             DVec3::new(0.3, 0.3, 0.05),
             DVec3::new(0.5, 0.3, 0.05),
@@ -331,7 +378,7 @@ mod tests {
     #[test]
     fn a_convex_edge_gives_one_contact_and_a_face_excludes_its_neighbours() {
         let cube = crate::mesh::tests::cube();
-        let tool = Tool::new("cube", cube, Motion::Fixed, 0, 0.2);
+        let tool = Tool::new("cube", cube, Motion::Fixed, MaterialId(0), 0.2);
         // Beyond the top-front edge (y = 0, z = 1): one contact, normal along the diagonal.
         let c = contacts_at(&tool, DVec3::new(0.5, -0.05, 1.05), 0.1);
         assert_eq!(c.len(), 1, "{c:?}");
@@ -359,7 +406,7 @@ mod tests {
         );
         m.append(&wall);
         let m = TriMesh::from_triangle_soup(&(0..m.triangles.len()).map(|t| m.corners(t)).collect::<Vec<_>>(), 1e-9);
-        let tool = Tool::new("corner", m, Motion::Fixed, 0, 0.2);
+        let tool = Tool::new("corner", m, Motion::Fixed, MaterialId(0), 0.2);
         let c = contacts_at(&tool, DVec3::new(0.05, 0.3, 0.05), 0.08);
         assert_eq!(c.len(), 2, "{c:?}");
     }

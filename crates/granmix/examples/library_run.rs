@@ -32,8 +32,7 @@ fn main() {
             );
         })
         .expect("the run finishes");
-    let stirrer = runner.world.tool_loads.len() - 1;
-    let load = runner.world.tool_loads[stirrer];
+    let load = runner.world.tool_load("stirrer").expect("the run has a stirrer");
     println!("final stirrer torque {:+.4e} N m, power {:.4e} W", load.axial_torque, load.power);
     if let Some(m) = runner.last_indices().and_then(|f| f.mixing) {
         println!("final mixing degree {:.3} (normalised {:.3}, {} cells)", m.mean, m.normalised, m.cells);

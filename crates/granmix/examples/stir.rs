@@ -36,7 +36,7 @@ fn main() {
         pipe.run(&mut world, &params, chunk).expect("stirring runs");
         done += chunk;
         ke.push(world.kinetic_energy());
-        torque.push(world.tool_loads[2].axial_torque);
+        torque.push(world.tool_load("paddle").expect("the case has a paddle").axial_torque);
     }
     let wall = t.elapsed().as_secs_f64();
     let n = world.particles.len();

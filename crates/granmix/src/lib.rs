@@ -17,6 +17,10 @@
 //! assert_eq!(world.step, 10);
 //! ```
 
+/// The vector crate of the API (`DVec3`), re-exported so that programs using granmix need not
+/// match its version.
+pub use glam;
+
 pub use granmix_contact as contact;
 pub use granmix_grid as grid;
 pub use granmix_io as io;

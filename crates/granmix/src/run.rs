@@ -848,7 +848,7 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     let t_open = ph.fill + ph.settle + ph.mix;
     for (k, (m, spec)) in plan.vessel.iter().zip(&scenario.mixer.vessel).enumerate() {
         let mut tool =
-            Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL.0, margin).with_sidedness(sidedness(spec));
+            Tool::new(&format!("vessel_{k}"), m.clone(), Motion::Fixed, WALL, margin).with_sidedness(sidedness(spec));
         if *spec == PartSpec::Generated(GeneratedPart::OutletPlate) && ph.discharge > 0.0 {
             // The lower cover opens when mixing ends.
             tool = tool.with_active_until(t_open);
@@ -858,7 +858,7 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     // The feeders close the inlets once filling is over.
     if scenario.mixer.vessel.contains(&PartSpec::Generated(GeneratedPart::TopCover)) {
         let caps =
-            Tool::new("inlet_caps", mixer::inlet_caps().scaled(plan.geometry.scale), Motion::Fixed, WALL.0, margin);
+            Tool::new("inlet_caps", mixer::inlet_caps().scaled(plan.geometry.scale), Motion::Fixed, WALL, margin);
         world.add_tool(caps.with_active_from(scenario.phases.fill));
     }
     let rest = ph.fill + ph.settle;
@@ -885,14 +885,14 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
             "stirrer",
             plan.stirrer.clone(),
             Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
-            WALL.0,
+            WALL,
             margin,
         )
         .with_sidedness(sidedness(&scenario.mixer.stirrer)),
     );
     for (k, (m, spec)) in plan.fixed.iter().zip(&scenario.mixer.fixed).enumerate() {
         world.add_tool(
-            Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL.0, margin).with_sidedness(sidedness(spec)),
+            Tool::new(&format!("fixed_{k}"), m.clone(), Motion::Fixed, WALL, margin).with_sidedness(sidedness(spec)),
         );
     }
     let (lo, hi) = plan.geometry.bounds;

@@ -4,12 +4,16 @@
 //! The fill is the peer's closed-form lattice: layers as in the settle case but centred on the
 //! axis, sites kept if they clear the cylinder wall (`ρ ≤ R_cyl − r − 0.1 mm`) and the paddle (by
 //! `r + 0.3 mm`), filled bottom-up. The bed settles with the paddle at rest, then the paddle turns.
+//!
+//! [`stir_case_with`] builds exactly that; [`StirCase`] is the same builder with the bed (species
+//! and counts), lattice, materials and paddle start as fields.
 
 use crate::io::stl::{load_part, LengthUnit, PartRequirements, StlError};
-use crate::sim::{settle, ParticleInit, ParticleSet, StepParams, World};
+use crate::sim::settle::{self, band_particles, largest_radius, Band, Lattice};
+use crate::sim::{StepParams, World};
 use crate::tool::{Motion, Phase, Sidedness, SpeedSchedule, Tool, TriMesh};
 use glam::DVec3;
-use granmix_contact::{ContactLaw, MaterialId};
+use granmix_contact::{ContactLaw, MaterialId, PairTable};
 use std::path::Path;
 
 /// Cylinder radius [m].
@@ -31,23 +35,30 @@ fn clear_of_paddle(x: f64, y: f64, z: f64, c: f64) -> bool {
     !(blade || shaft)
 }
 
-/// Initial centres of the stirred case [m].
+/// Initial centres of the stirred case [m]: [`lattice_sites`] of the reference spheres.
 pub fn lattice() -> Vec<DVec3> {
-    let r = settle::DIAMETER / 2.0;
-    let a = settle::SPACING;
+    lattice_sites(PARTICLES, settle::DIAMETER / 2.0, &Lattice::REFERENCE)
+}
+
+/// The first `count` sites of the peer's fill for spheres of largest radius `radius` [m] on
+/// `lattice`, centred on the axis: sites clear of the cylinder wall (`ρ ≤ R_cyl − r − 0.1 mm`)
+/// and of the paddle (by `r + 0.3 mm`), bottom-up, layer by layer, row by row [m].
+pub fn lattice_sites(count: usize, radius: f64, lattice: &Lattice) -> Vec<DVec3> {
+    let r = radius;
+    let a = lattice.spacing;
     let rmax = CYLINDER_RADIUS - r - 0.1e-3;
     let m = (rmax / a) as i64 + 2;
-    let mut pts = Vec::with_capacity(PARTICLES);
+    let mut pts = Vec::with_capacity(count);
     let mut k = 0;
-    while pts.len() < PARTICLES {
+    while pts.len() < count {
         let off = if k % 2 == 0 { 0.0 } else { 0.5 };
-        let z = r + 0.05e-3 + k as f64 * settle::LAYER_HEIGHT;
+        let z = lattice.layer_z(k, r);
         'rows: for j in -m..=m {
             for i in -m..=m {
                 let (x, y) = ((i as f64 + off) * a, (j as f64 + off) * a);
                 if x.hypot(y) <= rmax && clear_of_paddle(x, y, z, r + 0.3e-3) {
                     pts.push(DVec3::new(x, y, z));
-                    if pts.len() == PARTICLES {
+                    if pts.len() == count {
                         break 'rows;
                     }
                 }
@@ -156,34 +167,122 @@ pub fn stir_case(mesh_dir: &Path, settle_steps: u64, rpm: f64) -> Result<(World,
     Ok(stir_case_with(read_meshes(mesh_dir)?, settle_steps, rpm))
 }
 
-/// Builds the case from meshes in memory.
+/// Builds the case from meshes in memory: [`StirCase::reference`] built.
 pub fn stir_case_with(meshes: StirMeshes, settle_steps: u64, rpm: f64) -> (World, StepParams) {
-    let mut particles = ParticleSet::new();
-    for x in lattice() {
-        particles.push(ParticleInit {
-            position: x,
-            velocity: DVec3::ZERO,
-            omega: DVec3::ZERO,
-            radius: settle::DIAMETER / 2.0,
-            density: 1536.0,
-            material: MaterialId(0),
-        });
+    StirCase::reference(meshes, settle_steps, rpm).build()
+}
+
+/// Rotation about the cylinder axis (`z` through the origin) at a constant `rpm`, from `t = 0`:
+/// the paddle's motion, to start with `World::start_motion` after a settle.
+pub fn paddle_rotation(rpm: f64) -> Motion {
+    Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: SpeedSchedule::constant(rpm) }
+}
+
+/// The stirred case with every choice a field: the meshes, the bed ([`Band`]s of
+/// [`settle::Species`], filled bottom-up on the lattice), the materials, when and how fast the
+/// paddle turns.
+///
+/// [`StirCase::reference`] is LIGGGHTS case B. A two-species bed of other sizes, with the
+/// paddle started when the bed has settled:
+///
+/// ```
+/// use granmix::contact::MaterialId;
+/// use granmix::sim::settle::{Band, Lattice, Species};
+/// use granmix::sim::Pipeline;
+/// use granmix::stir::{paddle_rotation, reference_meshes, StirCase};
+/// let mut case = StirCase::reference(reference_meshes(), 0, 400.0);
+/// let big = Species { diameter: 5.0e-3, density: 1536.0, material: MaterialId(0) };
+/// let small = Species { diameter: 4.0e-3, density: 1200.0, material: MaterialId(0) };
+/// case.bands = vec![Band { species: big, count: 300 }, Band { species: small, count: 300 }];
+/// case.lattice = Lattice::for_diameter(5.0e-3);
+/// case.settle_steps = None; // the paddle is built at rest
+/// let (mut world, params) = case.build();
+/// let mut pipe = Pipeline::new();
+/// pipe.run(&mut world, &params, 200).unwrap();
+/// let paddle = world.tool_id("paddle").unwrap();
+/// world.start_motion(paddle, paddle_rotation(case.rpm)).unwrap();
+/// pipe.run(&mut world, &params, 200).unwrap();
+/// let turned = world.tools[paddle.0 as usize].motion.pose(world.time).angle;
+/// assert!((turned - 400.0 / 60.0 * std::f64::consts::TAU * 200.0 * params.dt).abs() < 1e-9);
+/// assert!(world.tool_load("paddle").is_some());
+/// ```
+#[derive(Debug, Clone)]
+pub struct StirCase {
+    /// Cylinder, lid and paddle.
+    pub meshes: StirMeshes,
+    /// The bed, bottom-up.
+    pub bands: Vec<Band>,
+    /// Where the particles start (layers as in the settle case, centred on the axis).
+    pub lattice: Lattice,
+    /// Material table (particles and walls).
+    pub materials: PairTable,
+    /// Material of the cylinder, lid and paddle.
+    pub wall_material: MaterialId,
+    /// Contact law.
+    pub law: ContactLaw,
+    /// Steps the paddle rests before it turns; `None`: it is built fixed, to be started with
+    /// `World::start_motion` (e.g. [`paddle_rotation`]) once the bed has settled.
+    pub settle_steps: Option<u64>,
+    /// Paddle speed [rpm].
+    pub rpm: f64,
+    /// Time step [s].
+    pub dt: f64,
+    /// Verlet skin [m].
+    pub skin: f64,
+}
+
+impl StirCase {
+    /// LIGGGHTS case B: [`PARTICLES`] reference spheres, the reference materials with cohesion,
+    /// the paddle resting `settle_steps` steps and then turning at `rpm`, `Δt = 10 µs`, skin 1 mm.
+    pub fn reference(meshes: StirMeshes, settle_steps: u64, rpm: f64) -> Self {
+        Self {
+            meshes,
+            bands: vec![Band { species: settle::Species::REFERENCE, count: PARTICLES }],
+            lattice: Lattice::REFERENCE,
+            materials: settle::reference_materials(true),
+            wall_material: MaterialId(1),
+            law: ContactLaw::paper(),
+            settle_steps: Some(settle_steps),
+            rpm,
+            dt: 1.0e-5,
+            skin: 1.0e-3,
+        }
     }
-    let mut world = World::new(particles, vec![], settle::reference_materials(true), ContactLaw::paper());
-    world.domain = Some((DVec3::new(-0.065, -0.065, -0.005), DVec3::new(0.065, 0.065, 0.125)));
-    let params = StepParams::new(1.0e-5, 1.0e-3);
-    let margin = settle::DIAMETER / 2.0 + params.skin;
-    // The peer's meshes are two-sided (their container normals point outwards).
-    world.add_tool(
-        Tool::new("container", meshes.container, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided),
-    );
-    world.add_tool(Tool::new("lid", meshes.lid, Motion::Fixed, 1, margin).with_sidedness(Sidedness::TwoSided));
-    let start = (settle_steps as f64 + 0.5) * params.dt;
-    let schedule = SpeedSchedule::phases(vec![Phase { rpm: 0.0, duration: start }, Phase { rpm, duration: 1e9 }], None)
-        .expect("a valid schedule");
-    let motion = Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule };
-    world.add_tool(Tool::new("paddle", meshes.paddle, motion, 1, margin).with_sidedness(Sidedness::TwoSided));
-    (world, params)
+
+    /// The world (particles at rest on the lattice; the tools `container`, `lid` and `paddle`,
+    /// two-sided as the peer's meshes need) and the step parameters.
+    pub fn build(&self) -> (World, StepParams) {
+        let r = largest_radius(&self.bands);
+        let count = self.bands.iter().map(|b| b.count).sum();
+        let particles = band_particles(&self.bands, &lattice_sites(count, r, &self.lattice));
+        let mut world = World::new(particles, vec![], self.materials.clone(), self.law);
+        world.domain = Some((DVec3::new(-0.065, -0.065, -0.005), DVec3::new(0.065, 0.065, 0.125)));
+        let params = StepParams::new(self.dt, self.skin);
+        let margin = r + params.skin;
+        let wall = self.wall_material;
+        let meshes = &self.meshes;
+        // The peer's meshes are two-sided (their container normals point outwards).
+        world.add_tool(
+            Tool::new("container", meshes.container.clone(), Motion::Fixed, wall, margin)
+                .with_sidedness(Sidedness::TwoSided),
+        );
+        world.add_tool(
+            Tool::new("lid", meshes.lid.clone(), Motion::Fixed, wall, margin).with_sidedness(Sidedness::TwoSided),
+        );
+        let motion = match self.settle_steps {
+            Some(steps) => {
+                let start = (steps as f64 + 0.5) * params.dt;
+                let phases = vec![Phase { rpm: 0.0, duration: start }, Phase { rpm: self.rpm, duration: 1e9 }];
+                let schedule = SpeedSchedule::phases(phases, None).expect("a valid schedule");
+                Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule }
+            }
+            None => Motion::Fixed,
+        };
+        world.add_tool(
+            Tool::new("paddle", meshes.paddle.clone(), motion, wall, margin).with_sidedness(Sidedness::TwoSided),
+        );
+        (world, params)
+    }
 }
 
 #[cfg(test)]
