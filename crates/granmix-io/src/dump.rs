@@ -19,8 +19,11 @@
 //! Columns are found by name: `type`, `x`, `y`, `z` are required (`xu`, `yu`, `zu` are taken
 //! when `x`, `y`, `z` are absent); `id` is optional (missing: 1, 2, … in line order); the radius
 //! comes from `radius`, or from `diameter` halved (LAMMPS granular). Other columns and other items
-//! (`ITEM: TIME`, `ITEM: UNITS`, …) are skipped. Values are in the units of the run (SI for
-//! granmix comparisons).
+//! (`ITEM: TIME`, `ITEM: UNITS`, …) are skipped; `vx`, `vy`, `vz` and the box bounds are kept
+//! when present. Values are in the units of the run (SI for granmix comparisons).
+//!
+//! [`write_dump`] writes frames in this format (e.g. [`DumpFrame::of_world`] of a granmix run,
+//! for LIGGGHTS post-processing tools), and [`read_dump`] reads them back bit for bit.
 
 use glam::DVec3;
 use std::path::{Path, PathBuf};
@@ -60,6 +63,104 @@ pub struct DumpFrame {
     pub position: Vec<DVec3>,
     /// Radius [length unit of the run], when the dump has a `radius` or `diameter` column.
     pub radius: Option<Vec<f64>>,
+    /// Velocity [length unit per time unit, m/s for SI runs], when the dump has the columns
+    /// `vx`, `vy` and `vz`.
+    pub velocity: Option<Vec<DVec3>>,
+    /// Box `(lo, hi)` [length unit of the run] of `ITEM: BOX BOUNDS` (the first two numbers of
+    /// each line: the bounding box for a triclinic box); `None` only for frames built in code.
+    pub bounds: Option<(DVec3, DVec3)>,
+}
+
+impl DumpFrame {
+    /// The particles of `world` as a frame of time step `step` [-]: id = particle id + 1, type
+    /// = material id + 1 (LIGGGHTS counts from 1), positions, velocities and radii, the box
+    /// `bounds` [m] (`None`: written as the particles' bounding box).
+    pub fn of_world(world: &granmix_sim::World, step: u64, bounds: Option<(DVec3, DVec3)>) -> Self {
+        let p = &world.particles;
+        DumpFrame {
+            step,
+            id: p.id.iter().map(|i| u64::from(i.0) + 1).collect(),
+            species: p.material.iter().map(|m| i32::from(m.0) + 1).collect(),
+            position: p.position.clone(),
+            radius: Some(p.radius.clone()),
+            velocity: Some(p.velocity.clone()),
+            bounds,
+        }
+    }
+}
+
+/// Writes `frames` as a LIGGGHTS `dump custom` text file, atomically (temporary file, fsync,
+/// rename), each frame as
+///
+/// ```text
+/// ITEM: TIMESTEP / ITEM: NUMBER OF ATOMS / ITEM: BOX BOUNDS ff ff ff / ITEM: ATOMS id type x y z vx vy vz radius
+/// ```
+///
+/// with the columns `vx vy vz` and `radius` only where the frame has them, and the frame's
+/// `bounds` (or, when `None`, the particles' bounding box, radii included). Numbers are written
+/// in Rust's shortest round-trip form, so [`read_dump`] reads the frames back bit for bit.
+///
+/// ```
+/// use glam::DVec3;
+/// use granmix_io::dump::{read_dump, write_dump, DumpFrame};
+/// let frame = DumpFrame {
+///     step: 1000,
+///     id: vec![1, 2],
+///     species: vec![1, 2],
+///     position: vec![DVec3::new(0.01, 0.02, 1.0 / 3.0), DVec3::new(-0.02, 0.0, 0.005)],
+///     radius: Some(vec![2e-3, 1e-3]),
+///     velocity: Some(vec![DVec3::ZERO, DVec3::new(0.0, 0.0, -0.1)]),
+///     bounds: Some((DVec3::new(-0.06, -0.06, 0.0), DVec3::new(0.06, 0.06, 0.12))),
+/// };
+/// let path = std::env::temp_dir().join(format!("granmix-doc-{}.dump", std::process::id()));
+/// write_dump(&path, std::slice::from_ref(&frame)).unwrap();
+/// assert_eq!(read_dump(&path).unwrap(), vec![frame]);
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
+pub fn write_dump(path: &Path, frames: &[DumpFrame]) -> Result<(), crate::vtk::VtkError> {
+    crate::vtk::write_atomic(path, &dump_text(frames))
+}
+
+/// The text [`write_dump`] writes.
+pub fn dump_text(frames: &[DumpFrame]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    for f in frames {
+        let n = f.position.len();
+        let radius = f.radius.as_deref();
+        let (lo, hi) = f.bounds.unwrap_or_else(|| {
+            (0..n).fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), k| {
+                let r = radius.map_or(0.0, |r| r[k]);
+                (lo.min(f.position[k] - r), hi.max(f.position[k] + r))
+            })
+        });
+        let _ = write!(
+            s,
+            "ITEM: TIMESTEP\n{}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff ff\n{:?} {:?}\n{:?} {:?}\n{:?} {:?}\nITEM: ATOMS id type x y z{}{}\n",
+            f.step,
+            lo.x,
+            hi.x,
+            lo.y,
+            hi.y,
+            lo.z,
+            hi.z,
+            if f.velocity.is_some() { " vx vy vz" } else { "" },
+            if radius.is_some() { " radius" } else { "" },
+        );
+        for k in 0..n {
+            let x = f.position[k];
+            let id = f.id.get(k).copied().unwrap_or(k as u64 + 1);
+            let _ = write!(s, "{id} {} {:?} {:?} {:?}", f.species.get(k).copied().unwrap_or(1), x.x, x.y, x.z);
+            if let Some(v) = &f.velocity {
+                let _ = write!(s, " {:?} {:?} {:?}", v[k].x, v[k].y, v[k].z);
+            }
+            if let Some(r) = radius {
+                let _ = write!(s, " {:?}", r[k]);
+            }
+            s.push('\n');
+        }
+    }
+    s
 }
 
 /// Reads every frame of a `dump custom` text file.
@@ -89,6 +190,7 @@ struct Columns {
     species: usize,
     xyz: [usize; 3],
     radius: Option<(usize, f64)>,
+    velocity: Option<[usize; 3]>,
 }
 
 impl Columns {
@@ -105,6 +207,10 @@ impl Columns {
             species: need("type", "type")?,
             xyz: [need("x", "xu")?, need("y", "yu")?, need("z", "zu")?],
             radius: col("radius").map(|c| (c, 1.0)).or_else(|| col("diameter").map(|c| (c, 0.5))),
+            velocity: match (col("vx"), col("vy"), col("vz")) {
+                (Some(x), Some(y), Some(z)) => Some([x, y, z]),
+                _ => None,
+            },
         })
     }
 }
@@ -118,6 +224,7 @@ fn parse_dump(text: &str) -> Result<Vec<DumpFrame>, ParseError> {
     // State of the frame being read.
     let mut step: Option<u64> = None;
     let mut atoms: Option<usize> = None;
+    let mut bounds: Option<(DVec3, DVec3)> = None;
     let mut last_line = 0;
     while let Some((no, line)) = lines.next() {
         last_line = no;
@@ -143,13 +250,16 @@ fn parse_dump(text: &str) -> Result<Vec<DumpFrame>, ParseError> {
                 v.parse().map_err(|_| at(k, format!("number of atoms \"{}\" is not a whole number", shorten(v))))?,
             );
         } else if item.starts_with("BOX BOUNDS") {
-            for _ in 0..3 {
+            let (mut lo, mut hi) = (DVec3::ZERO, DVec3::ZERO);
+            for axis in 0..3 {
                 let (k, v) = value_line("BOX BOUNDS")?;
-                let n = v.split_ascii_whitespace().count();
-                if !(2..=3).contains(&n) || v.split_ascii_whitespace().any(|t| t.parse::<f64>().is_err()) {
+                let nums: Vec<f64> = v.split_ascii_whitespace().map_while(|t| t.parse::<f64>().ok()).collect();
+                if !(2..=3).contains(&nums.len()) || nums.len() != v.split_ascii_whitespace().count() {
                     return Err(at(k, format!("expected 2 or 3 numbers of BOX BOUNDS, found \"{}\"", shorten(v))));
                 }
+                (lo[axis], hi[axis]) = (nums[0], nums[1]);
             }
+            bounds = Some((lo, hi));
         } else if let Some(header) = item.strip_prefix("ATOMS") {
             let step = step.take().ok_or_else(|| at(no, "ITEM: ATOMS before ITEM: TIMESTEP".into()))?;
             let n = atoms.take().ok_or_else(|| at(no, "ITEM: ATOMS before ITEM: NUMBER OF ATOMS".into()))?;
@@ -161,6 +271,8 @@ fn parse_dump(text: &str) -> Result<Vec<DumpFrame>, ParseError> {
                 species: Vec::with_capacity(n.min(1 << 24)),
                 position: Vec::with_capacity(n.min(1 << 24)),
                 radius: cols.radius.map(|_| Vec::with_capacity(n.min(1 << 24))),
+                velocity: cols.velocity.map(|_| Vec::with_capacity(n.min(1 << 24))),
+                bounds: bounds.take(),
             };
             let mut fields: Vec<&str> = Vec::with_capacity(cols.count);
             for a in 0..n {
@@ -203,6 +315,9 @@ fn parse_dump(text: &str) -> Result<Vec<DumpFrame>, ParseError> {
                 frame.position.push(DVec3::new(num(cols.xyz[0])?, num(cols.xyz[1])?, num(cols.xyz[2])?));
                 if let (Some((c, scale)), Some(r)) = (cols.radius, frame.radius.as_mut()) {
                     r.push(num(c)? * scale);
+                }
+                if let (Some([cx, cy, cz]), Some(v)) = (cols.velocity, frame.velocity.as_mut()) {
+                    v.push(DVec3::new(num(cx)?, num(cy)?, num(cz)?));
                 }
             }
             frames.push(frame);
@@ -278,6 +393,53 @@ ITEM: ATOMS type id z y x
         assert_eq!(b.species, vec![2, 1]);
         assert_eq!(b.position, vec![DVec3::new(-0.01, 0.0, 0.049), DVec3::new(0.01, 0.02, 0.029)]);
         assert_eq!(b.radius, None);
+    }
+
+    #[test]
+    fn written_frames_read_back_bit_for_bit() {
+        let awkward = [1.0 / 3.0, -0.0, 1e-300, 5e-324, 123456.789e10, -2.5e-7];
+        let mut frames = Vec::new();
+        for (step, n) in [(0u64, 5usize), (1000, 3)] {
+            let x = |k: usize, c: usize| awkward[(k + c) % awkward.len()] + 0.01 * k as f64;
+            frames.push(DumpFrame {
+                step,
+                id: (0..n as u64).map(|k| 10 + k).collect(),
+                species: (0..n).map(|k| 1 + (k % 2) as i32).collect(),
+                position: (0..n).map(|k| DVec3::new(x(k, 0), x(k, 1), x(k, 2))).collect(),
+                radius: Some((0..n).map(|k| 1e-3 + k as f64 / 7e4).collect()),
+                velocity: Some((0..n).map(|k| DVec3::new(x(k, 3), -x(k, 4), x(k, 5))).collect()),
+                bounds: Some((DVec3::new(-0.06, -1.0 / 7.0, 0.0), DVec3::new(0.06, 1.0 / 7.0, 0.12))),
+            });
+        }
+        // A frame without velocities, radii and box: the box comes back as the particles' extent.
+        let bare = DumpFrame {
+            step: 7,
+            id: vec![1],
+            species: vec![3],
+            position: vec![DVec3::splat(0.1)],
+            ..Default::default()
+        };
+        frames.push(bare);
+        let dir = std::env::temp_dir().join(format!("granmix-io-dump-write-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("out.dump");
+        write_dump(&path, &frames).unwrap();
+        let back = read_dump(&path).unwrap();
+        assert_eq!(back.len(), 3);
+        let bits = |v: &[DVec3]| v.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        for (a, b) in frames.iter().zip(&back).take(2) {
+            assert_eq!((a.step, &a.id, &a.species), (b.step, &b.id, &b.species));
+            assert_eq!(bits(&a.position), bits(&b.position));
+            assert_eq!(bits(a.velocity.as_ref().unwrap()), bits(b.velocity.as_ref().unwrap()));
+            let r = |f: &DumpFrame| f.radius.as_ref().unwrap().iter().map(|r| r.to_bits()).collect::<Vec<_>>();
+            assert_eq!(r(a), r(b));
+            assert_eq!(a.bounds, b.bounds);
+        }
+        assert_eq!((back[2].radius.as_ref(), back[2].velocity.as_ref()), (None, None));
+        assert_eq!(back[2].bounds, Some((DVec3::splat(0.1), DVec3::splat(0.1))));
+        assert_eq!(back[2].position, frames[2].position);
+        assert!(!dir.join("out.dump.tmp").exists());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
