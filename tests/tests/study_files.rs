@@ -171,11 +171,35 @@ fn cache_keys_follow_the_physics_and_the_version() {
 #[test]
 fn shipped_studies_resolve() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap();
-    for name in ["ci.ron", "paper.ron"] {
+    for name in ["ci.ron", "paper.ron", "coarse_graining.ron"] {
         let s = Study::load(&root.join("studies").join(name)).unwrap_or_else(|e| panic!("{e}"));
         assert!(s.points.len() >= 10, "{name}: {}", s.points.len());
     }
     let ci = Study::load(&root.join("studies/ci.ron")).unwrap();
     // The CI study must stay within its 10-minute budget on 2 cores (estimate on 2 threads).
     assert!(ci.estimated_seconds() < 600.0, "{}", ci.estimated_seconds());
+}
+
+#[test]
+fn cells_zip_with_the_coarse_graining_and_leave_the_key_alone() {
+    let text = format!(
+        r#"(name: "t", {BASE} blocks: [(name: "a", axes: [(zip: [
+            (field: "fill.coarse_graining", values: [30.0, 60.0]),
+            (field: "analysis.cell", values: [(0.01, 0.01, 0.008), (0.02, 0.02, 0.016)], labels: ["x s/60", "x s/60"]),
+        ])]),
+        (name: "b", axes: [(field: "fill.coarse_graining", values: [30.0]), (field: "analysis.min_population", values: [5])])])"#
+    );
+    let s = parse(&text).unwrap();
+    assert_eq!(s.points.len(), 3);
+    assert_eq!(s.points[0].scenario.analysis.cell, (0.01, 0.01, 0.008));
+    assert_eq!(s.points[1].scenario.analysis.cell, (0.02, 0.02, 0.016));
+    assert_eq!(s.points[0].coords["analysis.cell"].label, "x s/60");
+    assert_eq!(s.points[2].scenario.analysis.min_population, 5);
+    // Scoring is not simulating: the cells and the population leave the run's key alone.
+    assert_eq!(s.points[0].key, s.points[2].key);
+    // The study writes its axes back in the form it reads them.
+    let back = ron::to_string(&s.spec).unwrap();
+    assert!(back.contains("(0.01,0.01,0.008)"), "{back}");
+    let again = Study::parse(&back, &file()).unwrap();
+    assert_eq!(again.points[1].scenario.analysis.cell, (0.02, 0.02, 0.016));
 }

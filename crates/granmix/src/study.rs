@@ -71,6 +71,8 @@ pub const AXIS_FIELDS: &[(&str, &str)] = &[
     ("phases.discharge", "s"),
     ("phases.discharge_rpm", "rpm"),
     ("analysis.sampling", "Discharge | BedLayers"),
+    ("analysis.cell", "(x, y, z) m: the mixing-degree cell"),
+    ("analysis.min_population", "fewest particles a cell needs to count"),
     ("seed", "integer"),
 ];
 
@@ -128,6 +130,8 @@ fn typed_values<'de, D: Deserializer<'de>>(field: &str, d: D, one: bool) -> Resu
         "mixer.fixed" | "mixer.vessel" => list::<Vec<PartSpec>, D>(d, one),
         "schedule" => list::<ScheduleSpec, D>(d, one),
         "analysis.sampling" => list::<SamplingSource, D>(d, one),
+        "analysis.cell" => list::<(f64, f64, f64), D>(d, one),
+        "analysis.min_population" => list::<u32, D>(d, one),
         "seed" => list::<u64, D>(d, one),
         other => Err(de::Error::custom(unknown_field(other))),
     }
@@ -179,6 +183,8 @@ impl Serialize for TypedValue<'_> {
             "fill.cohesion_scaling" => typed::<CohesionScalingSpec, S>(self.json, s),
             "fill.mode" => typed::<FillMode, S>(self.json, s),
             "analysis.sampling" => typed::<SamplingSource, S>(self.json, s),
+            "analysis.cell" => typed::<(f64, f64, f64), S>(self.json, s),
+            "analysis.min_population" => typed::<u32, S>(self.json, s),
             "seed" => typed::<u64, S>(self.json, s),
             _ if self.json.is_number() => typed::<f64, S>(self.json, s),
             _ => self.json.serialize(s),
