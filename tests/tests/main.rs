@@ -20,6 +20,7 @@ mod scenario_effects;
 mod scenario_files;
 mod study_files;
 mod study_findings;
+mod study_invariance;
 mod timestep_limit;
 mod validation_air_drag;
 mod validation_cohesion;

@@ -13,6 +13,7 @@
 mod bench;
 mod gap_validate;
 mod geometry;
+mod invariance_report;
 mod liggghts;
 mod render;
 mod report;

@@ -478,6 +478,10 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         let _ = writeln!(md, "- ({}) {}", f.id, f.detail);
     }
     let _ = writeln!(md);
+    // The invariance analysis first: a coarse-graining study's own table is then the one its
+    // validity section reads.
+    let invariance = crate::invariance_report::invariance_section(study, results, out)?;
+    md.push_str(&crate::invariance_report::scale_section(study, out, &crate::invariance_report::table_path())?);
     // Tables and plots.
     let mut figs = Figures { out, md: String::new() };
     let stats_m = setting_stats(results, mixing);
@@ -625,6 +629,9 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
     if !figs.md.is_empty() {
         let _ = writeln!(md, "## Plots\n\nError bars: one standard error over the replicates.\n\n{}", figs.md);
     }
+    if let Some(section) = invariance {
+        md.push_str(&section);
+    }
     // Failures.
     let fails: Vec<&PointResult> = results.iter().filter(|r| matches!(r.status, PointStatus::Failed(_))).collect();
     if !fails.is_empty() {
@@ -636,7 +643,7 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
         }
         let _ = writeln!(md);
     }
-    let _ = writeln!(md, "Data: `results.csv`, `results.json`, `findings.json`.");
+    let _ = writeln!(md, "Data: `results.csv`, `results.json`, `findings.json`, `scale_validity.json`.");
     Ok(md)
 }
 

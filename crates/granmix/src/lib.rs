@@ -27,6 +27,7 @@ pub use granmix_tool as tool;
 pub mod analysis;
 pub mod findings;
 pub mod gap;
+pub mod invariance;
 pub mod lognormal;
 pub mod plausibility;
 pub mod powders;
