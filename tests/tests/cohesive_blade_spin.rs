@@ -58,7 +58,7 @@ fn blade_world() -> World {
         "paddle",
         paddle,
         Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule },
-        1,
+        MaterialId(1),
         2.0 * R,
     ));
     w

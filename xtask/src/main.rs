@@ -15,6 +15,7 @@ mod ensemble;
 mod gap_liggghts;
 mod gap_validate;
 mod geometry;
+mod invariance_report;
 mod liggghts;
 mod render;
 mod report;
