@@ -293,7 +293,7 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         let w: Vec<&str> = line.split_whitespace().collect();
         if w.first() == Some(&"Step") {
             let at = |n: &str| w.iter().position(|x| *x == n);
-            cols = match (at("KinEng"), at("tz").or(at("v_tz")), at("c_cnave")) {
+            cols = match (at("KinEng"), at("tz").or(at("v_tz")), at("c_cnave").or(at("cnave"))) {
                 (Some(a), Some(b), Some(c)) => Some((a, b, c)),
                 _ => None,
             };
