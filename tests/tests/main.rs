@@ -8,6 +8,7 @@ mod cohesive_blade_spin;
 mod conservation_energy;
 mod determinism_threads;
 mod discharge;
+mod ensemble_guard;
 mod gap_dataset;
 mod mixer_stirred;
 mod neighbor_history;

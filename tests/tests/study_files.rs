@@ -2,7 +2,7 @@
 //! the file, the line or point, and the fix; cache keys that change with what changes the run.
 
 use granmix::scenario::{GeneratedPart, PartSpec, ScheduleSpec};
-use granmix::study::{cache_key, Study};
+use granmix::study::{cache_key, cache_version, Study};
 use std::path::{Path, PathBuf};
 
 fn file() -> PathBuf {
@@ -151,21 +151,24 @@ fn cache_keys_follow_the_physics_and_the_version() {
     let s = parse(&text).unwrap();
     let p = &s.points[0];
     let path = Path::new("studies/test.ron");
-    let key = cache_key(&p.scenario, path, env!("CARGO_PKG_VERSION"));
+    let version = cache_version();
+    // The version holds the engine's physics revision: a change of results is a new key.
+    assert!(version.ends_with(&format!("+physics.{}", granmix::sim::PHYSICS_REVISION)), "{version}");
+    let key = cache_key(&p.scenario, path, &version);
     assert_eq!(key, p.key);
     // The name does not change the run.
     let mut renamed = p.scenario.clone();
     renamed.name = "other".into();
-    assert_eq!(cache_key(&renamed, path, env!("CARGO_PKG_VERSION")), key);
+    assert_eq!(cache_key(&renamed, path, &version), key);
     // A field or the version does.
     let mut faster = p.scenario.clone();
     faster.schedule = ScheduleSpec::Constant(401.0);
-    assert_ne!(cache_key(&faster, path, env!("CARGO_PKG_VERSION")), key);
+    assert_ne!(cache_key(&faster, path, &version), key);
     assert_ne!(cache_key(&p.scenario, path, "9.9.9"), key);
     // How a run is scored does not change what it simulates.
     let mut scored = p.scenario.clone();
     scored.analysis.cell = (0.03, 0.03, 0.024);
-    assert_eq!(cache_key(&scored, path, env!("CARGO_PKG_VERSION")), key);
+    assert_eq!(cache_key(&scored, path, &version), key);
 }
 
 #[test]

@@ -174,11 +174,14 @@ pub fn run(p: &Params) -> Result<(), String> {
     let mut analyzer = Analyzer::new(&model, &plan);
     let mut g_table: Table = Vec::new();
     let mut l_table: Table = Vec::new();
+    let (mut g_series, mut l_series) = (Vec::new(), Vec::new());
     for k in 0..p.members {
         let g = granmix_member(&p.work.join(format!("granmix_{k}/run")), &ctx, &mut analyzer)?;
         let l = liggghts_member(&p.work.join(format!("liggghts_{k}")), &ctx, &mut analyzer)?;
-        push(&mut g_table, g);
-        push(&mut l_table, l);
+        push(&mut g_table, g.0);
+        push(&mut l_table, l.0);
+        g_series.push(g.1);
+        l_series.push(l.1);
     }
     let comparisons = compare(&g_table, &l_table)?;
     std::fs::create_dir_all(&p.out).map_err(io)?;
@@ -190,6 +193,9 @@ pub fn run(p: &Params) -> Result<(), String> {
         "comparisons": comparisons,
         "granmix": g_table,
         "liggghts": l_table,
+        // Per member: (time since mixing began [s], |paddle torque| [N m], kinetic energy [J]).
+        "granmix_series": g_series,
+        "liggghts_series": l_series,
     });
     std::fs::write(p.out.join("ensemble.json"), serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(io)?;
     std::fs::write(p.out.join("report.md"), report(p, &comparisons)).map_err(io)?;
@@ -251,7 +257,19 @@ fn snapshot_observables(
     out
 }
 
-fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Vec<(String, f64)>, String> {
+/// A member's observables, and its torque and kinetic-energy series `(t [s], torque [N m], KE [J])`.
+type Member = (Vec<(String, f64)>, Vec<(f64, f64, f64)>);
+
+/// The torque rows with the kinetic energy of the same time, over mixing.
+fn series_of(torque: &[(f64, f64)], ke: &[(f64, f64)]) -> Vec<(f64, f64, f64)> {
+    torque
+        .iter()
+        .filter(|a| a.0 > 1e-9)
+        .filter_map(|a| ke.iter().find(|b| (b.0 - a.0).abs() < 1e-6).map(|b| (a.0, a.1, b.1)))
+        .collect()
+}
+
+fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Member, String> {
     let run = RunRecord::read(dir).map_err(|e| e.to_string())?;
     let torque: Vec<(f64, f64)> =
         run.series(Quantity::Torque).map_err(|e| e.to_string())?.iter().map(|r| (r.0, r.1.abs())).collect();
@@ -276,15 +294,17 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     for t in SNAPSHOTS {
         snaps.push(run.snapshot(t).map_err(|e| e.to_string())?);
     }
-    Ok(member(
+    let series = series_of(&torque, &ke);
+    let obs = member(
         window_stats(&torque),
         window_stats(&ke).0,
         window_stats(&cn).0,
         snapshot_observables(&snaps, ctx, analyzer),
-    ))
+    );
+    Ok((obs, series))
 }
 
-fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Vec<(String, f64)>, String> {
+fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Member, String> {
     let log = std::fs::read_to_string(dir.join("log.lammps")).map_err(|e| e.to_string())?;
     let (mut torque, mut ke, mut cn) = (Vec::new(), Vec::new(), Vec::new());
     let mut cols: Option<(usize, usize, usize)> = None;
@@ -321,12 +341,14 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
-    Ok(member(
+    let series = series_of(&torque, &ke);
+    let obs = member(
         window_stats(&torque),
         window_stats(&ke).0,
         window_stats(&cn).0,
         snapshot_observables(&snaps, ctx, analyzer),
-    ))
+    );
+    Ok((obs, series))
 }
 
 fn member(torque: (f64, f64), ke: f64, cn: f64, snaps: Vec<(String, f64)>) -> Vec<(String, f64)> {
