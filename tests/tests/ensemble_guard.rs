@@ -60,7 +60,9 @@ fn a_short_stirred_ensemble_agrees_with_the_liggghts_members() {
         let rows: Vec<(f64, f64, f64)> = lines
             .map(|l| l.split(',').collect::<Vec<_>>())
             .filter(|f| f[cp] == "mix")
-            .map(|f| (f[ct].parse::<f64>().unwrap() - mix_start, f[cq].parse::<f64>().unwrap().abs(), f[ck].parse().unwrap()))
+            .map(|f| {
+                (f[ct].parse::<f64>().unwrap() - mix_start, f[cq].parse::<f64>().unwrap().abs(), f[ck].parse().unwrap())
+            })
             .collect();
         granmix.push(rows);
         let _ = std::fs::remove_dir_all(&dir);
