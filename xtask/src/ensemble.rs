@@ -294,14 +294,7 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     for t in SNAPSHOTS {
         snaps.push(run.snapshot(t).map_err(|e| e.to_string())?);
     }
-    let series = series_of(&torque, &ke);
-    let obs = member(
-        window_stats(&torque),
-        window_stats(&ke).0,
-        window_stats(&cn).0,
-        snapshot_observables(&snaps, ctx, analyzer),
-    );
-    Ok((obs, series))
+    Ok(finish(&torque, &ke, &cn, &snaps, ctx, analyzer))
 }
 
 fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Member, String> {
@@ -341,14 +334,25 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
-    let series = series_of(&torque, &ke);
+    Ok(finish(&torque, &ke, &cn, &snaps, ctx, analyzer))
+}
+
+/// A member from its torque, kinetic-energy and contact series `(t, value)` and its snapshots.
+fn finish(
+    torque: &[(f64, f64)],
+    ke: &[(f64, f64)],
+    cn: &[(f64, f64)],
+    snaps: &[(f64, granmix::gap::dataset::Snapshot)],
+    ctx: &Context,
+    analyzer: &mut Analyzer,
+) -> Member {
     let obs = member(
-        window_stats(&torque),
-        window_stats(&ke).0,
-        window_stats(&cn).0,
-        snapshot_observables(&snaps, ctx, analyzer),
+        window_stats(torque),
+        window_stats(ke).0,
+        window_stats(cn).0,
+        snapshot_observables(snaps, ctx, analyzer),
     );
-    Ok((obs, series))
+    (obs, series_of(torque, ke))
 }
 
 fn member(torque: (f64, f64), ke: f64, cn: f64, snaps: Vec<(String, f64)>) -> Vec<(String, f64)> {

@@ -267,11 +267,12 @@ struct CsvRow {
     radius: Option<f64>,
 }
 
-/// Parses a CSV table `id,species,x,y,z[,radius]`; species `excipient` (or 0) and `api` (or 1).
+/// Parses a CSV table `id,species,x,y,z[,radius]`; species `excipient` (or 0) and `api` (or 1);
+/// lines starting with `#` are comments.
 pub fn parse_csv(text: &str) -> Result<Positions, ParseError> {
     let mut out = Positions::default();
     let mut radius = Vec::new();
-    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(text.as_bytes());
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
     for row in reader.deserialize::<CsvRow>() {
         let row = row.map_err(|e| {
             let line = e.position().map(|p| p.line() as usize);

@@ -477,7 +477,6 @@ impl Runner {
                 FillMode::Layered => ie >= n_exc / 2 && ia < n_api,
                 FillMode::Positions { .. } => unreachable!("a positions fill is placed by insert_bed"),
             };
-            let powder = if api { &self.plan.api } else { &self.plan.excipient };
             // Parcel k of a species has the k-th size of its stream, the one the plan counted.
             let radius = if api {
                 self.plan.sizes.1.diameter(self.scenario.seed, SIZE_STREAM_API, ia as u64) / 2.0
@@ -498,19 +497,15 @@ impl Runner {
                         && clear_of_tools(&self.world, x, radius);
                 if free {
                     self.near_inlets.push((x, radius));
-                    self.world.particles.push(ParticleInit {
-                        position: x,
-                        velocity: DVec3::new(0.0, 0.0, -2.0),
-                        omega: DVec3::ZERO,
+                    push_parcel(
+                        &mut self.world,
+                        &mut self.state.inserted,
+                        &self.plan,
+                        x,
+                        DVec3::new(0.0, 0.0, -2.0),
                         radius,
-                        density: powder.true_density,
-                        material: if api { API } else { EXCIPIENT },
-                    });
-                    if api {
-                        self.state.inserted.1 += 1;
-                    } else {
-                        self.state.inserted.0 += 1;
-                    }
+                        api,
+                    );
                     placed = true;
                     break;
                 }
@@ -557,20 +552,7 @@ impl Runner {
                     return Err(fail(format!("cuts into `{}` by more than a tenth of its radius", t.name)));
                 }
             }
-            let powder = if api { &self.plan.api } else { &self.plan.excipient };
-            self.world.particles.push(ParticleInit {
-                position: x,
-                velocity: DVec3::ZERO,
-                omega: DVec3::ZERO,
-                radius,
-                density: powder.true_density,
-                material: if api { API } else { EXCIPIENT },
-            });
-            if api {
-                self.state.inserted.1 += 1;
-            } else {
-                self.state.inserted.0 += 1;
-            }
+            push_parcel(&mut self.world, &mut self.state.inserted, &self.plan, x, DVec3::ZERO, radius, api);
         }
         Ok(())
     }
@@ -826,6 +808,33 @@ fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
         let reach = (radius + clearance).min(t.margin()).max(radius);
         t.contacts(x, reach, &t.motion.pose(world.time), &mut out) == 0
     })
+}
+
+/// Adds one parcel of the API (`api`) or the excipient of `plan` at `x` [m] moving at `v`
+/// [m/s] to `world`, and counts it in `inserted` (excipient, API).
+fn push_parcel(
+    world: &mut World,
+    inserted: &mut (usize, usize),
+    plan: &Plan,
+    x: DVec3,
+    v: DVec3,
+    radius: f64,
+    api: bool,
+) {
+    let powder = if api { &plan.api } else { &plan.excipient };
+    world.particles.push(ParticleInit {
+        position: x,
+        velocity: v,
+        omega: DVec3::ZERO,
+        radius,
+        density: powder.true_density,
+        material: if api { API } else { EXCIPIENT },
+    });
+    if api {
+        inserted.1 += 1;
+    } else {
+        inserted.0 += 1;
+    }
 }
 
 /// Height [m] below which discharged parcels leave: a parcel diameter (and 1 mm) under the outlet.

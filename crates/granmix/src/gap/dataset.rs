@@ -489,52 +489,15 @@ pub fn read_series(path: &Path) -> Result<Vec<Reading>, DatasetError> {
     Ok(out)
 }
 
-#[derive(Deserialize)]
-struct SnapshotRow {
-    id: u64,
-    species: String,
-    x: f64,
-    y: f64,
-    z: f64,
-    #[serde(default)]
-    radius: Option<f64>,
-}
-
-/// Reads a snapshot CSV: `id,species,x,y,z[,radius]`.
+/// Reads a snapshot CSV: `id,species,x,y,z[,radius]` (`granmix::io::positions::parse_csv`).
 pub fn read_snapshot(path: &Path) -> Result<Snapshot, DatasetError> {
-    let mut s = Snapshot::default();
-    let mut radius = Vec::new();
-    for (k, row) in reader(path)?.deserialize::<SnapshotRow>().enumerate() {
-        let row = row.map_err(|e| csv_err(path, &e))?;
-        let line = format!("line {}", k + 2);
-        let api = match row.species.to_ascii_lowercase().as_str() {
-            "api" | "1" => true,
-            "excipient" | "0" => false,
-            other => {
-                return Err(err(path, line, format!("species `{other}`: write `excipient` (or 0) or `api` (or 1)")));
-            }
-        };
-        let p = DVec3::new(row.x, row.y, row.z);
-        if !p.is_finite() {
-            return Err(err(path, line, "x, y and z must be finite numbers [m]"));
-        }
-        s.id.push(row.id);
-        s.api.push(api);
-        s.position.push(p);
-        match row.radius {
-            Some(r) if r.is_finite() && r > 0.0 => radius.push(r),
-            Some(_) => return Err(err(path, line, "radius must be a positive number [m]")),
-            None if !radius.is_empty() => return Err(err(path, line, "give a radius on every row or on none")),
-            None => {}
-        }
-    }
-    if s.id.is_empty() {
+    let text = std::fs::read_to_string(path).map_err(|e| err(path, "file", format!("cannot read it ({e})")))?;
+    let p = crate::io::positions::parse_csv(text.trim_start_matches('\u{feff}'))
+        .map_err(|(line, reason)| err(path, line.map_or("row".to_string(), |l| format!("line {l}")), reason))?;
+    if p.is_empty() {
         return Err(err(path, "rows", "the snapshot holds no particles"));
     }
-    if !radius.is_empty() {
-        s.radius = Some(radius);
-    }
-    Ok(s)
+    Ok(Snapshot { id: p.id, api: p.species.iter().map(|s| *s == 1).collect(), position: p.position, radius: p.radius })
 }
 
 /// Writes a samples CSV.
