@@ -21,7 +21,7 @@
 //! observables; every difference is reported with its 95 % interval. Writes `report.md` and
 //! `ensemble.json` to `reports/ensemble/`.
 
-use crate::gap_liggghts::{input_for, DT, MIX_STEPS, ROLLING_MODEL, SETTLE_STEPS, SNAPSHOTS};
+use crate::gap_liggghts::{input_for, run_once, DT, MIX_STEPS, ROLLING_MODEL, SETTLE_STEPS, SNAPSHOTS};
 use granmix::analysis::Analyzer;
 use granmix::gap::dataset::Quantity;
 use granmix::gap::export::snapshot_from_dump;
@@ -102,23 +102,18 @@ pub fn run(p: &Params) -> Result<(), String> {
         let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
         let data_file = dir.join("bed.data");
         let text = input_for(&data, &data_file, ROLLING_MODEL, p.rpm, true);
-        let done = std::fs::read_to_string(dir.join("in.ens")).is_ok_and(|t| t == text)
-            && std::fs::read_to_string(dir.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
-        if done {
-            continue;
+        // The jittered lattice is written before its run; a kept run keeps its lattice.
+        let kept = std::fs::read_to_string(dir.join("in.ens")).is_ok_and(|t| t == text) && data_file.exists();
+        if !kept {
+            granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3)
+                .map_err(|e| e.to_string())?;
         }
-        granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3).map_err(|e| e.to_string())?;
-        std::fs::write(dir.join("in.ens"), &text).map_err(io)?;
-        eprintln!("[ensemble] LIGGGHTS member {}/{}…", k + 1, p.members);
-        let status = Command::new("liggghts")
-            .args(["-in", "in.ens", "-log", "log.lammps", "-echo", "none"])
-            .current_dir(&dir)
-            .stdout(std::process::Stdio::null())
-            .status()
-            .map_err(|e| format!("cannot run liggghts: {e}"))?;
-        if !status.success() {
-            return Err(format!("LIGGGHTS failed in {}; see its log.lammps", dir.display()));
+        if kept {
+            eprintln!("[ensemble] LIGGGHTS member {}/{}: checking the kept run…", k + 1, p.members);
+        } else {
+            eprintln!("[ensemble] LIGGGHTS member {}/{}…", k + 1, p.members);
         }
+        run_once(&dir, "in.ens", &text)?;
     }
     // granmix members: the model at the speed, one seed each (the seed draws the jitter).
     let model = Scenario::load(&model_file).map_err(|e| e.to_string())?;

@@ -77,25 +77,11 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
             let run = work.join(format!("{variant}_{name}"));
             std::fs::create_dir_all(&run).map_err(io)?;
             let text = input(out, rolling, rpm);
-            // A finished run of the same input is kept.
-            let done = std::fs::read_to_string(run.join("in.gap")).is_ok_and(|t| t == text)
-                && std::fs::read_to_string(run.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
-            if done {
-                eprintln!("[gap-liggghts] {variant} {name}: done before, kept");
+            let started = std::time::Instant::now();
+            if run_once(&run, "in.gap", &text)? {
+                eprintln!("[gap-liggghts] {variant} {name}: LIGGGHTS {:.0} s", started.elapsed().as_secs_f64());
             } else {
-                eprintln!("[gap-liggghts] {variant} {name}: LIGGGHTS…");
-                let started = std::time::Instant::now();
-                std::fs::write(run.join("in.gap"), &text).map_err(io)?;
-                let status = Command::new("liggghts")
-                    .args(["-in", "in.gap", "-log", "log.lammps", "-echo", "none"])
-                    .current_dir(&run)
-                    .stdout(std::process::Stdio::null())
-                    .status()
-                    .map_err(|e| format!("cannot run liggghts: {e}"))?;
-                if !status.success() {
-                    return Err(format!("LIGGGHTS failed in {}; see its log.lammps", run.display()));
-                }
-                eprintln!("[gap-liggghts] {variant} {name}: {:.0} s", started.elapsed().as_secs_f64());
+                eprintln!("[gap-liggghts] {variant} {name}: done before, kept");
             }
             conditions.push(condition(&run, &dir, &name, rpm)?);
         }
@@ -123,6 +109,27 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
     }
     eprintln!("[gap-liggghts] datasets in {}", out.display());
     Ok(())
+}
+
+/// Runs LIGGGHTS on the input `text` (saved as `name`) in `dir`, unless a finished run of the
+/// same input is there (its log holds both runs' loop times); returns whether it ran.
+pub(crate) fn run_once(dir: &Path, name: &str, text: &str) -> Result<bool, String> {
+    let done = std::fs::read_to_string(dir.join(name)).is_ok_and(|t| t == text)
+        && std::fs::read_to_string(dir.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
+    if done {
+        return Ok(false);
+    }
+    std::fs::write(dir.join(name), text).map_err(|e| e.to_string())?;
+    let status = Command::new("liggghts")
+        .args(["-in", name, "-log", "log.lammps", "-echo", "none"])
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .status()
+        .map_err(|e| format!("cannot run liggghts: {e}"))?;
+    if !status.success() {
+        return Err(format!("LIGGGHTS failed in {}; see its log.lammps", dir.display()));
+    }
+    Ok(true)
 }
 
 /// The granmix model of the LIGGGHTS case: the same meshes, lattice, materials, contact law and
