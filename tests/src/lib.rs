@@ -114,3 +114,33 @@ pub fn fresh_temp_path(prefix: &str, name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     d
 }
+
+/// A finished run's summary with mixing degree `m` [-] and nothing else, for tests of study
+/// findings on canned results.
+pub fn canned_summary(m: f64) -> granmix::summary::RunSummary {
+    granmix::summary::RunSummary {
+        scenario: "canned".into(),
+        granmix_version: "test".into(),
+        seed: 1,
+        parcels: 0,
+        filled_mass: 0.0,
+        mix_start: 0.0,
+        mix_end: 0.0,
+        final_time: None,
+        mixing_degree: Some(m),
+        mixing_degree_normalised: None,
+        lacey: None,
+        rsd_cells: None,
+        porosity: None,
+        t90: None,
+        mixing_curve: Vec::new(),
+        torque_mean: None,
+        power_mean: None,
+        energy_per_kg: None,
+        sampling: None,
+        bed: None,
+        wall_time_s: 0.0,
+        particle_steps_per_s: 0.0,
+        warnings: Vec::new(),
+    }
+}

@@ -9,34 +9,7 @@ use granmix::study::{AxisValue, PointResult, PointStatus, StudyPoint};
 use granmix::summary::RunSummary;
 use std::collections::BTreeMap;
 
-/// A finished run's summary with mixing degree `m` [-] and nothing else.
-fn summary(m: f64) -> RunSummary {
-    RunSummary {
-        scenario: "canned".into(),
-        granmix_version: "test".into(),
-        seed: 1,
-        parcels: 0,
-        filled_mass: 0.0,
-        mix_start: 0.0,
-        mix_end: 0.0,
-        final_time: None,
-        mixing_degree: Some(m),
-        mixing_degree_normalised: None,
-        lacey: None,
-        rsd_cells: None,
-        porosity: None,
-        t90: None,
-        mixing_curve: Vec::new(),
-        torque_mean: None,
-        power_mean: None,
-        energy_per_kg: None,
-        sampling: None,
-        bed: None,
-        wall_time_s: 0.0,
-        particle_steps_per_s: 0.0,
-        warnings: Vec::new(),
-    }
-}
+use granmix_tests::canned_summary as summary;
 
 /// The default scenario changed by `edit`.
 fn scenario(edit: impl FnOnce(&mut Scenario)) -> Scenario {

@@ -12,31 +12,15 @@ use granmix::summary::RunSummary;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// The canned summary with mixing degree `m`, a porosity and the fields the invariance reads.
 fn summary(m: f64, porosity: f64) -> RunSummary {
     RunSummary {
-        scenario: "canned".into(),
-        granmix_version: "test".into(),
-        seed: 1,
-        parcels: 0,
         filled_mass: 0.15,
-        mix_start: 0.0,
         mix_end: 0.3,
-        final_time: None,
-        mixing_degree: Some(m),
-        mixing_degree_normalised: None,
-        lacey: None,
-        rsd_cells: None,
         porosity: Some(porosity),
-        t90: None,
         mixing_curve: vec![(0.0, m - 0.1), (0.3, m)],
         torque_mean: Some(-0.015),
-        power_mean: None,
-        energy_per_kg: None,
-        sampling: None,
-        bed: None,
-        wall_time_s: 0.0,
-        particle_steps_per_s: 0.0,
-        warnings: Vec::new(),
+        ..granmix_tests::canned_summary(m)
     }
 }
 
