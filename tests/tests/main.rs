@@ -2,6 +2,7 @@
 //! conservation laws, thread-count independence and LIGGGHTS reference figures.
 
 mod analyze_run;
+mod blade_strike_liggghts;
 mod bad_input_fields;
 mod checkpoint_resume;
 mod cohesive_blade_spin;

@@ -45,6 +45,10 @@ pub struct Params {
     pub work: PathBuf,
     /// granmix runs at once [-].
     pub jobs: usize,
+    /// Rolling friction μ_r of every pair in both codes, instead of the model's [-]: `Some(0.0)`
+    /// takes EPSD2 out of the comparison, and with it both of granmix's deliberate departures from
+    /// LIGGGHTS (docs/validation.md).
+    pub rolling: Option<f64>,
 }
 
 /// Mixing window over which time series are averaged [s] (from the start of mixing).
@@ -101,7 +105,7 @@ pub fn run(p: &Params) -> Result<(), String> {
         let density = jittered.density.clone().unwrap_or_default();
         let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
         let data_file = dir.join("bed.data");
-        let text = input_for(&data, &data_file, ROLLING_MODEL, p.rpm, true);
+        let text = input_for(&data, &data_file, p.rolling.unwrap_or(ROLLING_MODEL), p.rpm, true);
         // The jittered lattice is written before its run; a kept run keeps its lattice.
         let kept = std::fs::read_to_string(dir.join("in.ens")).is_ok_and(|t| t == text) && data_file.exists();
         if !kept {
@@ -129,6 +133,9 @@ pub fn run(p: &Params) -> Result<(), String> {
         s.name = format!("ensemble-{k}");
         s.schedule = ScheduleSpec::Constant(p.rpm);
         s.seed = 1000 + k as u64;
+        if let Some(mu_r) = p.rolling {
+            set_rolling_friction(&mut s, mu_r);
+        }
         let file = dir.join("scenario.ron");
         let text = ron::ser::to_string_pretty(&s, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
         let same = std::fs::read_to_string(&file).is_ok_and(|t| t == text);
@@ -198,6 +205,23 @@ pub fn run(p: &Params) -> Result<(), String> {
     eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
     println!("{}", report(p, &comparisons));
     Ok(())
+}
+
+/// Sets the rolling friction of every interaction of `s` (particle pairs and walls) to `mu_r`.
+fn set_rolling_friction(s: &mut Scenario, mu_r: f64) {
+    let m = &mut s.materials;
+    for i in [
+        &mut m.excipient.self_interaction,
+        &mut m.excipient.wall_interaction,
+        &mut m.api.self_interaction,
+        &mut m.api.wall_interaction,
+        &mut m.excipient_api,
+    ]
+    .into_iter()
+    .flatten()
+    {
+        i.rolling_friction = mu_r;
+    }
 }
 
 fn push(table: &mut Table, member: Vec<(String, f64)>) {

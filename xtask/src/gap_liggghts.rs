@@ -200,8 +200,11 @@ pub(crate) fn input_for(out: &Path, data: &Path, rolling: f64, rpm: f64, ensembl
     let m = |name: &str| meshes.join(name).display().to_string();
     let r = rolling;
     let period = 60.0 / rpm;
-    // A frame every 50 ms of mixing; the snapshots are frames.
-    let every = (0.05 / DT).round() as u64;
+    // A frame every 10 ms of mixing. LIGGGHTS dumps on multiples of the interval counted from
+    // step 0, not from the start of the run: the interval divides the settling steps, so that
+    // the frames fall on whole 10 ms of mixing and every snapshot time is a frame.
+    let every = (0.01 / DT).round() as u64;
+    debug_assert!(SETTLE_STEPS.is_multiple_of(every) && SNAPSHOTS.iter().all(|t| ((t / DT).round() as u64).is_multiple_of(every)));
     let thermo = if ensemble {
         "compute cn all contact/atom/gran\nvariable nc atom c_cn\ncompute cnave all reduce ave v_nc\nvariable zr atom z\n\
          compute zave all reduce ave v_zr\nthermo_style custom step atoms ke v_tz c_cnave c_zave"

@@ -139,6 +139,10 @@ enum Command {
         /// granmix runs at once.
         #[arg(long, default_value_t = 2)]
         jobs: usize,
+        /// Rolling friction of every pair in both codes instead of the model's (0 takes EPSD2
+        /// out of the comparison).
+        #[arg(long)]
+        rolling: Option<f64>,
     },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
     GapValidate {
@@ -179,9 +183,9 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
-        Command::Ensemble { members, rpm, out, work, jobs } => {
+        Command::Ensemble { members, rpm, out, work, jobs, rolling } => {
             let root = project_root();
-            ensemble::run(&ensemble::Params { members, rpm, out: root.join(out), work: root.join(work), jobs })
+            ensemble::run(&ensemble::Params { members, rpm, out: root.join(out), work: root.join(work), jobs, rolling })
         }
         Command::GapLiggghts { out, work } => {
             let root = project_root();

@@ -136,12 +136,13 @@ pub fn condition_from_run(
         let (t, snap) = run.snapshot(mix).map_err(|e| e.to_string())?;
         let file = format!("{name}_snapshot.csv");
         write(&file, &snapshot_csv(&snap))?;
-        measured.snapshots.push(SnapshotSpec { file: file.into(), time: (t * 100.0).round() / 100.0 });
+        // The frame's time to the microsecond (a model run compares its frame at that time).
+        measured.snapshots.push(SnapshotSpec { file: file.into(), time: (t * 1e6).round() / 1e6 });
     }
     Ok(ConditionSpec { name: name.to_string(), group, set, measured })
 }
 
-/// The frame of a LIGGGHTS `dump custom` file nearest time step `step` (the last frame when
+/// The frame of a LIGGGHTS `dump custom` file at time step `step` (the last frame when
 /// none) as a snapshot: `api_types` lists the atom types that are the API; positions and radii
 /// are multiplied by `length_unit` to give metres.
 pub fn snapshot_from_dump(
@@ -152,14 +153,56 @@ pub fn snapshot_from_dump(
 ) -> Result<Snapshot, String> {
     let frames = crate::io::dump::read_dump(path).map_err(|e| e.to_string())?;
     let frame = match step {
-        Some(s) => frames.iter().min_by_key(|f| f.step.abs_diff(s)),
-        None => frames.last(),
-    }
-    .ok_or_else(|| format!("{}: the dump holds no frames", path.display()))?;
+        // Another frame would be another time: a snapshot compared with a simulation at the
+        // wrong time looks like a physics gap.
+        Some(s) => frames.iter().find(|f| f.step == s).ok_or_else(|| {
+            let steps: Vec<String> = frames.iter().map(|f| f.step.to_string()).collect();
+            format!(
+                "{}: no frame at time step {s} (its frames are at steps {}): dump at that step, \
+                 e.g. with an interval that divides it",
+                path.display(),
+                if steps.is_empty() { "none".to_string() } else { steps.join(", ") }
+            )
+        })?,
+        None => frames.last().ok_or_else(|| format!("{}: the dump holds no frames", path.display()))?,
+    };
     Ok(Snapshot {
         id: frame.id.clone(),
         api: frame.species.iter().map(|t| api_types.contains(t)).collect(),
         position: frame.position.iter().map(|p| *p * length_unit).collect(),
         radius: frame.radius.as_ref().map(|r| r.iter().map(|x| x * length_unit).collect()),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::dump::{write_dump, DumpFrame};
+    use glam::DVec3;
+
+    #[test]
+    fn a_dump_snapshot_is_taken_at_the_step_asked_for_or_refused() {
+        let dir = std::env::temp_dir().join(format!("granmix-dump-step-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("dump.mix");
+        let frame = |step: u64, z: f64| DumpFrame {
+            step,
+            id: vec![1, 2],
+            species: vec![1, 2],
+            position: vec![DVec3::new(0.0, 0.0, z), DVec3::new(0.01, 0.0, z)],
+            radius: Some(vec![0.002, 0.002]),
+            velocity: None,
+            bounds: None,
+        };
+        write_dump(&path, &[frame(10_000, 0.01), frame(15_000, 0.02)]).unwrap();
+        let at = snapshot_from_dump(&path, Some(15_000), &[2], 1.0).unwrap();
+        assert_eq!(at.position[0].z, 0.02);
+        assert_eq!(at.api, vec![false, true]);
+        // Step 18 000 is nearer 15 000 than any other, but it is not a frame: refused, naming the
+        // frames there are.
+        let e = snapshot_from_dump(&path, Some(18_000), &[2], 1.0).unwrap_err();
+        assert!(e.contains("no frame at time step 18000") && e.contains("10000, 15000"), "{e}");
+        assert_eq!(snapshot_from_dump(&path, None, &[2], 1.0).unwrap().position[0].z, 0.02);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -419,6 +419,18 @@ impl RunRecord {
             .iter()
             .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
             .ok_or_else(|| oerr(&self.dir, "the run has no frames"))?;
+        // Frames land on whole steps: within one and a half of the time asked for, or the
+        // snapshot would be compared at another time.
+        if (ft - t).abs() > 1.5 * self.plan.dt {
+            return Err(oerr(
+                &self.dir,
+                format!(
+                    "no frame at {time} s into mixing (the nearest is at {:.6} s): write frames at the \
+                     snapshot times (`output.every` dividing them)",
+                    ft - self.summary.mix_start
+                ),
+            ));
+        }
         Ok((ft - self.summary.mix_start, self.snapshot_file(f)?))
     }
 
