@@ -263,7 +263,7 @@ impl Runner {
                 }
             }
         };
-        let (_, params) = build_world(&scenario, &plan)?;
+        let params = step_params(&scenario, &plan);
         // Keep one time-series row per frame of the checkpoint; drop rows written after it.
         let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_else(|_| CSV_HEADER.to_string());
         let mut kept = String::from(CSV_HEADER);
@@ -856,12 +856,9 @@ fn sidedness(spec: &PartSpec) -> Sidedness {
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
 pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), RunError> {
     let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
-    // Tool search margins reach the largest possible parcel; the skin stays half the smaller
-    // powder's mean parcel radius (it sets how often the list is rebuilt, not what it finds).
-    let r_max = plan.max_parcel_diameter() / 2.0;
-    let r_min = plan.excipient.diameter.min(plan.api.diameter) / 2.0;
-    let skin = 0.5 * r_min;
-    let margin = r_max + skin;
+    let params = step_params(scenario, plan);
+    // Tool search margins reach the largest possible parcel.
+    let margin = plan.max_parcel_diameter() / 2.0 + params.skin;
     let ph = &scenario.phases;
     let t_open = ph.fill + ph.settle + ph.mix;
     for (k, (m, spec)) in plan.vessel.iter().zip(&scenario.mixer.vessel).enumerate() {
@@ -920,11 +917,19 @@ pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParam
     ));
     // The sink opens with the outlet (`Runner::run`): before that a parcel below the cone is a
     // leak and stops the run.
-    let params = StepParams {
+    Ok((world, params))
+}
+
+/// The step parameters of a scenario's run (time step, skin, Rayleigh check, air drag), without
+/// building its world: what [`Runner::resume`] needs besides the checkpoint.
+pub fn step_params(scenario: &Scenario, plan: &Plan) -> StepParams {
+    // The skin is half the smaller powder's mean parcel radius: it sets how often the list is
+    // rebuilt, not what it finds.
+    let skin = 0.5 * plan.excipient.diameter.min(plan.api.diameter) / 2.0;
+    StepParams {
         max_rayleigh_fraction: 0.2,
         force_time_step: scenario.time_step.force,
         air_drag: plan.air_drag,
         ..StepParams::new(plan.dt, skin)
-    };
-    Ok((world, params))
+    }
 }
