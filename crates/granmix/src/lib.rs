@@ -8,7 +8,8 @@
 //! * [`sim`]: the engine (`World`, `StepParams`, `Pipeline`);
 //! * [`mixing`]: mixing indices (the paper's mixing degree, Lacey, RSD, virtual sampling, porosity);
 //! * [`io`]: STL meshes, checkpoints, VTK output;
-//! * [`scenario`], [`run`], [`analysis`]: scenario files, running them, analysing the runs.
+//! * [`scenario`], [`run`], [`analysis`]: scenario files, running them, analysing the runs;
+//! * [`Error`]: why any of it could not be done, with its causes.
 //!
 //! ```
 //! use granmix::sim::{settle, Pipeline};
@@ -29,6 +30,7 @@ pub use granmix_sim as sim;
 pub use granmix_tool as tool;
 
 pub mod analysis;
+pub mod error;
 pub mod findings;
 pub mod gap;
 pub mod invariance;
@@ -42,6 +44,8 @@ pub mod study;
 pub mod summary;
 pub mod sweep;
 pub mod vessel;
+
+pub use error::{Error, Result};
 
 /// The README's code examples, compiled and run as doctests.
 #[doc = include_str!("../../../README.md")]
