@@ -15,8 +15,9 @@
 //! installed family of a short list (DejaVu Sans first). Without any font the PNG would have no
 //! text at all, so [`svg_to_png`] refuses and says which package to install.
 
+use crate::atomic::{self, AtomicWriteError};
 use crate::maps::{axis_range, nice_ticks, svg_open, text, tick_label, DASHES, PALETTE};
-use crate::vtk::{write_atomic, write_atomic_bytes, VtkError};
+use crate::vtk::VtkError;
 use resvg::{tiny_skia, usvg};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -159,6 +160,12 @@ impl ChartError {
 impl From<VtkError> for ChartError {
     fn from(e: VtkError) -> Self {
         Self { path: Some(e.path), reason: e.reason }
+    }
+}
+
+impl From<AtomicWriteError> for ChartError {
+    fn from(e: AtomicWriteError) -> Self {
+        Self { path: Some(e.path), reason: format!("cannot write ({})", e.source) }
     }
 }
 
@@ -745,8 +752,8 @@ fn with_suffix(stem: &Path, ext: &str) -> PathBuf {
 pub fn write_chart(stem: &Path, svg: &str) -> Result<(PathBuf, PathBuf), ChartError> {
     let (svg_path, png_path) = (with_suffix(stem, "svg"), with_suffix(stem, "png"));
     let png = svg_to_png(svg, PNG_WIDTH).map_err(|e| ChartError::at(&png_path, e.reason))?;
-    write_atomic(&svg_path, svg)?;
-    write_atomic_bytes(&png_path, &png)?;
+    atomic::write(&svg_path, svg)?;
+    atomic::write(&png_path, &png)?;
     Ok((svg_path, png_path))
 }
 
@@ -756,7 +763,7 @@ pub fn write_chart(stem: &Path, svg: &str) -> Result<(PathBuf, PathBuf), ChartEr
 pub fn slice_png_from_svg(svg_path: &Path, png_path: &Path) -> Result<(), ChartError> {
     let svg = std::fs::read_to_string(svg_path).map_err(|e| ChartError::at(svg_path, format!("cannot read ({e})")))?;
     let png = svg_to_png(&svg, PNG_WIDTH).map_err(|e| ChartError::at(svg_path, e.reason))?;
-    write_atomic_bytes(png_path, &png)?;
+    atomic::write(png_path, &png)?;
     Ok(())
 }
 

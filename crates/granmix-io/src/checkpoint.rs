@@ -57,7 +57,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// Writes `world` to `path` atomically (temporary file, fsync, rename).
+/// Writes `world` to `path` atomically ([`crate::atomic`]: temporary file, fsync, rename).
 pub fn write_checkpoint(path: &Path, world: &World) -> Result<(), CheckpointError> {
     write_checkpoint_with(path, world, &[])
 }
@@ -65,31 +65,18 @@ pub fn write_checkpoint(path: &Path, world: &World) -> Result<(), CheckpointErro
 /// As [`write_checkpoint`], with `extra` bytes of the caller's own state (e.g. a run's insertion
 /// counters), stored in the same file so that both are always consistent.
 pub fn write_checkpoint_with(path: &Path, world: &World, extra: &[u8]) -> Result<(), CheckpointError> {
-    let io = |e: std::io::Error| CheckpointError::Io { path: path.to_path_buf(), reason: e.to_string() };
     let payload = bincode::serialize(&(world, extra)).map_err(|e| CheckpointError::Io {
         path: path.to_path_buf(),
         reason: format!("cannot encode the state: {e}"),
     })?;
-    let mut tmp_name = path.as_os_str().to_owned();
-    tmp_name.push(".tmp");
-    let tmp = PathBuf::from(tmp_name);
-    {
-        let mut file = std::fs::File::create(&tmp).map_err(io)?;
-        file.write_all(MAGIC).map_err(io)?;
-        file.write_all(&CHECKPOINT_VERSION.to_le_bytes()).map_err(io)?;
-        file.write_all(&(payload.len() as u64).to_le_bytes()).map_err(io)?;
-        file.write_all(&fnv1a(&payload).to_le_bytes()).map_err(io)?;
-        file.write_all(&payload).map_err(io)?;
-        file.sync_all().map_err(io)?;
-    }
-    std::fs::rename(&tmp, path).map_err(io)?;
-    // Make the rename itself durable.
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if let Ok(d) = std::fs::File::open(dir) {
-            let _ = d.sync_all();
-        }
-    }
-    Ok(())
+    crate::atomic::write_with(path, |file| {
+        file.write_all(MAGIC)?;
+        file.write_all(&CHECKPOINT_VERSION.to_le_bytes())?;
+        file.write_all(&(payload.len() as u64).to_le_bytes())?;
+        file.write_all(&fnv1a(&payload).to_le_bytes())?;
+        file.write_all(&payload)
+    })
+    .map_err(|e| CheckpointError::Io { path: e.path, reason: format!("cannot write ({})", e.source) })
 }
 
 /// Reads a checkpoint written by [`write_checkpoint`].

@@ -118,7 +118,7 @@ impl DumpFrame {
 /// # std::fs::remove_file(&path).unwrap();
 /// ```
 pub fn write_dump(path: &Path, frames: &[DumpFrame]) -> Result<(), crate::vtk::VtkError> {
-    crate::vtk::write_atomic(path, &dump_text(frames))
+    Ok(crate::atomic::write(path, dump_text(frames))?)
 }
 
 /// The text [`write_dump`] writes.

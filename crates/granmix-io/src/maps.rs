@@ -3,8 +3,9 @@
 //! and line charts (mixing index over time, …) as SVG. The colour map is viridis (perceptually
 //! uniform, readable in grey scale and by colour-blind readers); empty cells (NaN) are light grey.
 
+use crate::atomic;
 use crate::vti::check_grid;
-use crate::vtk::{write_atomic, write_atomic_bytes, xml_escape, VtkError};
+use crate::vtk::{xml_escape, VtkError};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -338,7 +339,7 @@ pub fn write_slice_svg(
         writeln!(s, "<path d=\"M{bar_x:.3} {ey:.3}h20v12h-20Z\" fill=\"{}\" stroke=\"#000000\"/>", hex(EMPTY_COLOUR));
     text(&mut s, bar_x + 28.0, ey + 10.0, 12, "start", "", "empty");
     s.push_str("</svg>\n");
-    write_atomic(path, &s)
+    Ok(atomic::write(path, s)?)
 }
 
 /// Writes slice `index` (a cell index along `axis`) of `field` as an RGB PNG: each cell is
@@ -391,7 +392,7 @@ pub fn write_slice_png(
         writer.write_image_data(&rgb).map_err(png_err)?;
         writer.finish().map_err(png_err)?;
     }
-    write_atomic_bytes(path, &bytes)
+    Ok(atomic::write(path, bytes)?)
 }
 
 /// Line colours: the Okabe–Ito palette (distinct for colour-blind readers), yellow left out.
@@ -514,7 +515,7 @@ pub fn write_curves_svg(
         text(&mut s, legend_x + 38.0, y + 4.0, 12, "start", "", name);
     }
     s.push_str("</svg>\n");
-    write_atomic(path, &s)
+    Ok(atomic::write(path, s)?)
 }
 
 #[cfg(test)]

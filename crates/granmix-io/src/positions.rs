@@ -345,7 +345,7 @@ pub fn write_data(
             q.z
         );
     }
-    crate::vtk::write_atomic(path, &s)
+    Ok(crate::atomic::write(path, s)?)
 }
 
 #[cfg(test)]

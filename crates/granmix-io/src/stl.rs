@@ -5,8 +5,6 @@ use glam::DVec3;
 use granmix_tool::{check_mesh, MeshIssue, TriMesh};
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// Length unit an STL file is written in.
@@ -288,11 +286,9 @@ pub fn unit_warning(size: f64, unit: LengthUnit) -> Option<String> {
     }
 }
 
-/// Writes `mesh` (metres) as binary STL, through a temporary file and a rename so that a crash
-/// never leaves a truncated file.
+/// Writes `mesh` (metres) as binary STL, atomically ([`crate::atomic`]), so that a crash never
+/// leaves a truncated file.
 pub fn write_binary(path: &Path, mesh: &TriMesh, unit: LengthUnit) -> Result<(), StlError> {
-    let err = |e: std::io::Error| StlError::Write { path: path.to_path_buf(), reason: e.to_string() };
-    let tmp = path.with_extension("stl.tmp");
     let s = 1.0 / unit.metres();
     let tris: Vec<stl_io::Triangle> = (0..mesh.triangles.len())
         .map(|t| {
@@ -305,14 +301,8 @@ pub fn write_binary(path: &Path, mesh: &TriMesh, unit: LengthUnit) -> Result<(),
             }
         })
         .collect();
-    {
-        let file = File::create(&tmp).map_err(err)?;
-        let mut w = BufWriter::new(file);
-        stl_io::write_stl(&mut w, tris.iter()).map_err(err)?;
-        w.flush().map_err(err)?;
-        w.get_ref().sync_all().map_err(err)?;
-    }
-    std::fs::rename(&tmp, path).map_err(err)
+    crate::atomic::write_with(path, |w| stl_io::write_stl(w, tris.iter()))
+        .map_err(|e| StlError::Write { path: e.path, reason: e.source.to_string() })
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 //! spans `origin + (ix, iy, iz) * spacing` to `origin + (ix + 1, iy + 1, iz + 1) * spacing`.
 //! NaN marks an empty cell and is written as NaN (ParaView shows it in its "NaN colour").
 
-use crate::vtk::{data_array, f64s, write_atomic, xml_escape, VtkError};
+use crate::vtk::{data_array, f64s, xml_escape, VtkError};
 use crate::vtu_read::VtkDoc;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -73,7 +73,7 @@ pub fn write_cell_map_vti(
         data_array(&mut s, "Float64", &xml_escape(name), 1, &f64s(values.iter().copied()));
     }
     s.push_str("</CellData>\n</Piece>\n</ImageData>\n</VTKFile>\n");
-    write_atomic(path, &s)
+    Ok(crate::atomic::write(path, s)?)
 }
 
 /// A cell map read back from a `.vti` file.

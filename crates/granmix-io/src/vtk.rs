@@ -7,7 +7,6 @@ use glam::DVec3;
 use granmix_sim::ParticleSet;
 use granmix_tool::{Pose, TriMesh};
 use std::fmt::Write as _;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// A file that could not be written or read (VTK files, and the pictures of [`crate::maps`]).
@@ -32,6 +31,12 @@ impl std::fmt::Display for VtkError {
 }
 
 impl std::error::Error for VtkError {}
+
+impl From<crate::atomic::AtomicWriteError> for VtkError {
+    fn from(e: crate::atomic::AtomicWriteError) -> Self {
+        VtkError::new(&e.path, format!("cannot write ({})", e.source))
+    }
+}
 
 const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
@@ -128,32 +133,6 @@ fn vec3s<'a>(v: impl Iterator<Item = &'a DVec3>) -> Vec<u8> {
     f64s(v.flat_map(|p| [p.x, p.y, p.z]))
 }
 
-/// Writes `text` to `path` through a temporary file (`path` + `.tmp`), an fsync and a rename.
-pub fn write_atomic(path: &Path, text: &str) -> Result<(), VtkError> {
-    write_atomic_bytes(path, text.as_bytes())
-}
-
-/// Writes `bytes` to `path` through a temporary file (`path` + `.tmp`), an fsync and a rename,
-/// so that `path` holds either its old content or all of `bytes`, never a truncated file.
-pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<(), VtkError> {
-    let err = |e: std::io::Error| VtkError::new(path, format!("cannot write ({e})"));
-    let mut tmp_name = path.as_os_str().to_owned();
-    tmp_name.push(".tmp");
-    let tmp = PathBuf::from(tmp_name);
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: do not leave the partial temporary file behind.
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(err)
-}
-
 /// Writes the particles as a VTK unstructured grid of vertices with point data `id`, `species`
 /// (material index), `radius` [m], `velocity` [m/s] and `omega` [rad/s].
 pub fn write_particles_vtu(path: &Path, p: &ParticleSet) -> Result<(), VtkError> {
@@ -180,7 +159,7 @@ pub fn write_particles_vtu(path: &Path, p: &ParticleSet) -> Result<(), VtkError>
     data_array(&mut s, "Int64", "offsets", 1, &(1..=n as i64).flat_map(|i| i.to_le_bytes()).collect::<Vec<u8>>());
     data_array(&mut s, "UInt8", "types", 1, &vec![1u8; n]);
     s.push_str("</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
-    write_atomic(path, &s)
+    Ok(crate::atomic::write(path, s)?)
 }
 
 /// Size of the file [`write_particles_vtu`] writes for `n` particles [bytes], for disk estimates:
@@ -220,7 +199,7 @@ pub fn write_mesh_vtp(path: &Path, mesh: &TriMesh, pose: &Pose) -> Result<(), Vt
         &(1..=nt as i64).flat_map(|i| (3 * i).to_le_bytes()).collect::<Vec<u8>>(),
     );
     s.push_str("</Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n");
-    write_atomic(path, &s)
+    Ok(crate::atomic::write(path, s)?)
 }
 
 /// Writes a `.pvd` collection of `(time [s], file name relative to the .pvd)` entries.
@@ -230,7 +209,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<(), VtkError>
         let _ = writeln!(s, "<DataSet timestep=\"{t:.9e}\" part=\"0\" file=\"{}\"/>", xml_escape(file));
     }
     s.push_str("</Collection>\n</VTKFile>\n");
-    write_atomic(path, &s)
+    Ok(crate::atomic::write(path, s)?)
 }
 
 #[cfg(test)]
@@ -292,19 +271,5 @@ mod tests {
         let written = std::fs::metadata(&path).unwrap().len() as f64;
         let estimate = mesh_vtp_bytes(mesh.vertices.len(), mesh.triangles.len()) as f64;
         assert!((estimate / written - 1.0).abs() < 0.1, "{estimate} against {written}");
-    }
-
-    #[test]
-    fn atomic_write_replaces_the_file_and_leaves_no_temporary() {
-        let dir = std::env::temp_dir().join(format!("granmix-io-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("a.bin");
-        write_atomic_bytes(&path, &[0, 159, 146, 150]).unwrap();
-        write_atomic_bytes(&path, &[7, 8]).unwrap();
-        assert_eq!(std::fs::read(&path).unwrap(), [7, 8]);
-        assert!(!dir.join("a.bin.tmp").exists());
-        let e = write_atomic(&dir.join("no-such-folder").join("b.txt"), "x").unwrap_err();
-        assert!(e.to_string().contains("b.txt") && e.reason.contains("cannot write"), "{e}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -363,7 +363,8 @@ pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, VtkError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vtk::{write_atomic, write_particles_vtu, write_pvd};
+    use crate::atomic::write as write_atomic;
+    use crate::vtk::{write_particles_vtu, write_pvd};
     use granmix_contact::MaterialId;
     use granmix_sim::{ParticleInit, ParticleSet};
 
