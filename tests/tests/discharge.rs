@@ -3,7 +3,8 @@
 //! the run driver (`discharge.csv`, resumed bit for bit).
 
 use glam::DVec3;
-use granmix::run::{Outcome, RunPhase, Runner, DISCHARGE_HEADER};
+use granmix::io::tables::{header, DischargeRow};
+use granmix::run::{Outcome, RunPhase, Runner};
 use granmix::scenario::Scenario;
 use granmix_contact::{ContactHistory, ContactLaw, Interaction, MaterialId, PairTable, PairTableBuilder};
 use granmix_sim::{
@@ -504,7 +505,7 @@ fn the_run_driver_discharges_and_logs_every_parcel_that_left() {
 
     // discharge.csv: a row per parcel that left, in the order of the record.
     let csv = &r.fingerprint.3;
-    assert!(csv.starts_with(DISCHARGE_HEADER), "{csv:.200}");
+    assert!(csv.starts_with(&format!("{}\n", header::<DischargeRow>())), "{csv:.200}");
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert_eq!(rows.len(), removed.len(), "discharge.csv rows");
     for (row, p) in rows.iter().zip(removed) {

@@ -41,7 +41,7 @@ fn a_run_fills_mixes_and_writes_its_outputs() {
     let csv = std::fs::read_to_string(d.join("timeseries.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     assert!(rows.len() >= 9, "{} rows", rows.len());
-    assert!(rows.iter().any(|r| r.contains(",fill,")) && rows.iter().any(|r| r.contains(",mix,400.000,")));
+    assert!(rows.iter().any(|r| r.contains(",fill,")) && rows.iter().any(|r| r.contains(",mix,400.0,")));
     // The resolved scenario in the run directory reads back as the same scenario.
     let again = Scenario::load(&d.join("scenario.ron")).unwrap();
     assert_eq!(again, Scenario::parse(TINY, Path::new("tiny.ron")).unwrap());

@@ -92,8 +92,10 @@ pub fn run(p: &BenchParams) -> Result<(), String> {
     println!("{md}");
     std::fs::create_dir_all(&p.out).map_err(|e| format!("cannot create {}: {e}", p.out.display()))?;
     let json = serde_json::to_string_pretty(&rows).expect("rows serialise");
-    write_atomic(&p.out.join(format!("{case_name}.json")), &json)?;
-    write_atomic(&p.out.join(format!("{case_name}.md")), &md)?;
+    let write =
+        |path: std::path::PathBuf, text: &str| granmix_io::atomic::write(&path, text).map_err(|e| e.to_string());
+    write(p.out.join(format!("{case_name}.json")), &json)?;
+    write(p.out.join(format!("{case_name}.md")), &md)?;
     eprintln!("reports written to {}", p.out.display());
     Ok(())
 }
@@ -239,11 +241,4 @@ fn stir(p: &BenchParams, root: &std::path::Path) -> Result<Vec<Row>, String> {
         rows.push(finish("stir", 20_000, threads, p.steps, runs, pss, lruns));
     }
     Ok(rows)
-}
-
-/// Writes through a temporary file and a rename, so a report is never half written.
-pub fn write_atomic(path: &std::path::Path, text: &str) -> Result<(), String> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))
 }

@@ -26,6 +26,7 @@ use granmix::analysis::Analyzer;
 use granmix::gap::dataset::Quantity;
 use granmix::gap::export::snapshot_from_dump;
 use granmix::gap::observe::{snapshot_features, Context, RunRecord};
+use granmix::io::tables::{read_table, TimeSeriesRow};
 use granmix::scenario::{Scenario, ScheduleSpec};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -130,12 +131,12 @@ pub fn run(p: &Params) -> Result<(), String> {
         s.schedule = ScheduleSpec::Constant(p.rpm);
         s.seed = 1000 + k as u64;
         let file = dir.join("scenario.ron");
-        let text = ron::ser::to_string_pretty(&s, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
+        let text = granmix::io::documents::ron_string(&s)?;
         let same = std::fs::read_to_string(&file).is_ok_and(|t| t == text);
         if same && dir.join("run/summary.json").exists() {
             continue;
         }
-        std::fs::write(&file, text).map_err(io)?;
+        granmix_io::atomic::write(&file, text).map_err(|e| e.to_string())?;
         let _ = std::fs::remove_dir_all(dir.join("run"));
         todo.push(dir);
     }
@@ -192,8 +193,8 @@ pub fn run(p: &Params) -> Result<(), String> {
         "granmix_series": g_series,
         "liggghts_series": l_series,
     });
-    std::fs::write(p.out.join("ensemble.json"), serde_json::to_string_pretty(&json).unwrap_or_default()).map_err(io)?;
-    std::fs::write(p.out.join("report.md"), report(p, &comparisons)).map_err(io)?;
+    granmix_io::documents::write_json(&p.out.join("ensemble.json"), &json).map_err(|e| e.to_string())?;
+    granmix_io::atomic::write(&p.out.join("report.md"), report(p, &comparisons)).map_err(|e| e.to_string())?;
     let n = comparisons.iter().filter(|c| c.significant).count();
     eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
     println!("{}", report(p, &comparisons));
@@ -268,22 +269,14 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     let run = RunRecord::read(dir).map_err(|e| e.to_string())?;
     let torque: Vec<(f64, f64)> =
         run.series(Quantity::Torque).map_err(|e| e.to_string())?.iter().map(|r| (r.0, r.1.abs())).collect();
-    // Kinetic energy and contacts from the time series, by column name.
-    let text = std::fs::read_to_string(dir.join("timeseries.csv")).map_err(|e| e.to_string())?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("timeseries.csv has no {name}"));
-    let (ct, cke, cc, ce, ca) =
-        (col("time_s")?, col("kinetic_energy_J")?, col("contacts")?, col("excipient_parcels")?, col("api_parcels")?);
+    // Kinetic energy and contacts per particle from the time series.
+    let rows = read_table::<TimeSeriesRow>(&dir.join("timeseries.csv")).map_err(|e| e.to_string())?;
     let mix_start = run.summary.mix_start;
     let (mut ke, mut cn) = (Vec::new(), Vec::new());
-    for l in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        let num = |c: usize| f.get(c).and_then(|v| v.parse::<f64>().ok());
-        if let (Some(t), Some(e), Some(c), Some(ne), Some(na)) = (num(ct), num(cke), num(cc), num(ce), num(ca)) {
-            ke.push((t - mix_start, e));
-            cn.push((t - mix_start, 2.0 * c / (ne + na)));
-        }
+    for r in &rows {
+        let parcels = (r.excipient_parcels + r.api_parcels) as f64;
+        ke.push((r.time - mix_start, r.kinetic_energy));
+        cn.push((r.time - mix_start, 2.0 * r.contacts as f64 / parcels));
     }
     let mut snaps = Vec::new();
     for t in SNAPSHOTS {

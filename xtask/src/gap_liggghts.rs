@@ -12,8 +12,8 @@
 //! `granmix gap data/liggghts-stir/rolling --model data/liggghts-stir/model.ron`.
 
 use granmix::gap::dataset::{
-    series_csv, ConditionSpec, DatasetSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec, SeriesSpec, Snapshot,
-    SnapshotSpec, FORMAT,
+    write_samples, write_series, ConditionSpec, DatasetSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec,
+    SeriesSpec, Snapshot, SnapshotSpec, FORMAT,
 };
 use granmix::gap::export::snapshot_from_dump;
 use granmix::study::{AxisSpec, AxisValue};
@@ -66,7 +66,7 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
     let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
     granmix::io::positions::write_data(&out.join("bed.data"), &bed, &[DENSITY; PARTICLES], lo, hi, 3)
         .map_err(|e| e.to_string())?;
-    std::fs::write(out.join("model.ron"), model(n_exc)).map_err(io)?;
+    granmix_io::atomic::write(&out.join("model.ron"), model(n_exc)).map_err(|e| e.to_string())?;
     crate::liggghts::Liggghts::prepare(work)?;
     for (variant, rolling) in [("rolling", ROLLING_EFFECT), ("null", ROLLING_MODEL)] {
         let mut conditions = Vec::new();
@@ -104,8 +104,7 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
             source: "cargo xtask gap-liggghts (LIGGGHTS 3.8.0, Debian package liggghts)".into(),
             conditions,
         };
-        let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
-        std::fs::write(dir.join("dataset.ron"), text).map_err(io)?;
+        granmix_io::documents::write_ron(&dir.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
     }
     eprintln!("[gap-liggghts] datasets in {}", out.display());
     Ok(())
@@ -266,7 +265,7 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSp
         let step = SETTLE_STEPS + (t / DT).round() as u64;
         let snap = snapshot_from_dump(&dump, Some(step), &[2], 1.0)?;
         let file = format!("{name}_snapshot_{:.0}ms.csv", t * 1e3);
-        std::fs::write(dir.join(&file), compact_snapshot_csv(&snap)).map_err(io)?;
+        granmix_io::atomic::write(&dir.join(&file), compact_snapshot_csv(&snap)).map_err(|e| e.to_string())?;
         snapshots.push(SnapshotSpec { file: PathBuf::from(file), time: t });
         last = Some(snap);
     }
@@ -292,20 +291,20 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSp
         return Err(format!("{}: the log holds {} torque rows; expected about 200", run.display(), rows.len()));
     }
     let torque = format!("{name}_torque.csv");
-    std::fs::write(dir.join(&torque), series_csv(&rows)).map_err(io)?;
+    write_series(&dir.join(&torque), &rows).map_err(|e| e.to_string())?;
     // Ten thief samples of the bed as mixing ended: equal-count (equal-mass) layers, bottom up.
     let snap = last.expect("two snapshots");
     let mut order: Vec<usize> = (0..snap.position.len()).collect();
     order.sort_by(|&a, &b| snap.position[a].z.total_cmp(&snap.position[b].z));
     let per = order.len() / 10;
-    let mut samples = String::from("sample,api_mass_fraction\n");
-    for k in 0..10 {
-        let layer = &order[k * per..if k == 9 { order.len() } else { (k + 1) * per }];
-        let api = layer.iter().filter(|&&i| snap.api[i]).count();
-        let _ = writeln!(samples, "{},{:?}", k + 1, api as f64 / layer.len() as f64);
-    }
+    let samples: Vec<f64> = (0..10)
+        .map(|k| {
+            let layer = &order[k * per..if k == 9 { order.len() } else { (k + 1) * per }];
+            layer.iter().filter(|&&i| snap.api[i]).count() as f64 / layer.len() as f64
+        })
+        .collect();
     let samples_file = format!("{name}_samples.csv");
-    std::fs::write(dir.join(&samples_file), samples).map_err(io)?;
+    write_samples(&dir.join(&samples_file), &samples).map_err(|e| e.to_string())?;
     let mass = DENSITY * std::f64::consts::PI / 6.0 * DIAMETER.powi(3);
     Ok(ConditionSpec {
         name: name.to_string(),

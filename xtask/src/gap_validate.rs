@@ -182,7 +182,7 @@ pub fn run(p: &Params) -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let model_path = out.join("model.ron");
     let model_text = if p.size == Size::Ci { MODEL_CI } else { MODEL };
-    granmix::io::vtk::write_atomic(&model_path, model_text).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(&model_path, model_text).map_err(|e| e.to_string())?;
     let model = Scenario::load(&model_path).map_err(|e| e.to_string())?;
     let lib = candidates(p.size);
     let truths = cases(p.size, &lib, p.truth_seed);
@@ -271,12 +271,10 @@ pub fn run(p: &Params) -> Result<(), String> {
             source: "cargo xtask gap-validate".into(),
             conditions,
         };
-        let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
-        granmix::io::vtk::write_atomic(&dir.join("dataset.ron"), &text).map_err(|e| e.to_string())?;
+        granmix::io::documents::write_ron(&dir.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
         kept.push(t.clone());
     }
-    let truth_json = serde_json::to_string_pretty(&truths).map_err(|e| e.to_string())?;
-    granmix::io::vtk::write_atomic(&out.join("truth.json"), &truth_json).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("truth.json"), &truths).map_err(|e| e.to_string())?;
 
     // 3. The diagnosis, blind.
     let mut scored = Vec::new();
@@ -463,18 +461,14 @@ fn write_report(
             s.verdict.replace('|', "/")
         );
     }
-    granmix::io::vtk::write_atomic(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
     let json = serde_json::json!({
         "size": format!("{:?}", p.size),
         "top1": top1, "false_positive_rate": fpr, "median_gap_reduction": median,
         "median_true_gap_reduction": true_median, "hidden": hidden.len(), "nulls": nulls.len(),
         "wall_s": wall, "cases": scored,
     });
-    granmix::io::vtk::write_atomic(
-        &out.join("validation.json"),
-        &serde_json::to_string_pretty(&json).unwrap_or_default(),
-    )
-    .map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("validation.json"), &json).map_err(|e| e.to_string())?;
     println!(
         "gap-validate: top-1 {correct}/{} ({:.0} %), false positives {fp}/{} ({:.0} %), median held-out gap reduction {:.0} %; {}",
         hidden.len(),

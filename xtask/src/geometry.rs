@@ -62,7 +62,7 @@ pub fn run(check: bool) -> Result<(), String> {
         }
         let img = render::render(&asm, DVec3::new(-1.0, -1.4, -0.5), 480, 480, [0.6, 0.65, 0.7]);
         render::write_png(&root.join("docs/img/assembly_pa_u.png"), &img, 480, 480)?;
-        std::fs::write(root.join("geometry/INDEX.md"), format!("# Generated parts (units: mm)\n\n{index}"))
+        granmix_io::atomic::write(&root.join("geometry/INDEX.md"), format!("# Generated parts (units: mm)\n\n{index}"))
             .map_err(|e| e.to_string())?;
         println!("geometry: wrote {} parts to geometry/ and pictures to docs/img/", mixer::all_parts().len());
         Ok(())

@@ -20,12 +20,11 @@ pub fn table_path() -> PathBuf {
 
 /// Reads an invariance table.
 pub fn read_table(path: &Path) -> Result<InvarianceTable, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read it ({e})", path.display()))?;
-    ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    granmix::io::documents::read_ron(path).map_err(|e| e.to_string())
 }
 
 fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    granmix::io::vtk::write_atomic(path, text).map_err(|e| format!("{}: {e}", path.display()))
+    granmix::io::atomic::write(path, text).map_err(|e| e.to_string())
 }
 
 fn pm(s: &Stat) -> String {
@@ -166,7 +165,7 @@ pub fn invariance_section(study: &Study, results: &[PointResult], out: &Path) ->
     let Some(main) = main_setting(&settings) else { return Ok(None) };
     let rules = compare_field(results, "fill.cohesion_scaling");
     let json = serde_json::json!({ "settings": settings, "cohesion_scaling": rules });
-    write_text(&out.join("invariance.json"), &serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?)?;
+    granmix::io::documents::write_json(&out.join("invariance.json"), &json).map_err(|e| e.to_string())?;
     let version = results.iter().find_map(|r| r.summary()).map_or(String::new(), |s| s.granmix_version.clone());
     let file = study.file.strip_prefix(crate::project_root()).unwrap_or(&study.file).display().to_string();
     let table = InvarianceTable::from_setting(main, &file, &case_text(study), &version);
@@ -331,7 +330,7 @@ pub fn scale_section(study: &Study, out: &Path, table: &Path) -> Result<String, 
     s.dedup();
     let quantities: Vec<&str> = METRICS.iter().map(|m| m.name).collect();
     let v = scale_validity(&table, &s, &quantities);
-    write_text(&out.join("scale_validity.json"), &serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?)?;
+    granmix::io::documents::write_json(&out.join("scale_validity.json"), &v).map_err(|e| e.to_string())?;
     let outside: Vec<&str> = {
         let mut q: Vec<&str> =
             v.iter().filter(|x| x.standing != Standing::ShownInvariant).map(|x| x.quantity.as_str()).collect();

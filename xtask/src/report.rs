@@ -5,102 +5,81 @@
 
 use granmix::findings::{evaluate, setting_stats, Factors, Finding, Stat, Verdict, EQUIVALENCE_MARGIN, RULE};
 use granmix::io::charts::{write_chart, BarChart, BarGroup, LineChart, Point, Series};
+use granmix::io::tables::{write_table_with_columns, StudyPointColumns, StudyResultColumns};
 use granmix::run::RunSummary;
 use granmix::study::{PointResult, PointStatus, Study};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    granmix::io::vtk::write_atomic(path, text).map_err(|e| format!("{}: {e}", path.display()))
+    granmix::io::atomic::write(path, text).map_err(|e| e.to_string())
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map_or(String::new(), |v| format!("{v}"))
-}
-
-/// The metrics of `results.csv`, in column order: (column, value of a summary).
-type Metric = (&'static str, fn(&RunSummary) -> Option<f64>);
-
-/// Every per-point figure the results table holds.
-pub const METRICS: &[Metric] = &[
-    ("mixing_degree", |s| s.mixing_degree),
-    ("mixing_degree_normalised", |s| s.mixing_degree_normalised),
-    ("t90_s", |s| s.t90),
-    ("lacey", |s| s.lacey),
-    ("rsd_cells", |s| s.rsd_cells),
-    ("uv_rsd", |s| s.sampling.as_ref().map(|x| x.rsd)),
-    ("uv_rsd_floor", |s| s.sampling.as_ref().map(|x| x.floor_rsd)),
-    ("uv_rsd_floor_real", |s| s.sampling.as_ref().map(|x| x.floor_rsd_real)),
-    ("uv_excess_rsd", |s| s.sampling.as_ref().map(|x| x.excess_rsd)),
-    ("sampled_fraction", |s| s.sampling.as_ref().map(|x| x.sampled_fraction)),
-    ("porosity", |s| s.porosity),
-    ("torque_mean_Nm", |s| s.torque_mean),
-    ("power_mean_W", |s| s.power_mean),
-    ("energy_per_kg_J", |s| s.energy_per_kg),
-    ("axis_fill_ratio", |s| s.bed.map(|b| b.axis_fill_ratio)),
-    ("occupied_fraction", |s| s.bed.map(|b| b.occupied_fraction)),
-    ("api_height_excess_m", |s| s.bed.map(|b| b.api_height_excess)),
-    ("filled_mass_kg", |s| Some(s.filled_mass)),
-    ("wall_time_s", |s| Some(s.wall_time_s)),
-    ("particle_steps_per_s", |s| Some(s.particle_steps_per_s)),
-];
-
-/// `results.csv`: one row per point.
-pub fn results_csv(study: &Study, results: &[PointResult]) -> String {
-    let mut fields: Vec<&str> = Vec::new();
+/// `results.csv`: one row per point, the study's settings (by field, as labelled in the study)
+/// between the columns that name the point and its figures.
+pub fn write_results_csv(path: &Path, results: &[PointResult]) -> Result<(), String> {
+    let mut fields: Vec<String> = Vec::new();
     for r in results {
         for k in r.point.coords.keys() {
-            if !fields.contains(&k.as_str()) {
-                fields.push(k);
+            if !fields.contains(k) {
+                fields.push(k.clone());
             }
         }
     }
-    let mut csv = String::from("index,key,blocks,replicate,seed,status");
-    for f in &fields {
-        let _ = write!(csv, ",{f}");
-    }
-    for (m, _) in METRICS {
-        let _ = write!(csv, ",{m}");
-    }
-    csv.push_str(",parcels,cached,error,warnings\n");
-    let quote = |s: &str| {
-        if s.contains([',', '"', '\n']) {
-            format!("\"{}\"", s.replace('"', "\"\""))
-        } else {
-            s.to_string()
-        }
-    };
-    for r in results {
-        let p = &r.point;
-        let status = match &r.status {
-            PointStatus::Done(_) => "done",
-            PointStatus::Failed(_) => "failed",
-            PointStatus::Missing => "missing",
-        };
-        let _ = write!(
-            csv,
-            "{},{},{},{},{},{status}",
-            p.index,
-            p.key,
-            quote(&p.blocks.join("; ")),
-            p.replicate + 1,
-            p.scenario.seed
-        );
-        for f in &fields {
-            let _ = write!(csv, ",{}", quote(&p.coords.get(*f).map_or(String::new(), |v| v.label.clone())));
-        }
-        for (_, m) in METRICS {
-            let _ = write!(csv, ",{}", opt(r.summary().and_then(m)));
-        }
-        let error = match &r.status {
-            PointStatus::Failed(e) => quote(e),
-            _ => String::new(),
-        };
-        let warnings = r.summary().map_or(String::new(), |s| quote(&s.warnings.join("; ")));
-        let _ = writeln!(csv, ",{},{},{error},{warnings}", p.parcels, r.cached);
-    }
-    let _ = study;
-    csv
+    let rows: Vec<(StudyPointColumns, Vec<String>, StudyResultColumns)> = results
+        .iter()
+        .map(|r| {
+            let p = &r.point;
+            let point = StudyPointColumns {
+                index: p.index,
+                key: p.key.clone(),
+                blocks: p.blocks.join("; "),
+                replicate: p.replicate + 1,
+                seed: p.scenario.seed,
+                status: match &r.status {
+                    PointStatus::Done(_) => "done",
+                    PointStatus::Failed(_) => "failed",
+                    PointStatus::Missing => "missing",
+                }
+                .into(),
+            };
+            let settings = fields.iter().map(|f| p.coords.get(f).map_or(String::new(), |v| v.label.clone())).collect();
+            let s = r.summary();
+            let sampling = s.and_then(|s| s.sampling.as_ref());
+            let bed = s.and_then(|s| s.bed);
+            let figures = StudyResultColumns {
+                mixing_degree: s.and_then(|s| s.mixing_degree),
+                mixing_degree_normalised: s.and_then(|s| s.mixing_degree_normalised),
+                t90: s.and_then(|s| s.t90),
+                lacey: s.and_then(|s| s.lacey),
+                rsd_cells: s.and_then(|s| s.rsd_cells),
+                uv_rsd: sampling.map(|x| x.rsd),
+                uv_rsd_floor: sampling.map(|x| x.floor_rsd),
+                uv_rsd_floor_real: sampling.map(|x| x.floor_rsd_real),
+                uv_excess_rsd: sampling.map(|x| x.excess_rsd),
+                sampled_fraction: sampling.map(|x| x.sampled_fraction),
+                porosity: s.and_then(|s| s.porosity),
+                torque_mean: s.and_then(|s| s.torque_mean),
+                power_mean: s.and_then(|s| s.power_mean),
+                energy_per_kg: s.and_then(|s| s.energy_per_kg),
+                axis_fill_ratio: bed.map(|b| b.axis_fill_ratio),
+                occupied_fraction: bed.map(|b| b.occupied_fraction),
+                api_height_excess: bed.map(|b| b.api_height_excess),
+                filled_mass: s.map(|s| s.filled_mass),
+                wall_time: s.map(|s| s.wall_time_s),
+                particle_steps_per_s: s.map(|s| s.particle_steps_per_s),
+                parcels: p.parcels,
+                cached: r.cached,
+                error: match &r.status {
+                    PointStatus::Failed(e) => e.clone(),
+                    _ => String::new(),
+                },
+                warnings: s.map_or(String::new(), |s| s.warnings.join("; ")),
+            };
+            (point, settings, figures)
+        })
+        .collect();
+    write_table_with_columns(path, &fields, &rows).map_err(|e| e.to_string())
 }
 
 fn pm(s: &Stat, digits: usize) -> String {
@@ -325,8 +304,8 @@ pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), S
             let _ = std::fs::remove_file(&p);
         }
     }
-    write_text(&out.join("results.csv"), &results_csv(study, results))?;
-    write_text(&out.join("results.json"), &serde_json::to_string_pretty(results).map_err(|e| e.to_string())?)?;
+    write_results_csv(&out.join("results.csv"), results)?;
+    granmix::io::documents::write_json(&out.join("results.json"), results).map_err(|e| e.to_string())?;
     // Runs whose figures are artefacts (a jam, an unstable contact) stay in the results table but
     // out of the findings and plots.
     let judged: Vec<PointResult> = results
@@ -341,7 +320,7 @@ pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), S
         .collect();
     let results = &judged[..];
     let findings = evaluate(results);
-    write_text(&out.join("findings.json"), &serde_json::to_string_pretty(&findings).map_err(|e| e.to_string())?)?;
+    granmix::io::documents::write_json(&out.join("findings.json"), &findings).map_err(|e| e.to_string())?;
     let md = markdown(study, results, &findings, out)?;
     write_text(&out.join("report.md"), &md)?;
     print_findings(&findings);

@@ -45,9 +45,7 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
             write_point_scenario(study, pt, &points_dir.join(format!("{}.ron", pt.key)))?;
         }
     }
-    let write = |name: &str, text: &str| {
-        granmix::io::vtk::write_atomic(&dir.join(name), text).map_err(|e| format!("{}: {e}", dir.join(name).display()))
-    };
+    let write = |name: &str, text: &str| granmix::io::atomic::write(&dir.join(name), text).map_err(|e| e.to_string());
     write("points.txt", &(keys.join("\n") + "\n"))?;
     let granmix = granmix_binary(&p.granmix)?;
     let granmix = std::path::absolute(&granmix).unwrap_or(granmix);
@@ -95,7 +93,7 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
             "index": p.index, "key": p.key, "setting": p.label(), "estimated_seconds": p.estimated_seconds,
         })).collect::<Vec<_>>(),
     });
-    write("manifest.json", &serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?)?;
+    granmix::io::documents::write_json(&dir.join("manifest.json"), &manifest).map_err(|e| e.to_string())?;
     println!(
         "{}: {} array tasks ({} threads, {} MiB, time limit {} each); submit with: sbatch {}",
         dir.display(),

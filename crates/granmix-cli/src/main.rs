@@ -215,8 +215,7 @@ fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u6
         source: runs.iter().map(|r| r.display().to_string()).collect::<Vec<_>>().join(", "),
         conditions,
     };
-    let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
-    granmix::io::vtk::write_atomic(&out.join("dataset.ron"), &text).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_ron(&out.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
     eprintln!(
         "wrote {} (give each condition its `set` fields and `group` before diagnosing)",
         out.join("dataset.ron").display()
@@ -227,7 +226,7 @@ fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u6
 fn gap_dump(dump: &Path, out: &Path, api_types: &[i32], step: Option<u64>, unit: f64) -> Result<(), String> {
     let snap = granmix::gap::export::snapshot_from_dump(dump, step, api_types, unit)?;
     let csv = granmix::gap::dataset::snapshot_csv(&snap);
-    granmix::io::vtk::write_atomic(out, &csv).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(out, &csv).map_err(|e| e.to_string())?;
     eprintln!("wrote {} particles to {}", snap.id.len(), out.display());
     Ok(())
 }

@@ -2,9 +2,10 @@
 //! whole run directory (`granmix analyze`, also called at the end of `granmix run`).
 
 use crate::io::charts::slice_png_from_svg;
+use crate::io::documents::write_json;
 use crate::io::maps::{write_curves_svg, write_slice_svg, ScalarField, SliceAxis};
+use crate::io::tables::{read_table_lines, write_table, CellSizeRow, DischargeRow, MixingRow, SamplingRow};
 use crate::io::vti::write_cell_map_vti;
-use crate::io::vtk::write_atomic;
 use crate::io::vtu_read::{read_particles_vtu, read_pvd, ParticleFrame};
 use crate::lognormal::SizeDistribution;
 use crate::mixing::convergence::{cell_size_study, CellSizeStudy};
@@ -15,13 +16,11 @@ use crate::mixing::porosity::{bed_porosity, Porosity};
 use crate::mixing::sampling::{virtual_sampling, Discharged, SamplingPlan, SamplingResult};
 use crate::mixing::{Bed, SpeciesMass};
 use crate::run::RunError;
-use crate::run::DISCHARGE_HEADER;
 use crate::scenario::{MixerGeometry, Plan, SamplingSource, Scenario, API, EXCIPIENT};
 use glam::DVec3;
 use granmix_contact::MaterialId;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// The indices of one frame.
@@ -245,30 +244,24 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         dir.join(name)
     };
     // Indices per frame.
-    let mut csv = String::from(
-        "time_s,mixing_degree,mixing_degree_normalised,mixing_degree_weighted,random_expectation,cells,\
-         lacey_number,lacey_mass,rsd_cells,rsd_cells_random,porosity,bulk_density_kg_m3\n",
-    );
-    let o = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
-    for f in &frames {
-        let _ = writeln!(
-            csv,
-            "{:.6e},{},{},{},{},{},{},{},{},{},{},{}",
-            f.time,
-            o(f.mixing.map(|m| m.mean)),
-            o(f.mixing.map(|m| m.normalised)),
-            o(f.mixing.map(|m| m.weighted)),
-            o(f.mixing.map(|m| m.random)),
-            f.mixing.map_or(String::new(), |m| m.cells.to_string()),
-            o(f.lacey.map(|l| l.index)),
-            o(f.lacey_mass.map(|l| l.index)),
-            o(f.lacey.map(|l| l.rsd)),
-            o(f.lacey.map(|l| l.random_rsd)),
-            o(f.porosity.map(|p| p.porosity)),
-            o(f.porosity.map(|p| p.bulk_density)),
-        );
-    }
-    write_atomic(&out("mixing.csv"), &csv).map_err(run_err)?;
+    let rows: Vec<MixingRow> = frames
+        .iter()
+        .map(|f| MixingRow {
+            time: f.time,
+            mixing_degree: f.mixing.map(|m| m.mean),
+            mixing_degree_normalised: f.mixing.map(|m| m.normalised),
+            mixing_degree_weighted: f.mixing.map(|m| m.weighted),
+            random_expectation: f.mixing.map(|m| m.random),
+            cells: f.mixing.map(|m| m.cells),
+            lacey_number: f.lacey.map(|l| l.index),
+            lacey_mass: f.lacey_mass.map(|l| l.index),
+            rsd_cells: f.lacey.map(|l| l.rsd),
+            rsd_cells_random: f.lacey.map(|l| l.random_rsd),
+            porosity: f.porosity.map(|p| p.porosity),
+            bulk_density: f.porosity.map(|p| p.bulk_density),
+        })
+        .collect();
+    write_table(&out("mixing.csv"), &rows).map_err(run_err)?;
     // Curves.
     let curve = |g: &dyn Fn(&FrameIndices) -> Option<f64>| -> Vec<(f64, f64)> {
         frames.iter().map(|f| (f.time, g(f).unwrap_or(f64::NAN))).collect()
@@ -352,24 +345,22 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         let bed = Bed { position: &f.position, mass: &mass, tracer: &tracer };
         let a = &scenario.analysis;
         let study = cell_size_study(&bed, analyzer.grid.cell, &a.cell_study, a.min_population, 0.02);
-        let mut csv = String::from(
-            "cell_x_mm,cell_y_mm,cell_z_mm,mean_population,cells,mixing_degree,mixing_degree_normalised,chosen\n",
-        );
-        for (k, p) in study.points.iter().enumerate() {
-            let _ = writeln!(
-                csv,
-                "{:.3},{:.3},{:.3},{:.2},{},{},{},{}",
-                p.cell.x * 1e3,
-                p.cell.y * 1e3,
-                p.cell.z * 1e3,
-                p.mean_population,
-                p.degree.map_or(0, |d| d.cells),
-                o(p.degree.map(|d| d.mean)),
-                o(p.degree.map(|d| d.normalised)),
-                study.chosen == Some(k)
-            );
-        }
-        write_atomic(&out("cell_size_study.csv"), &csv).map_err(run_err)?;
+        let rows: Vec<CellSizeRow> = study
+            .points
+            .iter()
+            .enumerate()
+            .map(|(k, p)| CellSizeRow {
+                cell_x: p.cell.x * 1e3,
+                cell_y: p.cell.y * 1e3,
+                cell_z: p.cell.z * 1e3,
+                mean_population: p.mean_population,
+                cells: p.degree.map_or(0, |d| d.cells),
+                mixing_degree: p.degree.map(|d| d.mean),
+                mixing_degree_normalised: p.degree.map(|d| d.normalised),
+                chosen: study.chosen == Some(k),
+            })
+            .collect();
+        write_table(&out("cell_size_study.csv"), &rows).map_err(run_err)?;
         cell_study = Some(study);
     }
     // Virtual sampling of the discharge.
@@ -400,11 +391,19 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
     let plan_s = SamplingPlan { samples: scenario.analysis.samples, sample_mass: scenario.analysis.sample_mass };
     let sampling = virtual_sampling(&stream, &plan_s, real_masses);
     if let Some(s) = &sampling {
-        let mut csv = String::from("sample,time_s,mass_kg,parcels,api_mass_fraction\n");
-        for (k, x) in s.samples.iter().enumerate() {
-            let _ = writeln!(csv, "{},{:.6e},{:.6e},{},{:.6}", k + 1, x.time, x.mass, x.parcels, x.tracer_fraction);
-        }
-        write_atomic(&out("sampling.csv"), &csv).map_err(run_err)?;
+        let rows: Vec<SamplingRow> = s
+            .samples
+            .iter()
+            .enumerate()
+            .map(|(k, x)| SamplingRow {
+                sample: k + 1,
+                time: x.time,
+                mass: x.mass,
+                parcels: x.parcels,
+                api_mass_fraction: x.tracer_fraction,
+            })
+            .collect();
+        write_table(&out("sampling.csv"), &rows).map_err(run_err)?;
     }
     files.push("analysis.json".into());
     let result = RunAnalysis {
@@ -418,8 +417,7 @@ pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
         real_masses: (real_masses.0.mean, real_masses.1.mean),
         files,
     };
-    let json = serde_json::to_string_pretty(&result).map_err(run_err)?;
-    write_atomic(&dir.join("analysis.json"), &json).map_err(run_err)?;
+    write_json(&dir.join("analysis.json"), &result).map_err(run_err)?;
     Ok(result)
 }
 
@@ -469,38 +467,21 @@ fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
 
 /// Reads a run's `discharge.csv` (empty when the run did not discharge).
 pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
-        Err(e) => return Err(RunError(format!("{}: cannot read it ({e})", path.display()))),
-    };
-    let mut out = Vec::new();
-    if text.lines().next().is_some_and(|h| format!("{h}\n") != DISCHARGE_HEADER) {
-        return Err(RunError(format!(
-            "{}: line 1: the header must read `{}`",
-            path.display(),
-            DISCHARGE_HEADER.trim_end()
-        )));
+    if !path.exists() {
+        return Ok(Vec::new());
     }
-    for (k, line) in text.lines().enumerate().skip(1) {
-        let bad = || {
-            RunError(format!(
-                "{}: line {}: expected `time_s,id,species,mass_kg,radius_m` with species 0 or 1 and a positive mass",
-                path.display(),
-                k + 1
-            ))
-        };
-        let v: Vec<&str> = line.split(',').collect();
-        if v.len() != 5 {
-            return Err(bad());
+    let rows = read_table_lines::<DischargeRow>(path).map_err(run_err)?;
+    let mut out = Vec::with_capacity(rows.len());
+    for (line, r) in rows {
+        if !(r.mass > 0.0 && r.mass.is_finite() && r.time.is_finite())
+            || (r.species != API.0 && r.species != EXCIPIENT.0)
+        {
+            return Err(RunError(format!(
+                "{}: line {line}: expected species 0 or 1, a finite time and a positive mass, found {r:?}",
+                path.display()
+            )));
         }
-        let time: f64 = v[0].parse().map_err(|_| bad())?;
-        let species: u16 = v[2].parse().map_err(|_| bad())?;
-        let mass: f64 = v[3].parse().map_err(|_| bad())?;
-        if !(mass > 0.0 && mass.is_finite() && time.is_finite()) || (species != API.0 && species != EXCIPIENT.0) {
-            return Err(bad());
-        }
-        out.push(Discharged { time, mass, tracer: species == API.0 });
+        out.push(Discharged { time: r.time, mass: r.mass, tracer: r.species == API.0 });
     }
     Ok(out)
 }

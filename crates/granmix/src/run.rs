@@ -4,7 +4,9 @@
 
 use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
-use crate::io::vtk::{write_atomic, write_mesh_vtp, write_particles_vtu, write_pvd};
+use crate::io::documents::{ron_string, write_json};
+use crate::io::tables::{append_rows, keep_rows, write_table, DischargeRow, TimeSeriesRow};
+use crate::io::vtk::{write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario, SIZE_STREAM_API, SIZE_STREAM_EXCIPIENT};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
 pub use crate::summary::RunSummary;
@@ -12,7 +14,6 @@ use crate::tool::{mixer, Motion, Phase, Sidedness, SpeedSchedule, Tool};
 use glam::DVec3;
 use granmix_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -204,8 +205,8 @@ impl Runner {
         // The run directory's copy names STL files by absolute path, so that `resume` and
         // `analyze` find them from there.
         let saved = scenario.with_absolute_paths(scenario_path);
-        let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(err)?;
-        write_atomic(&dir.join("scenario.ron"), &text).map_err(err)?;
+        let text = ron_string(&saved).map_err(err)?;
+        crate::io::atomic::write(&dir.join("scenario.ron"), &text).map_err(err)?;
         // The hash of the copy as `resume` will read it back.
         let hash = scenario_hash(&Scenario::parse(&text, &dir.join("scenario.ron")).map_err(err)?);
         let (world, params) = build_world(&scenario, &plan)?;
@@ -219,7 +220,7 @@ impl Runner {
                 .map_err(|e| RunError(format!("tool {k}: {e}")))?;
         }
         let r = Self::assemble(scenario, plan, world, params, state, dir);
-        write_atomic(&dir.join("timeseries.csv"), CSV_HEADER).map_err(err)?;
+        write_table::<TimeSeriesRow>(&dir.join("timeseries.csv"), &[]).map_err(err)?;
         Ok(r)
     }
 
@@ -265,23 +266,16 @@ impl Runner {
         };
         let (_, params) = build_world(&scenario, &plan)?;
         // Keep one time-series row per frame of the checkpoint; drop rows written after it.
-        let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap_or_else(|_| CSV_HEADER.to_string());
-        let mut kept = String::from(CSV_HEADER);
-        for line in csv.lines().skip(1).take(state.frames.len()) {
-            kept.push_str(line);
-            kept.push('\n');
+        let series = dir.join("timeseries.csv");
+        if series.exists() {
+            keep_rows(&series, state.frames.len()).map_err(err)?;
+        } else {
+            write_table::<TimeSeriesRow>(&series, &[]).map_err(err)?;
         }
-        write_atomic(&dir.join("timeseries.csv"), &kept).map_err(err)?;
-        // Likewise keep the discharge rows the checkpoint knows of.
-        let mut discharge = String::new();
-        if state.discharge_rows > 0 {
-            discharge.push_str(DISCHARGE_HEADER);
-            for r in &world.removed[..state.discharge_rows] {
-                discharge_row(&mut discharge, r);
-            }
-        }
+        // The discharge rows the checkpoint knows of, written again from its record.
         if state.discharge_rows > 0 || dir.join("discharge.csv").exists() {
-            write_atomic(&dir.join("discharge.csv"), &discharge).map_err(err)?;
+            let rows: Vec<DischargeRow> = world.removed[..state.discharge_rows].iter().map(discharge_row).collect();
+            write_table(&dir.join("discharge.csv"), &rows).map_err(err)?;
         }
         let mut r = Self::assemble(scenario, plan, world, params, state, dir);
         let p = &r.world.particles;
@@ -576,34 +570,27 @@ impl Runner {
         let w = &self.world;
         let load = w.tool_loads.get(self.stirrer).copied().unwrap_or_default();
         let n_api = w.particles.material.iter().filter(|m| **m == API).count();
-        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
-        let mut row = String::new();
-        let _ = writeln!(
-            row,
-            "{:.6e},{},{:.3},{},{},{:.6e},{:.6e},{:.6e},{:.6e},{},{},{},{},{},{},{:.6e}",
-            w.time,
+        let row = TimeSeriesRow {
+            time: w.time,
             // A frame belongs to the phase of the step that led to it (the frame as mixing ends
             // is a mixing frame).
-            self.phase_at(self.world.time - 0.5 * self.params.dt).name(),
-            w.tools[self.stirrer].motion.rpm(w.time),
-            w.particles.len() - n_api,
-            n_api,
-            w.kinetic_energy() + 0.0,
-            w.rotational_energy() + 0.0,
-            load.axial_torque + 0.0,
-            load.power + 0.0,
-            w.contact_count(),
-            opt(indices.mixing.map(|m| m.mean)),
-            opt(indices.mixing.map(|m| m.normalised)),
-            opt(indices.lacey.map(|l| l.index)),
-            opt(indices.lacey.map(|l| l.rsd)),
-            opt(indices.porosity.map(|p| p.porosity)),
-            w.removed.iter().map(|r| r.mass).sum::<f64>() + 0.0
-        );
-        use std::io::Write;
-        let mut f =
-            std::fs::OpenOptions::new().append(true).create(true).open(self.dir.join("timeseries.csv")).map_err(err)?;
-        f.write_all(row.as_bytes()).map_err(err)?;
+            phase: self.phase_at(self.world.time - 0.5 * self.params.dt).name().into(),
+            stirrer_rpm: w.tools[self.stirrer].motion.rpm(w.time),
+            excipient_parcels: w.particles.len() - n_api,
+            api_parcels: n_api,
+            kinetic_energy: w.kinetic_energy(),
+            rotational_energy: w.rotational_energy(),
+            stirrer_torque: load.axial_torque,
+            stirrer_power: load.power,
+            contacts: w.contact_count(),
+            mixing_degree: indices.mixing.map(|m| m.mean),
+            mixing_degree_normalised: indices.mixing.map(|m| m.normalised),
+            lacey: indices.lacey.map(|l| l.index),
+            rsd_cells: indices.lacey.map(|l| l.rsd),
+            porosity: indices.porosity.map(|p| p.porosity),
+            discharged: w.removed.iter().map(|r| r.mass).sum(),
+        };
+        append_rows(&self.dir.join("timeseries.csv"), &[row]).map_err(err)?;
         let every = self.scenario.output.every;
         self.state.next_output = ((self.world.time / every + 1e-6).floor() + 1.0) * every;
         Ok(())
@@ -615,17 +602,8 @@ impl Runner {
         if removed.len() == self.state.discharge_rows {
             return Ok(());
         }
-        let mut text = String::new();
-        if self.state.discharge_rows == 0 {
-            text.push_str(DISCHARGE_HEADER);
-        }
-        for r in &removed[self.state.discharge_rows..] {
-            discharge_row(&mut text, r);
-        }
-        use std::io::Write;
-        let mut f =
-            std::fs::OpenOptions::new().append(true).create(true).open(self.dir.join("discharge.csv")).map_err(err)?;
-        f.write_all(text.as_bytes()).map_err(err)?;
+        let rows: Vec<DischargeRow> = removed[self.state.discharge_rows..].iter().map(discharge_row).collect();
+        append_rows(&self.dir.join("discharge.csv"), &rows).map_err(err)?;
         self.state.discharge_rows = removed.len();
         Ok(())
     }
@@ -740,9 +718,7 @@ impl Runner {
             "particle_steps_per_s": self.particle_steps() / wall.max(1e-9),
             "outcome": format!("{outcome:?}"),
         });
-        let write_manifest = |m: &serde_json::Value| {
-            write_atomic(&dir.join(MANIFEST), &serde_json::to_string_pretty(m).map_err(err)?).map_err(err)
-        };
+        let write_manifest = |m: &serde_json::Value| write_json(&dir.join(MANIFEST), m).map_err(err);
         // The manifest of the finished simulation comes first, so that a failing analysis cannot
         // lose it; `granmix analyze` can be run again later.
         write_manifest(&manifest)?;
@@ -778,21 +754,13 @@ pub fn write_summary(
     analysis: &crate::analysis::RunAnalysis,
 ) -> Result<RunSummary, RunError> {
     let summary = RunSummary::from_run_dir(dir, scenario, analysis)?;
-    write_atomic(&dir.join(SUMMARY), &serde_json::to_string_pretty(&summary).map_err(err)?).map_err(err)?;
+    write_json(&dir.join(SUMMARY), &summary).map_err(err)?;
     Ok(summary)
 }
 
-/// Columns of `timeseries.csv`: the mixing degree (paper eq. 3, mean over cells), its value
-/// divided by the random-mixture expectation, the Lacey index and the RSD of the cell
-/// concentrations (number basis) and the bed porosity are empty until both powders are in.
-pub const CSV_HEADER: &str = "time_s,phase,stirrer_rpm,excipient_parcels,api_parcels,kinetic_energy_J,rotational_energy_J,\
-stirrer_torque_Nm,stirrer_power_W,contacts,mixing_degree,mixing_degree_normalised,lacey,rsd_cells,porosity,discharged_kg\n";
-
-/// Columns of `discharge.csv`: each parcel that left through the outlet, in order.
-pub const DISCHARGE_HEADER: &str = "time_s,id,species,mass_kg,radius_m\n";
-
-fn discharge_row(out: &mut String, r: &RemovedParticle) {
-    let _ = writeln!(out, "{:.6e},{},{},{:.6e},{:.6e}", r.time, r.id.0, r.material.0, r.mass, r.radius);
+/// The row of `discharge.csv` of a parcel that left.
+fn discharge_row(r: &RemovedParticle) -> DischargeRow {
+    DischargeRow { time: r.time, id: r.id.0, species: r.material.0, mass: r.mass, radius: r.radius }
 }
 
 /// Whether a parcel of `radius` [m] at `x` [m] is clear of every active tool: of the stirrer and

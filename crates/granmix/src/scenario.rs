@@ -661,15 +661,15 @@ impl Scenario {
 
     /// Parses `text` as the contents of `file` (a UTF-8 byte-order mark is skipped).
     pub fn parse(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        ron::from_str::<Scenario>(text).map_err(|e| {
-            let (line, col) = (e.span.start.line, e.span.start.col);
+        crate::io::documents::parse_ron::<Scenario>(text, file).map_err(|e| {
+            let (line, col) = e.at.unwrap_or((1, 1));
+            let text = text.strip_prefix('\u{feff}').unwrap_or(text);
             let message = match fractional_number_at(text, line, col) {
                 Some(number) => format!(
                     "`{number}` is not a whole number, and this field expects an integer (e.g. `{}`)",
                     number.split('.').next().unwrap_or("10")
                 ),
-                None => format!("{}", e.code),
+                None => e.reason,
             };
             ScenarioError {
                 file: file.to_path_buf(),
@@ -681,24 +681,10 @@ impl Scenario {
 
     /// Reads and parses a scenario file.
     pub fn load(file: &Path) -> Result<Scenario, ScenarioError> {
-        let bytes = std::fs::read(file).map_err(|e| ScenarioError {
+        let text = crate::io::documents::read_text(file).map_err(|e| ScenarioError {
             file: file.to_path_buf(),
-            location: "file".into(),
-            message: format!("cannot read it ({e}); check the path"),
-        })?;
-        let text = String::from_utf8(bytes).map_err(|e| {
-            let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
-            let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
-            let start = good.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
-            let col = String::from_utf8_lossy(&good[start..]).chars().count() + 1;
-            ScenarioError {
-                file: file.to_path_buf(),
-                location: format!("line {line}, column {col}"),
-                message: format!(
-                    "byte 0x{:02x} is not valid UTF-8 (a Latin-1 or Windows-1252 character?); save the file as UTF-8",
-                    e.as_bytes()[good.len()]
-                ),
-            }
+            location: e.at.map_or("file".into(), |(line, col)| format!("line {line}, column {col}")),
+            message: e.reason,
         })?;
         Self::parse(&text, file)
     }

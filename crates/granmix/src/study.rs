@@ -569,10 +569,10 @@ impl Study {
 
     /// Parses and resolves study text as the contents of `path`.
     pub fn parse(text: &str, path: &Path) -> Result<Study, StudyError> {
-        let spec: StudySpec = ron::from_str(text).map_err(|e| StudyError {
+        let spec: StudySpec = crate::io::documents::parse_ron(text, path).map_err(|e| StudyError {
             file: path.into(),
-            location: format!("line {}, column {}", e.span.start.line, e.span.start.col),
-            message: format!("{}; see docs/study.md for the study file's fields", e.code),
+            location: e.at.map_or("file".into(), |(line, col)| format!("line {line}, column {col}")),
+            message: format!("{}; see docs/study.md for the study file's fields", e.reason),
         })?;
         Self::resolve(spec, path)
     }

@@ -125,27 +125,9 @@ pub type LoadRow = (f64, String, f64, f64);
 
 /// The rows of `timeseries.csv` a summary needs.
 fn read_loads(path: &Path) -> Result<Vec<LoadRow>, RunError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| RunError(format!("{}: cannot read it ({e})", path.display())))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| {
-        header.iter().position(|h| *h == name).ok_or_else(|| {
-            RunError(format!("{}: line 1: no `{name}` column; is this a granmix time series?", path.display()))
-        })
-    };
-    let (t, ph, tq, pw) = (col("time_s")?, col("phase")?, col("stirrer_torque_Nm")?, col("stirrer_power_W")?);
-    let mut rows = Vec::new();
-    for (k, line) in lines.enumerate() {
-        let v: Vec<&str> = line.split(',').collect();
-        let num = |i: usize| -> Result<f64, RunError> {
-            v.get(i).and_then(|x| x.parse().ok()).ok_or_else(|| {
-                RunError(format!("{}: line {}: column {} is not a number", path.display(), k + 2, header[i]))
-            })
-        };
-        rows.push((num(t)?, v.get(ph).copied().unwrap_or_default().to_string(), num(tq)?, num(pw)?));
-    }
-    Ok(rows)
+    let rows = crate::io::tables::read_table::<crate::io::tables::TimeSeriesRow>(path)
+        .map_err(|e| RunError(format!("{e}; is this a granmix time series?")))?;
+    Ok(rows.into_iter().map(|r| (r.time, r.phase, r.stirrer_torque, r.stirrer_power)).collect())
 }
 
 /// The first time [s] of `curve` (time, value) at which the value has covered `fraction` of its
@@ -163,10 +145,8 @@ impl RunSummary {
     /// The summary of the finished run in `dir`, from its manifest, time series and `analysis`.
     pub fn from_run_dir(dir: &Path, scenario: &Scenario, analysis: &RunAnalysis) -> Result<Self, RunError> {
         let manifest_path = dir.join("manifest.json");
-        let manifest: serde_json::Value =
-            std::fs::read_to_string(&manifest_path).ok().and_then(|t| serde_json::from_str(&t).ok()).ok_or_else(
-                || RunError(format!("{}: missing or not JSON; did the run finish?", manifest_path.display())),
-            )?;
+        let manifest: serde_json::Value = crate::io::documents::read_json(&manifest_path)
+            .map_err(|e| RunError(format!("{e}; did the run finish?")))?;
         let number = |k: &str| manifest.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
         let ph = &scenario.phases;
         let mix_start = ph.fill + ph.settle;

@@ -51,8 +51,7 @@ pub fn portable_scenario(study: &Study, point: &StudyPoint) -> Scenario {
 /// Writes a point's scenario file.
 pub fn write_point_scenario(study: &Study, point: &StudyPoint, path: &Path) -> Result<(), String> {
     let s = portable_scenario(study, point);
-    let text = ron::ser::to_string_pretty(&s, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
-    crate::io::vtk::write_atomic(path, &text).map_err(|e| e.to_string())
+    crate::io::documents::write_ron(path, &s).map_err(|e| e.to_string())
 }
 
 /// The finished result of a point in a run directory, if it has one.
@@ -71,8 +70,7 @@ fn cached_result(dir: &Path, point: &StudyPoint, granmix: &Path) -> Result<Optio
     let mut saved = Scenario::load(&saved_path).map_err(|e| e.to_string())?;
     if saved.analysis != point.scenario.analysis {
         saved.analysis = point.scenario.analysis.clone();
-        let text = ron::ser::to_string_pretty(&saved, ron::ser::PrettyConfig::default()).map_err(|e| e.to_string())?;
-        crate::io::vtk::write_atomic(&saved_path, &text).map_err(|e| e.to_string())?;
+        crate::io::documents::write_ron(&saved_path, &saved).map_err(|e| e.to_string())?;
         // The summary goes until the new analysis has written its own.
         let _ = std::fs::remove_file(dir.join(SUMMARY));
         let out = Command::new(granmix)
@@ -298,9 +296,9 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
                     // A run that exited with an error by itself (not killed by a signal) fails
                     // the same way next time with this binary: remember it.
                     if status.code().is_some() {
-                        let _ = crate::io::vtk::write_atomic(
+                        let _ = crate::io::atomic::write(
                             &cache.join(format!("{}.failed", pt.key)),
-                            &format!("{binary}\n{e}\n"),
+                            format!("{binary}\n{e}\n"),
                         );
                     }
                     eprintln!(

@@ -5,6 +5,7 @@
 //! study's extra point) and what was measured under it: discharge or thief samples in order, the
 //! RSD of samples, scalar observables, time series and particle snapshots.
 
+use crate::io::tables::{read_table_lines, write_table, SampleRow, SeriesRow, TableError};
 use crate::study::AxisSpec;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -283,11 +284,11 @@ impl Dataset {
         let text = std::fs::read_to_string(&file).map_err(|e| {
             err(&file, "file", format!("cannot read it ({e}); give a dataset folder or its dataset.ron"))
         })?;
-        let spec: DatasetSpec = ron::from_str(text.trim_start_matches('\u{feff}')).map_err(|e| {
+        let spec: DatasetSpec = crate::io::documents::parse_ron(&text, &file).map_err(|e| {
             err(
                 &file,
-                format!("line {}, column {}", e.span.start.line, e.span.start.col),
-                format!("{}; see docs/gap.md for the dataset format", e.code),
+                e.at.map_or("file".into(), |(line, col)| format!("line {line}, column {col}")),
+                format!("{}; see docs/gap.md for the dataset format", e.reason),
             )
         })?;
         Self::resolve(spec, &file)
@@ -421,67 +422,42 @@ fn fraction(file: &Path, at: &str, v: f64) -> Result<(), DatasetError> {
     }
 }
 
-fn reader(path: &Path) -> Result<csv::Reader<std::fs::File>, DatasetError> {
-    csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| err(path, "file", format!("cannot read it ({e})")))
-}
-
-fn csv_err(path: &Path, e: &csv::Error) -> DatasetError {
-    let line = e.position().map_or("row".to_string(), |p| format!("line {}", p.line()));
-    err(path, line, e.to_string())
-}
-
-#[derive(Deserialize)]
-struct SampleRow {
-    sample: usize,
-    api_mass_fraction: f64,
+fn table_err(e: TableError) -> DatasetError {
+    let at = e.line.map_or("file".to_string(), |l| format!("line {l}"));
+    err(&e.path, at, e.reason)
 }
 
 /// Reads a samples CSV: `sample,api_mass_fraction`, samples numbered 1, 2, … in order.
 pub fn read_samples(path: &Path) -> Result<Vec<f64>, DatasetError> {
     let mut out = Vec::new();
-    for (k, row) in reader(path)?.deserialize::<SampleRow>().enumerate() {
-        let row = row.map_err(|e| csv_err(path, &e))?;
+    for (k, (line, row)) in read_table_lines::<SampleRow>(path).map_err(table_err)?.into_iter().enumerate() {
         if row.sample != k + 1 {
             return Err(err(
                 path,
-                format!("line {}", k + 2),
+                format!("line {line}"),
                 format!("sample {} where {} was due; number the samples 1, 2, … in order", row.sample, k + 1),
             ));
         }
         if !(row.api_mass_fraction.is_finite() && (0.0..=1.0).contains(&row.api_mass_fraction)) {
-            return Err(err(path, format!("line {}", k + 2), "api_mass_fraction is a mass fraction between 0 and 1"));
+            return Err(err(path, format!("line {line}"), "api_mass_fraction is a mass fraction between 0 and 1"));
         }
         out.push(row.api_mass_fraction);
     }
     Ok(out)
 }
 
-#[derive(Deserialize)]
-struct SeriesRow {
-    time_s: f64,
-    value: f64,
-    #[serde(default)]
-    sigma: Option<f64>,
-}
-
 /// Reads a series CSV: `time_s,value[,sigma]`, times rising.
 pub fn read_series(path: &Path) -> Result<Vec<Reading>, DatasetError> {
     let mut out: Vec<Reading> = Vec::new();
-    for (k, row) in reader(path)?.deserialize::<SeriesRow>().enumerate() {
-        let row = row.map_err(|e| csv_err(path, &e))?;
-        let line = format!("line {}", k + 2);
-        if !row.time_s.is_finite() || !row.value.is_finite() || row.sigma.is_some_and(|s| !(s.is_finite() && s >= 0.0))
-        {
+    for (line, row) in read_table_lines::<SeriesRow>(path).map_err(table_err)? {
+        let line = format!("line {line}");
+        if !row.time.is_finite() || !row.value.is_finite() || row.sigma.is_some_and(|s| !(s.is_finite() && s >= 0.0)) {
             return Err(err(path, line, "time_s, value and sigma must be finite numbers (sigma ≥ 0)"));
         }
-        if out.last().is_some_and(|l| l.0 >= row.time_s) {
+        if out.last().is_some_and(|l| l.0 >= row.time) {
             return Err(err(path, line, "times must rise from row to row"));
         }
-        out.push((row.time_s, row.value, row.sigma));
+        out.push((row.time, row.value, row.sigma));
     }
     if out.len() < 2 {
         return Err(err(path, "rows", "a series needs at least 2 rows"));
@@ -500,22 +476,17 @@ pub fn read_snapshot(path: &Path) -> Result<Snapshot, DatasetError> {
     Ok(Snapshot { id: p.id, api: p.species.iter().map(|s| *s == 1).collect(), position: p.position, radius: p.radius })
 }
 
-/// Writes a samples CSV.
-pub fn samples_csv(values: &[f64]) -> String {
-    let mut out = String::from("sample,api_mass_fraction\n");
-    for (k, v) in values.iter().enumerate() {
-        out.push_str(&format!("{},{v:?}\n", k + 1));
-    }
-    out
+/// Writes a samples CSV of the API mass fractions `values` [-], numbered from 1.
+pub fn write_samples(path: &Path, values: &[f64]) -> Result<(), TableError> {
+    let rows: Vec<SampleRow> =
+        values.iter().enumerate().map(|(k, v)| SampleRow { sample: k + 1, api_mass_fraction: *v }).collect();
+    write_table(path, &rows)
 }
 
-/// Writes a series CSV.
-pub fn series_csv(rows: &[Reading]) -> String {
-    let mut out = String::from("time_s,value,sigma\n");
-    for (t, v, s) in rows {
-        out.push_str(&format!("{t:?},{v:?},{}\n", s.map(|s| format!("{s:?}")).unwrap_or_default()));
-    }
-    out
+/// Writes a series CSV of `rows` (time [s], value, standard deviation).
+pub fn write_series(path: &Path, rows: &[Reading]) -> Result<(), TableError> {
+    let rows: Vec<SeriesRow> = rows.iter().map(|&(time, value, sigma)| SeriesRow { time, value, sigma }).collect();
+    write_table(path, &rows)
 }
 
 /// Writes a snapshot CSV.

@@ -2,8 +2,8 @@
 //! lab-like noise, for twin experiments), and a LIGGGHTS `dump custom` frame as a snapshot.
 
 use super::dataset::{
-    samples_csv, series_csv, snapshot_csv, ConditionSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec, ScalarSpec,
-    SeriesSpec, Snapshot, SnapshotSpec,
+    snapshot_csv, write_samples, write_series, ConditionSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec,
+    ScalarSpec, SeriesSpec, Snapshot, SnapshotSpec,
 };
 use super::observe::RunRecord;
 use crate::scenario::SamplingSource;
@@ -80,13 +80,13 @@ pub fn condition_from_run(
     let run = RunRecord::read(run_dir).map_err(|e| e.to_string())?;
     let mut rng = Noise::new(noise.seed);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let write = |file: &str, text: &str| crate::io::vtk::write_atomic(&out.join(file), text).map_err(|e| e.to_string());
+    let write = |file: &str, text: &str| crate::io::atomic::write(&out.join(file), text).map_err(|e| e.to_string());
     let mut measured = MeasuredSpec::default();
     if let (Some(values), Some(s)) = (run.samples(), run.analysis.sampling.as_ref()) {
         let noisy: Vec<f64> =
             values.iter().map(|x| (x * (1.0 + noise.assay_rsd * rng.normal())).clamp(0.0, 1.0)).collect();
         let file = format!("{name}_samples.csv");
-        write(&file, &samples_csv(&noisy))?;
+        write_samples(&out.join(&file), &noisy).map_err(|e| e.to_string())?;
         let ctx = run.context();
         let parcel = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
         measured.samples = Some(SamplesSpec {
@@ -111,7 +111,7 @@ pub fn condition_from_run(
                 .map(|(t, v, _)| (*t, v * (1.0 + noise.torque_rsd * rng.normal()), Some(noise.torque_rsd * v.abs())))
                 .collect();
             let file = format!("{name}_torque.csv");
-            write(&file, &series_csv(&noisy))?;
+            write_series(&out.join(&file), &noisy).map_err(|e| e.to_string())?;
             measured.series.push(SeriesSpec { quantity: Quantity::Torque, file: file.into() });
         }
     }

@@ -11,6 +11,8 @@
 
 use super::dataset::{ConditionData, Quantity, Reading, SampleOrder, Snapshot};
 use crate::analysis::{Analyzer, RunAnalysis};
+use crate::io::documents::read_json;
+use crate::io::tables::{read_table, MixingRow, TimeSeriesRow};
 use crate::mixing::{random_mixture_variance, SpeciesMass};
 use crate::run::RunSummary;
 use crate::scenario::{MixerGeometry, Plan, Scenario, API, EXCIPIENT};
@@ -328,11 +330,8 @@ impl RunRecord {
         let scenario_path = dir.join("scenario.ron");
         let scenario = Scenario::load(&scenario_path).map_err(|e| oerr(dir, e))?;
         let plan = scenario.plan(&scenario_path).map_err(|e| oerr(dir, e))?;
-        let read = |name: &str| std::fs::read_to_string(dir.join(name)).map_err(|e| oerr(dir, format!("{name}: {e}")));
-        let summary: RunSummary =
-            serde_json::from_str(&read(crate::run::SUMMARY)?).map_err(|e| oerr(dir, format!("summary.json: {e}")))?;
-        let analysis: RunAnalysis =
-            serde_json::from_str(&read("analysis.json")?).map_err(|e| oerr(dir, format!("analysis.json: {e}")))?;
+        let summary: RunSummary = read_json(&dir.join(crate::run::SUMMARY)).map_err(|e| oerr(dir, e))?;
+        let analysis: RunAnalysis = read_json(&dir.join("analysis.json")).map_err(|e| oerr(dir, e))?;
         Ok(RunRecord { scenario, plan, summary, analysis, dir: dir.to_path_buf() })
     }
 
@@ -351,21 +350,14 @@ impl RunRecord {
         let t0 = self.summary.mix_start;
         let t1 = self.summary.mix_end;
         let dir = &self.dir;
-        let csv_column = |file: &str, column: &str| -> Result<Vec<Reading>, ObserveError> {
-            let mut r = csv::Reader::from_path(dir.join(file)).map_err(|e| oerr(dir, format!("{file}: {e}")))?;
-            let headers = r.headers().map_err(|e| oerr(dir, format!("{file}: {e}")))?.clone();
-            let at =
-                headers.iter().position(|h| h == column).ok_or_else(|| oerr(dir, format!("{file} has no {column}")))?;
-            let mut out = Vec::new();
-            for rec in r.records() {
-                let rec = rec.map_err(|e| oerr(dir, format!("{file}: {e}")))?;
-                let t: f64 = rec.get(0).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
-                let Some(v) = rec.get(at).and_then(|v| v.parse::<f64>().ok()) else { continue };
-                if t >= t0 - 1e-9 && t <= t1 + 1e-9 {
-                    out.push((t - t0, v, None));
-                }
-            }
-            Ok(out)
+        let within = |t: f64| t >= t0 - 1e-9 && t <= t1 + 1e-9;
+        let loads = |value: fn(&TimeSeriesRow) -> f64| -> Result<Vec<Reading>, ObserveError> {
+            let rows = read_table::<TimeSeriesRow>(&dir.join("timeseries.csv")).map_err(|e| oerr(dir, e))?;
+            Ok(rows.iter().filter(|r| within(r.time)).map(|r| (r.time - t0, value(r), None)).collect())
+        };
+        let indices = |value: fn(&MixingRow) -> Option<f64>| -> Result<Vec<Reading>, ObserveError> {
+            let rows = read_table::<MixingRow>(&dir.join("mixing.csv")).map_err(|e| oerr(dir, e))?;
+            Ok(rows.iter().filter(|r| within(r.time)).filter_map(|r| Some((r.time - t0, value(r)?, None))).collect())
         };
         let abs = |mut v: Vec<Reading>| {
             for r in &mut v {
@@ -374,12 +366,12 @@ impl RunRecord {
             v
         };
         match q {
-            Quantity::Torque => csv_column("timeseries.csv", "stirrer_torque_Nm").map(abs),
-            Quantity::Power => csv_column("timeseries.csv", "stirrer_power_W"),
-            Quantity::MixingDegree => csv_column("mixing.csv", "mixing_degree"),
-            Quantity::MixingDegreeNormalised => csv_column("mixing.csv", "mixing_degree_normalised"),
-            Quantity::Lacey => csv_column("mixing.csv", "lacey_number"),
-            Quantity::Porosity => csv_column("mixing.csv", "porosity"),
+            Quantity::Torque => loads(|r| r.stirrer_torque).map(abs),
+            Quantity::Power => loads(|r| r.stirrer_power),
+            Quantity::MixingDegree => indices(|r| r.mixing_degree),
+            Quantity::MixingDegreeNormalised => indices(|r| r.mixing_degree_normalised),
+            Quantity::Lacey => indices(|r| r.lacey_number),
+            Quantity::Porosity => indices(|r| r.porosity),
             Quantity::BedHeight => {
                 let mut out = Vec::new();
                 let (ctx, mut a) = (self.context(), Analyzer::new(&self.scenario, &self.plan));

@@ -19,8 +19,7 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let d = &r.diagnosis;
     let w = &d.r#where;
-    let json = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-    crate::io::vtk::write_atomic(&out.join("gap.json"), &json).map_err(|e| e.to_string())?;
+    crate::io::documents::write_json(&out.join("gap.json"), r).map_err(|e| e.to_string())?;
     let chart = |stem: &str, svg: String| -> Result<(), String> {
         write_chart(&out.join(stem), &svg).map(|_| ()).map_err(|e| e.to_string())
     };
@@ -282,6 +281,6 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             c.neutral
         );
     }
-    crate::io::vtk::write_atomic(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
+    crate::io::atomic::write(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
     Ok(())
 }
