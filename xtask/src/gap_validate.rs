@@ -461,7 +461,7 @@ fn write_report(
             s.verdict.replace('|', "/")
         );
     }
-    granmix::io::atomic::write(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(&out.join("report.md"), md).map_err(|e| e.to_string())?;
     let json = serde_json::json!({
         "size": format!("{:?}", p.size),
         "top1": top1, "false_positive_rate": fpr, "median_gap_reduction": median,

@@ -226,7 +226,7 @@ fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u6
 fn gap_dump(dump: &Path, out: &Path, api_types: &[i32], step: Option<u64>, unit: f64) -> Result<(), String> {
     let snap = granmix::gap::export::snapshot_from_dump(dump, step, api_types, unit)?;
     let csv = granmix::gap::dataset::snapshot_csv(&snap);
-    granmix::io::atomic::write(out, &csv).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(out, csv).map_err(|e| e.to_string())?;
     eprintln!("wrote {} particles to {}", snap.id.len(), out.display());
     Ok(())
 }

@@ -753,7 +753,7 @@ pub fn write_chart(stem: &Path, svg: &str) -> Result<(PathBuf, PathBuf), ChartEr
     let (svg_path, png_path) = (with_suffix(stem, "svg"), with_suffix(stem, "png"));
     let png = svg_to_png(svg, PNG_WIDTH).map_err(|e| ChartError::at(&png_path, e.reason))?;
     atomic::write(&svg_path, svg)?;
-    atomic::write(&png_path, &png)?;
+    atomic::write(&png_path, png)?;
     Ok((svg_path, png_path))
 }
 
@@ -763,7 +763,7 @@ pub fn write_chart(stem: &Path, svg: &str) -> Result<(PathBuf, PathBuf), ChartEr
 pub fn slice_png_from_svg(svg_path: &Path, png_path: &Path) -> Result<(), ChartError> {
     let svg = std::fs::read_to_string(svg_path).map_err(|e| ChartError::at(svg_path, format!("cannot read ({e})")))?;
     let png = svg_to_png(&svg, PNG_WIDTH).map_err(|e| ChartError::at(svg_path, e.reason))?;
-    atomic::write(png_path, &png)?;
+    atomic::write(png_path, png)?;
     Ok(())
 }
 

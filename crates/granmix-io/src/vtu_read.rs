@@ -463,7 +463,7 @@ mod tests {
             ("type=\"Float32\"", "type=\"Complex\"", "unsupported type \"Complex\""),
         ] {
             assert!(ASCII_VTU.contains(from), "{from}");
-            write_atomic(&path, &ASCII_VTU.replacen(from, to, 1)).unwrap();
+            write_atomic(&path, ASCII_VTU.replacen(from, to, 1)).unwrap();
             let e = read_particles_vtu(&path).unwrap_err().to_string();
             assert!(e.contains("a.vtu") && e.contains(needle), "{e}\nshould contain {needle}");
         }

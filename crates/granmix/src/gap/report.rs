@@ -281,6 +281,6 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             c.neutral
         );
     }
-    crate::io::atomic::write(&out.join("report.md"), &md).map_err(|e| e.to_string())?;
+    crate::io::atomic::write(&out.join("report.md"), md).map_err(|e| e.to_string())?;
     Ok(())
 }
