@@ -363,7 +363,8 @@ pub fn read_pvd(path: &Path) -> Result<Vec<(f64, PathBuf)>, VtkError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vtk::{write_atomic, write_particles_vtu, write_pvd};
+    use crate::atomic::write as write_atomic;
+    use crate::vtk::{write_particles_vtu, write_pvd};
     use granmix_contact::MaterialId;
     use granmix_sim::{ParticleInit, ParticleSet};
 
@@ -462,7 +463,7 @@ mod tests {
             ("type=\"Float32\"", "type=\"Complex\"", "unsupported type \"Complex\""),
         ] {
             assert!(ASCII_VTU.contains(from), "{from}");
-            write_atomic(&path, &ASCII_VTU.replacen(from, to, 1)).unwrap();
+            write_atomic(&path, ASCII_VTU.replacen(from, to, 1)).unwrap();
             let e = read_particles_vtu(&path).unwrap_err().to_string();
             assert!(e.contains("a.vtu") && e.contains(needle), "{e}\nshould contain {needle}");
         }
