@@ -200,6 +200,6 @@ fn the_library_is_a_study_of_conditions_candidates_levels_and_seeds() {
     // The condition's samples set the analysis; the key does not see it.
     assert_eq!(cg[0].scenario.analysis.sample_mass, Some(0.001));
     assert_eq!(study.points.iter().filter(|p| p.blocks[0].starts_with("c1|")).count(), 10);
-    assert!(effects::select(&["humidity".into()]).unwrap_err().contains("cohesion"));
+    assert!(effects::select(&["humidity".into()]).unwrap_err().to_string().contains("cohesion"));
     assert!(effects::select(&["none".into()]).unwrap().is_empty());
 }

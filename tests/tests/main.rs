@@ -2,8 +2,8 @@
 //! conservation laws, thread-count independence and LIGGGHTS reference figures.
 
 mod analyze_run;
-mod blade_strike_liggghts;
 mod bad_input_fields;
+mod blade_strike_liggghts;
 mod checkpoint_resume;
 mod cohesive_blade_spin;
 mod conservation_energy;

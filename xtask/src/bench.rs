@@ -47,10 +47,10 @@ struct Row {
     ratio: Option<f64>,
 }
 
-fn lattice_side(particles: usize) -> Result<usize, String> {
+fn lattice_side(particles: usize) -> granmix::Result<usize> {
     let n = ((particles / 32) as f64).sqrt().round() as usize;
     if n * n * 32 != particles {
-        return Err(format!("--sizes: {particles} is not 32 n² (use 20000 = 32·25² or 80000 = 32·50²)"));
+        return Err(format!("--sizes: {particles} is not 32 n² (use 20000 = 32·25² or 80000 = 32·50²)").into());
     }
     Ok(n)
 }
@@ -60,7 +60,7 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-pub fn run(p: &BenchParams) -> Result<(), String> {
+pub fn run(p: &BenchParams) -> granmix::Result<()> {
     let root = project_root();
     eprintln!("building the benchmark cases (release)…");
     let status = Command::new(env!("CARGO"))
@@ -100,18 +100,18 @@ pub fn run(p: &BenchParams) -> Result<(), String> {
     Ok(())
 }
 
-fn run_json(exe: &std::path::Path, args: &[String], threads: usize) -> Result<serde_json::Value, String> {
+fn run_json(exe: &std::path::Path, args: &[String], threads: usize) -> granmix::Result<serde_json::Value> {
     let out = Command::new(exe)
         .args(args)
         .env("RAYON_NUM_THREADS", threads.to_string())
         .output()
         .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
     if !out.status.success() {
-        return Err(format!("{} failed: {}", exe.display(), String::from_utf8_lossy(&out.stderr)));
+        return Err(format!("{} failed: {}", exe.display(), String::from_utf8_lossy(&out.stderr)).into());
     }
     let text = String::from_utf8_lossy(&out.stdout);
     let line = text.lines().last().unwrap_or("");
-    serde_json::from_str(line.trim()).map_err(|e| format!("bad benchmark output {line}: {e}"))
+    serde_json::from_str(line.trim()).map_err(|e| format!("bad benchmark output {line}: {e}").into())
 }
 
 fn finish(
@@ -139,7 +139,7 @@ fn finish(
     }
 }
 
-fn settle(p: &BenchParams, root: &std::path::Path) -> Result<Vec<Row>, String> {
+fn settle(p: &BenchParams, root: &std::path::Path) -> granmix::Result<Vec<Row>> {
     let exe = root.join("target/release/examples/settle");
     let peer = match p.vs {
         Some(Peer::Liggghts) => Some(liggghts::Liggghts::prepare(&root.join("target/liggghts-bench"))?),
@@ -179,7 +179,7 @@ fn settle(p: &BenchParams, root: &std::path::Path) -> Result<Vec<Row>, String> {
 /// Settling steps before the timed stirring (paddle at rest), as in the reference case.
 const STIR_SETTLE_STEPS: u64 = 10_000;
 
-fn stir(p: &BenchParams, root: &std::path::Path) -> Result<Vec<Row>, String> {
+fn stir(p: &BenchParams, root: &std::path::Path) -> granmix::Result<Vec<Row>> {
     let exe = root.join("target/release/examples/stir");
     let meshes = p.meshes.clone().unwrap_or_else(|| root.join("../shared/reference/liggghts/meshes"));
     let meshes = meshes.canonicalize().map_err(|_| {

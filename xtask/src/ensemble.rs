@@ -82,16 +82,16 @@ pub struct Comparison {
 }
 
 /// Runs both ensembles (runs already finished are kept) and writes the comparison.
-pub fn run(p: &Params) -> Result<(), String> {
+pub fn run(p: &Params) -> granmix::Result<()> {
     let root = crate::project_root();
     let data = root.join("data/liggghts-stir");
     let model_file = data.join("model.ron");
     if !model_file.exists() {
-        return Err(format!("{} is missing: run `cargo xtask gap-liggghts` first", model_file.display()));
+        return Err(format!("{} is missing: run `cargo xtask gap-liggghts` first", model_file.display()).into());
     }
     let io = |e: std::io::Error| e.to_string();
     std::fs::create_dir_all(&p.work).map_err(io)?;
-    let bed = granmix::io::positions::read_positions(&data.join("bed.data")).map_err(|e| e.to_string())?;
+    let bed = granmix::io::positions::read_positions(&data.join("bed.data"))?;
     crate::liggghts::Liggghts::prepare(&p.work)?;
     // LIGGGHTS members: one jittered lattice each.
     for k in 0..p.members {
@@ -110,8 +110,7 @@ pub fn run(p: &Params) -> Result<(), String> {
         // The jittered lattice is written before its run; a kept run keeps its lattice.
         let kept = std::fs::read_to_string(dir.join("in.ens")).is_ok_and(|t| t == text) && data_file.exists();
         if !kept {
-            granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3)
-                .map_err(|e| e.to_string())?;
+            granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3)?;
         }
         if kept {
             eprintln!("[ensemble] LIGGGHTS member {}/{}: checking the kept run…", k + 1, p.members);
@@ -121,10 +120,10 @@ pub fn run(p: &Params) -> Result<(), String> {
         run_once(&dir, "in.ens", &text)?;
     }
     // granmix members: the model at the speed, one seed each (the seed draws the jitter).
-    let model = Scenario::load(&model_file).map_err(|e| e.to_string())?;
+    let model = Scenario::load(&model_file)?;
     let exe = root.join("target/release/granmix");
     if !exe.exists() {
-        return Err(format!("{} is missing: cargo build --release -p granmix-cli", exe.display()));
+        return Err(format!("{} is missing: cargo build --release -p granmix-cli", exe.display()).into());
     }
     let mut todo = Vec::new();
     for k in 0..p.members {
@@ -143,7 +142,7 @@ pub fn run(p: &Params) -> Result<(), String> {
         if same && dir.join("run/summary.json").exists() {
             continue;
         }
-        granmix_io::atomic::write(&file, text).map_err(|e| e.to_string())?;
+        granmix_io::atomic::write(&file, text)?;
         let _ = std::fs::remove_dir_all(dir.join("run"));
         todo.push(dir);
     }
@@ -169,10 +168,10 @@ pub fn run(p: &Params) -> Result<(), String> {
     });
     let failed = failed.into_inner().expect("failed");
     if !failed.is_empty() {
-        return Err(format!("granmix runs failed: {}", failed.join(", ")));
+        return Err(format!("granmix runs failed: {}", failed.join(", ")).into());
     }
     // Observables.
-    let plan = model.plan(&model_file).map_err(|e| e.to_string())?;
+    let plan = model.plan(&model_file)?;
     let ctx = Context::new(&model, &plan);
     let mut analyzer = Analyzer::new(&model, &plan);
     let mut g_table: Table = Vec::new();
@@ -200,8 +199,8 @@ pub fn run(p: &Params) -> Result<(), String> {
         "granmix_series": g_series,
         "liggghts_series": l_series,
     });
-    granmix_io::documents::write_json(&p.out.join("ensemble.json"), &json).map_err(|e| e.to_string())?;
-    granmix_io::atomic::write(&p.out.join("report.md"), report(p, &comparisons)).map_err(|e| e.to_string())?;
+    granmix_io::documents::write_json(&p.out.join("ensemble.json"), &json)?;
+    granmix_io::atomic::write(&p.out.join("report.md"), report(p, &comparisons))?;
     let n = comparisons.iter().filter(|c| c.significant).count();
     eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
     println!("{}", report(p, &comparisons));
@@ -289,12 +288,11 @@ fn series_of(torque: &[(f64, f64)], ke: &[(f64, f64)]) -> Vec<(f64, f64, f64)> {
         .collect()
 }
 
-fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Member, String> {
-    let run = RunRecord::read(dir).map_err(|e| e.to_string())?;
-    let torque: Vec<(f64, f64)> =
-        run.series(Quantity::Torque).map_err(|e| e.to_string())?.iter().map(|r| (r.0, r.1.abs())).collect();
+fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmix::Result<Member> {
+    let run = RunRecord::read(dir)?;
+    let torque: Vec<(f64, f64)> = run.series(Quantity::Torque)?.iter().map(|r| (r.0, r.1.abs())).collect();
     // Kinetic energy and contacts per particle from the time series.
-    let rows = read_table::<TimeSeriesRow>(&dir.join("timeseries.csv")).map_err(|e| e.to_string())?;
+    let rows = read_table::<TimeSeriesRow>(&dir.join("timeseries.csv"))?;
     let mix_start = run.summary.mix_start;
     let (mut ke, mut cn) = (Vec::new(), Vec::new());
     for r in &rows {
@@ -304,12 +302,12 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<
     }
     let mut snaps = Vec::new();
     for t in SNAPSHOTS {
-        snaps.push(run.snapshot(t).map_err(|e| e.to_string())?);
+        snaps.push(run.snapshot(t)?);
     }
     Ok(finish(&torque, &ke, &cn, &snaps, ctx, analyzer))
 }
 
-fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result<Member, String> {
+fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmix::Result<Member> {
     let log = std::fs::read_to_string(dir.join("log.lammps")).map_err(|e| e.to_string())?;
     let (mut torque, mut ke, mut cn) = (Vec::new(), Vec::new(), Vec::new());
     let mut cols: Option<(usize, usize, usize)> = None;
@@ -338,7 +336,7 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> Result
         }
     }
     if torque.len() < 10 {
-        return Err(format!("{}: {} thermo rows of mixing; the run is incomplete", dir.display(), torque.len()));
+        return Err(format!("{}: {} thermo rows of mixing; the run is incomplete", dir.display(), torque.len()).into());
     }
     let mut snaps = Vec::new();
     for t in SNAPSHOTS {
@@ -385,7 +383,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 /// Welch's test of every observable, Holm-corrected.
-fn compare(g: &Table, l: &Table) -> Result<Vec<Comparison>, String> {
+fn compare(g: &Table, l: &Table) -> granmix::Result<Vec<Comparison>> {
     let mut out = Vec::new();
     for (name, gv) in g {
         let Some((_, lv)) = l.iter().find(|(n, _)| n == name) else { continue };

@@ -43,14 +43,13 @@ pub(crate) const DENSITY: f64 = 1536.0;
 
 /// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
 /// datasets under `out`; LIGGGHTS works in `work`.
-pub fn run(out: &Path, work: &Path) -> Result<(), String> {
+pub fn run(out: &Path, work: &Path) -> granmix::Result<()> {
     let io = |e: std::io::Error| e.to_string();
     std::fs::create_dir_all(out.join("meshes")).map_err(io)?;
     std::fs::create_dir_all(work).map_err(io)?;
     let meshes = granmix::stir::reference_meshes();
     for (name, mesh) in [("container", &meshes.container), ("lid", &meshes.lid), ("paddle", &meshes.paddle)] {
-        granmix::io::stl::write_binary(&out.join(format!("meshes/{name}.stl")), mesh, granmix::io::stl::LengthUnit::M)
-            .map_err(|e| e.to_string())?;
+        granmix::io::stl::write_binary(&out.join(format!("meshes/{name}.stl")), mesh, granmix::io::stl::LengthUnit::M)?;
     }
     let mut lattice = granmix::stir::lattice();
     lattice.truncate(PARTICLES);
@@ -64,9 +63,8 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
         density: None,
     };
     let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
-    granmix::io::positions::write_data(&out.join("bed.data"), &bed, &[DENSITY; PARTICLES], lo, hi, 3)
-        .map_err(|e| e.to_string())?;
-    granmix_io::atomic::write(&out.join("model.ron"), model(n_exc)).map_err(|e| e.to_string())?;
+    granmix::io::positions::write_data(&out.join("bed.data"), &bed, &[DENSITY; PARTICLES], lo, hi, 3)?;
+    granmix_io::atomic::write(&out.join("model.ron"), model(n_exc))?;
     crate::liggghts::Liggghts::prepare(work)?;
     for (variant, rolling) in [("rolling", ROLLING_EFFECT), ("null", ROLLING_MODEL)] {
         let mut conditions = Vec::new();
@@ -104,7 +102,7 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
             source: "cargo xtask gap-liggghts (LIGGGHTS 3.8.0, Debian package liggghts)".into(),
             conditions,
         };
-        granmix_io::documents::write_ron(&dir.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
+        granmix_io::documents::write_ron(&dir.join("dataset.ron"), &spec)?;
     }
     eprintln!("[gap-liggghts] datasets in {}", out.display());
     Ok(())
@@ -112,7 +110,7 @@ pub fn run(out: &Path, work: &Path) -> Result<(), String> {
 
 /// Runs LIGGGHTS on the input `text` (saved as `name`) in `dir`, unless a finished run of the
 /// same input is there (its log holds both runs' loop times); returns whether it ran.
-pub(crate) fn run_once(dir: &Path, name: &str, text: &str) -> Result<bool, String> {
+pub(crate) fn run_once(dir: &Path, name: &str, text: &str) -> granmix::Result<bool> {
     let done = std::fs::read_to_string(dir.join(name)).is_ok_and(|t| t == text)
         && std::fs::read_to_string(dir.join("log.lammps")).is_ok_and(|l| l.matches("Loop time").count() == 2);
     if done {
@@ -126,7 +124,7 @@ pub(crate) fn run_once(dir: &Path, name: &str, text: &str) -> Result<bool, Strin
         .status()
         .map_err(|e| format!("cannot run liggghts: {e}"))?;
     if !status.success() {
-        return Err(format!("LIGGGHTS failed in {}; see its log.lammps", dir.display()));
+        return Err(format!("LIGGGHTS failed in {}; see its log.lammps", dir.display()).into());
     }
     Ok(true)
 }
@@ -203,7 +201,9 @@ pub(crate) fn input_for(out: &Path, data: &Path, rolling: f64, rpm: f64, ensembl
     // step 0, not from the start of the run: the interval divides the settling steps, so that
     // the frames fall on whole 10 ms of mixing and every snapshot time is a frame.
     let every = (0.01 / DT).round() as u64;
-    debug_assert!(SETTLE_STEPS.is_multiple_of(every) && SNAPSHOTS.iter().all(|t| ((t / DT).round() as u64).is_multiple_of(every)));
+    debug_assert!(
+        SETTLE_STEPS.is_multiple_of(every) && SNAPSHOTS.iter().all(|t| ((t / DT).round() as u64).is_multiple_of(every))
+    );
     let thermo = if ensemble {
         "compute cn all contact/atom/gran\nvariable nc atom c_cn\ncompute cnave all reduce ave v_nc\nvariable zr atom z\n\
          compute zave all reduce ave v_zr\nthermo_style custom step atoms ke v_tz c_cnave c_zave"
@@ -259,7 +259,7 @@ run {MIX_STEPS}
 }
 
 /// One condition of a dataset from the LIGGGHTS run in `run`: snapshots, torque, thief samples.
-fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSpec, String> {
+fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> granmix::Result<ConditionSpec> {
     let io = |e: std::io::Error| e.to_string();
     let dump = run.join("dump.mix");
     let mut snapshots = Vec::new();
@@ -268,7 +268,7 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSp
         let step = SETTLE_STEPS + (t / DT).round() as u64;
         let snap = snapshot_from_dump(&dump, Some(step), &[2], 1.0)?;
         let file = format!("{name}_snapshot_{:.0}ms.csv", t * 1e3);
-        granmix_io::atomic::write(&dir.join(&file), compact_snapshot_csv(&snap)).map_err(|e| e.to_string())?;
+        granmix_io::atomic::write(&dir.join(&file), compact_snapshot_csv(&snap))?;
         snapshots.push(SnapshotSpec { file: PathBuf::from(file), time: t });
         last = Some(snap);
     }
@@ -291,10 +291,10 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSp
         }
     }
     if rows.len() < 10 {
-        return Err(format!("{}: the log holds {} torque rows; expected about 200", run.display(), rows.len()));
+        return Err(format!("{}: the log holds {} torque rows; expected about 200", run.display(), rows.len()).into());
     }
     let torque = format!("{name}_torque.csv");
-    write_series(&dir.join(&torque), &rows).map_err(|e| e.to_string())?;
+    write_series(&dir.join(&torque), &rows)?;
     // Ten thief samples of the bed as mixing ended: equal-count (equal-mass) layers, bottom up.
     let snap = last.expect("two snapshots");
     let mut order: Vec<usize> = (0..snap.position.len()).collect();
@@ -307,7 +307,7 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> Result<ConditionSp
         })
         .collect();
     let samples_file = format!("{name}_samples.csv");
-    write_samples(&dir.join(&samples_file), &samples).map_err(|e| e.to_string())?;
+    write_samples(&dir.join(&samples_file), &samples)?;
     let mass = DENSITY * std::f64::consts::PI / 6.0 * DIAMETER.powi(3);
     Ok(ConditionSpec {
         name: name.to_string(),

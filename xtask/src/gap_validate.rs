@@ -171,7 +171,7 @@ fn cases(size: Size, lib: &[Candidate], truth_seed: u64) -> Vec<Truth> {
 }
 
 /// Runs the validation.
-pub fn run(p: &Params) -> Result<(), String> {
+pub fn run(p: &Params) -> granmix::Result<()> {
     let root = crate::project_root();
     let tag = match p.size {
         Size::Ci => "gap-validate-ci",
@@ -182,8 +182,8 @@ pub fn run(p: &Params) -> Result<(), String> {
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let model_path = out.join("model.ron");
     let model_text = if p.size == Size::Ci { MODEL_CI } else { MODEL };
-    granmix::io::atomic::write(&model_path, model_text).map_err(|e| e.to_string())?;
-    let model = Scenario::load(&model_path).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(&model_path, model_text)?;
+    let model = Scenario::load(&model_path)?;
     let lib = candidates(p.size);
     let truths = cases(p.size, &lib, p.truth_seed);
     let granmix = crate::sweep::granmix_binary(&None)?;
@@ -224,8 +224,7 @@ pub fn run(p: &Params) -> Result<(), String> {
             blocks,
         },
         &model_path,
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     let twin_results = granmix::sweep::run_points(&twin_study, &runner, &cache)?;
 
     // 2. Datasets, measured as a lab would; the truth apart.
@@ -248,7 +247,7 @@ pub fn run(p: &Params) -> Result<(), String> {
                 continue 'case;
             }
             if !matches!(r.status, PointStatus::Done(_)) {
-                return Err(format!("the twin run {block} did not run"));
+                return Err(format!("the twin run {block} did not run").into());
             }
             let name = format!("{rpm:.0}rpm");
             let noise = LabNoise {
@@ -271,10 +270,10 @@ pub fn run(p: &Params) -> Result<(), String> {
             source: "cargo xtask gap-validate".into(),
             conditions,
         };
-        granmix::io::documents::write_ron(&dir.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
+        granmix::io::documents::write_ron(&dir.join("dataset.ron"), &spec)?;
         kept.push(t.clone());
     }
-    granmix::io::documents::write_json(&out.join("truth.json"), &truths).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("truth.json"), &truths)?;
 
     // 3. The diagnosis, blind.
     let mut scored = Vec::new();
@@ -320,7 +319,7 @@ fn write_report(
     p: &Params,
     wall: f64,
     twin_runs: usize,
-) -> Result<(), String> {
+) -> granmix::Result<()> {
     let hidden: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 1).collect();
     let nulls: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.is_empty()).collect();
     let doubles: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 2).collect();
@@ -461,14 +460,14 @@ fn write_report(
             s.verdict.replace('|', "/")
         );
     }
-    granmix::io::atomic::write(&out.join("report.md"), md).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(&out.join("report.md"), md)?;
     let json = serde_json::json!({
         "size": format!("{:?}", p.size),
         "top1": top1, "false_positive_rate": fpr, "median_gap_reduction": median,
         "median_true_gap_reduction": true_median, "hidden": hidden.len(), "nulls": nulls.len(),
         "wall_s": wall, "cases": scored,
     });
-    granmix::io::documents::write_json(&out.join("validation.json"), &json).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("validation.json"), &json)?;
     println!(
         "gap-validate: top-1 {correct}/{} ({:.0} %), false positives {fp}/{} ({:.0} %), median held-out gap reduction {:.0} %; {}",
         hidden.len(),
@@ -485,7 +484,8 @@ fn write_report(
             "the diagnosis identified {correct} of {} hidden effects and named a cause for {fp} of {} nulls",
             hidden.len(),
             nulls.len()
-        ));
+        )
+        .into());
     }
     Ok(())
 }

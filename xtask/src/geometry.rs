@@ -8,7 +8,7 @@ use glam::DVec3;
 use granmix_io::stl::{write_binary, LengthUnit};
 use granmix_tool::mixer;
 
-pub fn run(check: bool) -> Result<(), String> {
+pub fn run(check: bool) -> granmix::Result<()> {
     let root = project_root();
     let dir = root.join("geometry");
     let tmp = root.join("target/geometry-check");
@@ -19,7 +19,7 @@ pub fn run(check: bool) -> Result<(), String> {
     for (name, mesh, closed, what) in mixer::all_parts() {
         let file = format!("{name}.stl");
         let target = if check { tmp.join(&file) } else { dir.join(&file) };
-        write_binary(&target, &mesh, LengthUnit::Mm).map_err(|e| e.to_string())?;
+        write_binary(&target, &mesh, LengthUnit::Mm)?;
         if check {
             let fresh = std::fs::read(&target).map_err(|e| e.to_string())?;
             let committed = std::fs::read(dir.join(&file)).unwrap_or_default();
@@ -41,7 +41,8 @@ pub fn run(check: bool) -> Result<(), String> {
             println!("geometry: up to date");
             Ok(())
         } else {
-            Err(format!("geometry/ is stale ({}); run `cargo xtask geometry` and commit the result", stale.join(", ")))
+            Err(format!("geometry/ is stale ({}); run `cargo xtask geometry` and commit the result", stale.join(", "))
+                .into())
         }
     } else {
         // An assembly picture: chamber and bottom cone cut open towards the viewer, paddle and
@@ -62,8 +63,10 @@ pub fn run(check: bool) -> Result<(), String> {
         }
         let img = render::render(&asm, DVec3::new(-1.0, -1.4, -0.5), 480, 480, [0.6, 0.65, 0.7]);
         render::write_png(&root.join("docs/img/assembly_pa_u.png"), &img, 480, 480)?;
-        granmix_io::atomic::write(&root.join("geometry/INDEX.md"), format!("# Generated parts (units: mm)\n\n{index}"))
-            .map_err(|e| e.to_string())?;
+        granmix_io::atomic::write(
+            &root.join("geometry/INDEX.md"),
+            format!("# Generated parts (units: mm)\n\n{index}"),
+        )?;
         println!("geometry: wrote {} parts to geometry/ and pictures to docs/img/", mixer::all_parts().len());
         Ok(())
     }

@@ -19,12 +19,12 @@ pub fn table_path() -> PathBuf {
 }
 
 /// Reads an invariance table.
-pub fn read_table(path: &Path) -> Result<InvarianceTable, String> {
-    granmix::io::documents::read_ron(path).map_err(|e| e.to_string())
+pub fn read_table(path: &Path) -> granmix::Result<InvarianceTable> {
+    Ok(granmix::io::documents::read_ron(path)?)
 }
 
-fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    granmix::io::atomic::write(path, text).map_err(|e| e.to_string())
+fn write_text(path: &Path, text: &str) -> granmix::Result<()> {
+    Ok(granmix::io::atomic::write(path, text)?)
 }
 
 fn pm(s: &Stat) -> String {
@@ -160,12 +160,12 @@ fn setting_name(s: &SettingInvariance) -> String {
 
 /// The section of a study whose settings run at several s, with its files; none when no setting
 /// does.
-pub fn invariance_section(study: &Study, results: &[PointResult], out: &Path) -> Result<Option<String>, String> {
+pub fn invariance_section(study: &Study, results: &[PointResult], out: &Path) -> granmix::Result<Option<String>> {
     let settings = analyse(results);
     let Some(main) = main_setting(&settings) else { return Ok(None) };
     let rules = compare_field(results, "fill.cohesion_scaling");
     let json = serde_json::json!({ "settings": settings, "cohesion_scaling": rules });
-    granmix::io::documents::write_json(&out.join("invariance.json"), &json).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("invariance.json"), &json)?;
     let version = results.iter().find_map(|r| r.summary()).map_or(String::new(), |s| s.granmix_version.clone());
     let file = study.file.strip_prefix(crate::project_root()).unwrap_or(&study.file).display().to_string();
     let table = InvarianceTable::from_setting(main, &file, &case_text(study), &version);
@@ -258,8 +258,8 @@ pub fn invariance_section(study: &Study, results: &[PointResult], out: &Path) ->
     }
     // Plots: every quantity against s, one series per setting; the mixing curves of the main setting.
     let mut figs = String::new();
-    let mut add = |stem: &str, caption: &str, svg: String| -> Result<(), String> {
-        write_chart(&out.join(stem), &svg).map_err(|e| e.to_string())?;
+    let mut add = |stem: &str, caption: &str, svg: String| -> granmix::Result<()> {
+        write_chart(&out.join(stem), &svg)?;
         let _ = writeln!(figs, "![{caption}]({stem}.png)\n\n*{caption}* ([SVG]({stem}.svg))\n");
         Ok(())
     };
@@ -316,7 +316,7 @@ pub fn invariance_section(study: &Study, results: &[PointResult], out: &Path) ->
 /// The report section on the study's s against the committed invariance table, with
 /// `scale_validity.json`: for each quantity the findings compare, whether each s of the study lies
 /// where it was shown invariant.
-pub fn scale_section(study: &Study, out: &Path, table: &Path) -> Result<String, String> {
+pub fn scale_section(study: &Study, out: &Path, table: &Path) -> granmix::Result<String> {
     let mut md = String::from("## Coarse-graining validity\n\n");
     let table = match read_table(table) {
         Ok(t) => t,
@@ -330,7 +330,7 @@ pub fn scale_section(study: &Study, out: &Path, table: &Path) -> Result<String, 
     s.dedup();
     let quantities: Vec<&str> = METRICS.iter().map(|m| m.name).collect();
     let v = scale_validity(&table, &s, &quantities);
-    granmix::io::documents::write_json(&out.join("scale_validity.json"), &v).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("scale_validity.json"), &v)?;
     let outside: Vec<&str> = {
         let mut q: Vec<&str> =
             v.iter().filter(|x| x.standing != Standing::ShownInvariant).map(|x| x.quantity.as_str()).collect();

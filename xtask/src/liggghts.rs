@@ -42,7 +42,7 @@ fn have(cmd: &str) -> bool {
 
 impl Liggghts {
     /// Installs LIGGGHTS and Open MPI with apt-get when missing and creates the working folder.
-    pub fn prepare(dir: &Path) -> Result<Self, String> {
+    pub fn prepare(dir: &Path) -> granmix::Result<Self> {
         if !have("liggghts") || !have("mpirun") {
             eprintln!("installing liggghts and openmpi-bin with apt-get…");
             let ok = Command::new("sh")
@@ -62,7 +62,7 @@ impl Liggghts {
         Ok(Self { dir: dir.to_path_buf() })
     }
 
-    fn write_data(&self, particles: usize, n: usize) -> Result<PathBuf, String> {
+    fn write_data(&self, particles: usize, n: usize) -> granmix::Result<PathBuf> {
         let path = self.dir.join(format!("settle_{particles}.data"));
         if path.exists() {
             return Ok(path);
@@ -95,7 +95,7 @@ impl Liggghts {
         meshes: &Path,
         settle_steps: u64,
         ranks: usize,
-    ) -> Result<(), String> {
+    ) -> granmix::Result<()> {
         let data = self.dir.join("stir.data");
         let mut s = String::with_capacity(points.len() * 64);
         let _ = write!(s, "granmix stirred lattice\n\n{} atoms\n2 atom types\n\n", points.len());
@@ -117,20 +117,20 @@ impl Liggghts {
         let ok =
             Command::new("sh").args(["-c", &cmd]).current_dir(&self.dir).status().map_err(|e| e.to_string())?.success();
         if !ok || !self.dir.join("stir_settled.restart").exists() {
-            return Err(format!("LIGGGHTS failed to settle the stirred case; see {}", log.display()));
+            return Err(format!("LIGGGHTS failed to settle the stirred case; see {}", log.display()).into());
         }
         Ok(())
     }
 
     /// Runs the timed stirring for `steps` steps on `ranks` ranks from the settled restart.
-    pub fn run_stir(&self, particles: usize, meshes: &Path, ranks: usize, steps: u64) -> Result<Timing, String> {
+    pub fn run_stir(&self, particles: usize, meshes: &Path, ranks: usize, steps: u64) -> granmix::Result<Timing> {
         let log = self.dir.join(format!("stir_np{ranks}.log"));
         let vars = format!("-var meshes {} -var steps {steps} -log {} -echo none", meshes.display(), log.display());
         let cmd = command("in.stir", &vars, ranks);
         self.run_timed(&cmd, &log, particles, ranks, steps)
     }
 
-    fn run_timed(&self, cmd: &str, log: &Path, particles: usize, ranks: usize, steps: u64) -> Result<Timing, String> {
+    fn run_timed(&self, cmd: &str, log: &Path, particles: usize, ranks: usize, steps: u64) -> granmix::Result<Timing> {
         let out = Command::new("sh").args(["-c", cmd]).current_dir(&self.dir).output().map_err(|e| e.to_string())?;
         let text = std::fs::read_to_string(log).unwrap_or_default();
         let loop_time = text
@@ -156,7 +156,7 @@ impl Liggghts {
     }
 
     /// Runs the settle case for `steps` steps on `ranks` MPI ranks and reads LIGGGHTS's loop time.
-    pub fn run_settle(&self, particles: usize, n: usize, ranks: usize, steps: u64) -> Result<Timing, String> {
+    pub fn run_settle(&self, particles: usize, n: usize, ranks: usize, steps: u64) -> granmix::Result<Timing> {
         let data = self.write_data(particles, n)?;
         let l = (n as f64 + 0.5) * SPACING;
         let log = self.dir.join(format!("settle_{particles}_np{ranks}.log"));

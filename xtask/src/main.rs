@@ -197,7 +197,7 @@ fn main() {
         }
     };
     if let Err(e) = result {
-        eprintln!("error: {e}");
+        eprintln!("error: {}", e.chain());
         std::process::exit(1);
     }
 }

@@ -72,7 +72,7 @@ pub fn render(mesh: &TriMesh, view: DVec3, w: usize, h: usize, colour: [f64; 3])
 }
 
 /// Writes an RGB image as PNG.
-pub fn write_png(path: &Path, img: &[u8], w: usize, h: usize) -> Result<(), String> {
+pub fn write_png(path: &Path, img: &[u8], w: usize, h: usize) -> granmix::Result<()> {
     granmix_io::atomic::write_with(path, |file| {
         let mut enc = png::Encoder::new(file, w as u32, h as u32);
         enc.set_color(png::ColorType::Rgb);
@@ -81,5 +81,5 @@ pub fn write_png(path: &Path, img: &[u8], w: usize, h: usize) -> Result<(), Stri
         writer.write_image_data(img).map_err(std::io::Error::other)?;
         writer.finish().map_err(std::io::Error::other)
     })
-    .map_err(|e| e.to_string())
+    .map_err(granmix::Error::from)
 }

@@ -11,13 +11,13 @@ use granmix::study::{PointResult, PointStatus, Study};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn write_text(path: &Path, text: &str) -> Result<(), String> {
-    granmix::io::atomic::write(path, text).map_err(|e| e.to_string())
+fn write_text(path: &Path, text: &str) -> granmix::Result<()> {
+    Ok(granmix::io::atomic::write(path, text)?)
 }
 
 /// `results.csv`: one row per point, the study's settings (by field, as labelled in the study)
 /// between the columns that name the point and its figures.
-pub fn write_results_csv(path: &Path, results: &[PointResult]) -> Result<(), String> {
+pub fn write_results_csv(path: &Path, results: &[PointResult]) -> granmix::Result<()> {
     let mut fields: Vec<String> = Vec::new();
     for r in results {
         for k in r.point.coords.keys() {
@@ -79,7 +79,7 @@ pub fn write_results_csv(path: &Path, results: &[PointResult]) -> Result<(), Str
             (point, settings, figures)
         })
         .collect();
-    write_table_with_columns(path, &fields, &rows).map_err(|e| e.to_string())
+    Ok(write_table_with_columns(path, &fields, &rows)?)
 }
 
 fn pm(s: &Stat, digits: usize) -> String {
@@ -246,8 +246,8 @@ struct Figures<'a> {
 }
 
 impl Figures<'_> {
-    fn add(&mut self, stem: &str, caption: &str, svg: String) -> Result<(), String> {
-        write_chart(&self.out.join(stem), &svg).map_err(|e| e.to_string())?;
+    fn add(&mut self, stem: &str, caption: &str, svg: String) -> granmix::Result<()> {
+        write_chart(&self.out.join(stem), &svg)?;
         let _ = writeln!(self.md, "![{caption}]({stem}.png)\n\n*{caption}* ([SVG]({stem}.svg))\n");
         Ok(())
     }
@@ -295,7 +295,7 @@ fn curves(results: &[PointResult], keep: &dyn Fn(&Factors) -> bool, name: &dyn F
 }
 
 /// Writes the report of `results` to `out`.
-pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), String> {
+pub fn write(study: &Study, results: &[PointResult], out: &Path) -> granmix::Result<()> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create it ({e})", out.display()))?;
     // Plots of an earlier report that this one may not draw again.
     for entry in std::fs::read_dir(out).map_err(|e| format!("{}: {e}", out.display()))?.flatten() {
@@ -305,7 +305,7 @@ pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), S
         }
     }
     write_results_csv(&out.join("results.csv"), results)?;
-    granmix::io::documents::write_json(&out.join("results.json"), results).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("results.json"), results)?;
     // Runs whose figures are artefacts (a jam, an unstable contact) stay in the results table but
     // out of the findings and plots.
     let judged: Vec<PointResult> = results
@@ -320,7 +320,7 @@ pub fn write(study: &Study, results: &[PointResult], out: &Path) -> Result<(), S
         .collect();
     let results = &judged[..];
     let findings = evaluate(results);
-    granmix::io::documents::write_json(&out.join("findings.json"), &findings).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&out.join("findings.json"), &findings)?;
     let md = markdown(study, results, &findings, out)?;
     write_text(&out.join("report.md"), &md)?;
     print_findings(&findings);
@@ -336,7 +336,7 @@ pub fn print_findings(findings: &[Finding]) {
     }
 }
 
-fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &Path) -> Result<String, String> {
+fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &Path) -> granmix::Result<String> {
     let mut md = String::new();
     let spec = &study.spec;
     let _ = writeln!(md, "# Study `{}`\n", spec.name);
@@ -628,8 +628,8 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
 
 /// `cargo xtask report STUDY [--from DIR]`: the report from finished run directories (a Slurm
 /// folder's `runs/`, or a cache).
-pub fn from_runs(study_file: &Path, from: Option<PathBuf>, out: Option<PathBuf>) -> Result<(), String> {
-    let study = Study::load(study_file).map_err(|e| e.to_string())?;
+pub fn from_runs(study_file: &Path, from: Option<PathBuf>, out: Option<PathBuf>) -> granmix::Result<()> {
+    let study = Study::load(study_file)?;
     let from = from.unwrap_or_else(crate::sweep::default_cache);
     let runs = if from.join("runs").is_dir() { from.join("runs") } else { from };
     let results = crate::sweep::collect(&study, &runs);

@@ -31,7 +31,7 @@ pub fn task_memory_mib(study: &Study) -> u64 {
 }
 
 /// Writes the array script, the points and the manifest to `dir`.
-pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
+pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> granmix::Result<()> {
     let dir = std::path::absolute(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let points_dir = dir.join("points");
     for d in [&dir, &points_dir, &dir.join("runs"), &dir.join("logs")] {
@@ -93,7 +93,7 @@ pub fn emit(study: &Study, dir: &Path, p: &SweepParams) -> Result<(), String> {
             "index": p.index, "key": p.key, "setting": p.label(), "estimated_seconds": p.estimated_seconds,
         })).collect::<Vec<_>>(),
     });
-    granmix::io::documents::write_json(&dir.join("manifest.json"), &manifest).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_json(&dir.join("manifest.json"), &manifest)?;
     println!(
         "{}: {} array tasks ({} threads, {} MiB, time limit {} each); submit with: sbatch {}",
         dir.display(),

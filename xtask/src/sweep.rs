@@ -86,7 +86,7 @@ pub fn print_plan(study: &Study, cache: &Path, jobs: usize, threads: usize) {
 }
 
 /// The `granmix` binary: the one given, or the workspace's release build (built when stale).
-pub fn granmix_binary(given: &Option<PathBuf>) -> Result<PathBuf, String> {
+pub fn granmix_binary(given: &Option<PathBuf>) -> granmix::Result<PathBuf> {
     if let Some(p) = given {
         return Ok(p.clone());
     }
@@ -104,8 +104,8 @@ pub fn granmix_binary(given: &Option<PathBuf>) -> Result<PathBuf, String> {
 }
 
 /// `cargo xtask sweep`.
-pub fn run(p: &SweepParams) -> Result<(), String> {
-    let study = Study::load(&p.study).map_err(|e| e.to_string())?;
+pub fn run(p: &SweepParams) -> granmix::Result<()> {
+    let study = Study::load(&p.study)?;
     let cache = p.cache.clone().unwrap_or_else(default_cache);
     if p.jobs == 0 || p.threads == 0 {
         return Err("--jobs and --threads must be at least 1".into());
@@ -128,7 +128,9 @@ pub fn run(p: &SweepParams) -> Result<(), String> {
     report::write(&study, &results, &out)?;
     let failed = results.iter().filter(|r| matches!(r.status, PointStatus::Failed(_))).count();
     if failed > 0 {
-        return Err(format!("{failed} of {} points failed; the report marks them ({})", results.len(), out.display()));
+        return Err(
+            format!("{failed} of {} points failed; the report marks them ({})", results.len(), out.display()).into()
+        );
     }
     Ok(())
 }

@@ -23,7 +23,7 @@ const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "statrs", "criteri
 /// Calls a kernel source must not contain.
 const FORBIDDEN: &[&str] = &["std::fs", "File::", "println!", "eprintln!", "std::env", "std::process", "print!("];
 
-pub fn run() -> Result<(), String> {
+pub fn run() -> granmix::Result<()> {
     let root = project_root();
     let mut problems = Vec::new();
     for (name, allowed) in KERNELS {
@@ -56,11 +56,11 @@ pub fn run() -> Result<(), String> {
         for p in &problems {
             eprintln!("{p}");
         }
-        Err(format!("{} policy violation(s)", problems.len()))
+        Err(format!("{} policy violation(s)", problems.len()).into())
     }
 }
 
-fn scan(dir: &Path, problems: &mut Vec<String>) -> Result<(), String> {
+fn scan(dir: &Path, problems: &mut Vec<String>) -> granmix::Result<()> {
     for entry in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
         let path = entry.map_err(|e| e.to_string())?.path();
         if path.is_dir() {

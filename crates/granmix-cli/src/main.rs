@@ -149,18 +149,18 @@ fn gap(
     cache: &Path,
     out: &Option<PathBuf>,
     (jobs, threads, dry_run): (usize, usize, bool),
-) -> Result<(), String> {
+) -> granmix::Result<()> {
     use granmix::gap::{dataset::Dataset, effects, run_gap_with, GapOptions};
     if levels == 0 {
-        return Err("--levels must be at least 1".into());
+        return Err(granmix::Error::run("--levels must be at least 1"));
     }
     if replicates < 2 {
-        return Err("--replicates must be at least 2: the seed spread is the model's noise".into());
+        return Err(granmix::Error::run("--replicates must be at least 2: the seed spread is the model's noise"));
     }
     if jobs == 0 || threads == 0 {
-        return Err("--jobs and --threads must be at least 1".into());
+        return Err(granmix::Error::run("--jobs and --threads must be at least 1"));
     }
-    let name = Dataset::load(data).map_err(|e| e.to_string())?.spec.name;
+    let name = Dataset::load(data)?.spec.name;
     let out = out.clone().unwrap_or_else(|| PathBuf::from("reports").join("gap").join(&name));
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the granmix binary ({e})"))?;
     let opt = GapOptions {
@@ -199,7 +199,7 @@ fn gap(
     Ok(())
 }
 
-fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u64) -> Result<(), String> {
+fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u64) -> granmix::Result<()> {
     use granmix::gap::dataset::{DatasetSpec, FORMAT};
     use granmix::gap::export::{condition_from_run, LabNoise};
     let mut conditions = Vec::new();
@@ -215,7 +215,7 @@ fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u6
         source: runs.iter().map(|r| r.display().to_string()).collect::<Vec<_>>().join(", "),
         conditions,
     };
-    granmix::io::documents::write_ron(&out.join("dataset.ron"), &spec).map_err(|e| e.to_string())?;
+    granmix::io::documents::write_ron(&out.join("dataset.ron"), &spec)?;
     eprintln!(
         "wrote {} (give each condition its `set` fields and `group` before diagnosing)",
         out.join("dataset.ron").display()
@@ -223,17 +223,17 @@ fn gap_export(runs: &[PathBuf], out: &Path, name: &str, assay_rsd: f64, seed: u6
     Ok(())
 }
 
-fn gap_dump(dump: &Path, out: &Path, api_types: &[i32], step: Option<u64>, unit: f64) -> Result<(), String> {
+fn gap_dump(dump: &Path, out: &Path, api_types: &[i32], step: Option<u64>, unit: f64) -> granmix::Result<()> {
     let snap = granmix::gap::export::snapshot_from_dump(dump, step, api_types, unit)?;
     let csv = granmix::gap::dataset::snapshot_csv(&snap);
-    granmix::io::atomic::write(out, csv).map_err(|e| e.to_string())?;
+    granmix::io::atomic::write(out, csv)?;
     eprintln!("wrote {} particles to {}", snap.id.len(), out.display());
     Ok(())
 }
 
-fn check(path: &Path) -> Result<(), String> {
-    let scenario = Scenario::load(path).map_err(|e| e.to_string())?;
-    let plan = scenario.plan(path).map_err(|e| e.to_string())?;
+fn check(path: &Path) -> granmix::Result<()> {
+    let scenario = Scenario::load(path)?;
+    let plan = scenario.plan(path)?;
     for w in &plan.warnings {
         eprintln!("warning: {w}");
     }
@@ -475,7 +475,7 @@ fn ctrl_c_echo_wraps() -> bool {
     out.status.success() && flags.contains(&"echo") && flags.contains(&"echoctl")
 }
 
-fn drive(runner: Runner, dir: &Path) -> Result<(), String> {
+fn drive(runner: Runner, dir: &Path) -> granmix::Result<()> {
     let ph = &runner.scenario.phases;
     let end = ph.fill + ph.settle + ph.mix + ph.discharge;
     let bar = std::io::stderr().is_terminal().then(|| progress_bar(runner.world.time, end));
@@ -523,7 +523,7 @@ fn drive(runner: Runner, dir: &Path) -> Result<(), String> {
             eprint!("\x1b[1A\x1b[2K");
         }
     }
-    let report = result.map_err(|e| e.to_string())?;
+    let report = result?;
     if let Some((inserted, planned)) = report.fill_shortfall {
         eprintln!(
             "warning: only {inserted} of {planned} parcels were fed in before mixing began; lengthen `phases.fill` or `phases.settle`"
@@ -603,29 +603,29 @@ fn print_analysis(a: &RunAnalysis, dir: &Path) {
     eprintln!("reports: {} (mixing.csv, mixing_map.vti, mixing_slice_*.svg/png, mixing_curve.svg)", dir.display());
 }
 
-fn analyze(dir: &Path) -> Result<(), String> {
+fn analyze(dir: &Path) -> granmix::Result<()> {
     let t = std::time::Instant::now();
-    let a = analyze_run(dir).map_err(|e| e.to_string())?;
+    let a = analyze_run(dir)?;
     if dir.join(MANIFEST).exists() {
         let path = dir.join("scenario.ron");
-        let scenario = Scenario::load(&path).map_err(|e| e.to_string())?;
-        write_summary(dir, &scenario, &a).map_err(|e| e.to_string())?;
+        let scenario = Scenario::load(&path)?;
+        write_summary(dir, &scenario, &a)?;
     }
     print_analysis(&a, dir);
     eprintln!("analysis took {:.2} s for {} frames", t.elapsed().as_secs_f64(), a.frames.len());
     Ok(())
 }
 
-fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>) -> Result<(), String> {
+fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>) -> granmix::Result<()> {
     let (scenario, path) = match scenario {
-        Some(p) => (Scenario::load(p).map_err(|e| e.to_string())?, p.clone()),
+        Some(p) => (Scenario::load(p)?, p.clone()),
         None => {
             let p = PathBuf::from("built-in quickstart.ron");
-            (Scenario::parse(QUICKSTART, &p).map_err(|e| e.to_string())?, p)
+            (Scenario::parse(QUICKSTART, &p)?, p)
         }
     };
     let dir = out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
-    let runner = Runner::start_scenario(scenario, &path, &dir).map_err(|e| e.to_string())?;
+    let runner = Runner::start_scenario(scenario, &path, &dir)?;
     drive(runner, &dir)
 }
 
@@ -641,7 +641,7 @@ fn main() -> ExitCode {
     }
     let result = match &cli.command {
         Command::Run { scenario, out, .. } => run(scenario, out),
-        Command::Resume { dir, .. } => Runner::resume(dir).map_err(|e| e.to_string()).and_then(|r| drive(r, dir)),
+        Command::Resume { dir, .. } => Runner::resume(dir).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),
         Command::Gap { data, model, candidates, replicates, levels, cache, out, jobs, threads, dry_run } => {
@@ -653,7 +653,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // The message, then each cause on its own line.
+            eprintln!("error: {}", e.chain());
             ExitCode::FAILURE
         }
     }

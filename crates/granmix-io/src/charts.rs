@@ -152,7 +152,7 @@ impl ChartError {
         Self { path: None, reason: reason.into() }
     }
 
-    fn at(path: &Path, reason: impl Into<String>) -> Self {
+    pub(crate) fn at(path: &Path, reason: impl Into<String>) -> Self {
         Self { path: Some(path.to_path_buf()), reason: reason.into() }
     }
 }

@@ -117,8 +117,8 @@ impl DumpFrame {
 /// assert_eq!(read_dump(&path).unwrap(), vec![frame]);
 /// # std::fs::remove_file(&path).unwrap();
 /// ```
-pub fn write_dump(path: &Path, frames: &[DumpFrame]) -> Result<(), crate::vtk::VtkError> {
-    Ok(crate::atomic::write(path, dump_text(frames))?)
+pub fn write_dump(path: &Path, frames: &[DumpFrame]) -> Result<(), crate::atomic::AtomicWriteError> {
+    crate::atomic::write(path, dump_text(frames))
 }
 
 /// The text [`write_dump`] writes.

@@ -4,8 +4,9 @@
 //! uniform, readable in grey scale and by colour-blind readers); empty cells (NaN) are light grey.
 
 use crate::atomic;
+use crate::charts::ChartError;
 use crate::vti::check_grid;
-use crate::vtk::{xml_escape, VtkError};
+use crate::vtk::xml_escape;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -234,8 +235,8 @@ pub fn write_slice_svg(
     index: usize,
     range: (f64, f64),
     title: &str,
-) -> Result<(), VtkError> {
-    let sl = slice(field, axis, index, range).map_err(|e| VtkError::new(path, e))?;
+) -> Result<(), ChartError> {
+    let sl = slice(field, axis, index, range).map_err(|e| ChartError::at(path, e))?;
     let (width_mm, height_mm) = (sl.nh as f64 * sl.step.0, sl.nv as f64 * sl.step.1);
     let scale = (560.0 / width_mm).min(460.0 / height_mm); // [px/mm]
     let (pw, ph) = (width_mm * scale, height_mm * scale);
@@ -354,8 +355,8 @@ pub fn write_slice_png(
     index: usize,
     range: (f64, f64),
     pixels_per_cell: u32,
-) -> Result<(), VtkError> {
-    let err = |e: String| VtkError::new(path, e);
+) -> Result<(), ChartError> {
+    let err = |e: String| ChartError::at(path, e);
     let sl = slice(field, axis, index, range).map_err(err)?;
     if pixels_per_cell == 0 {
         return Err(err("pixels_per_cell must be at least 1".into()));
@@ -387,7 +388,7 @@ pub fn write_slice_png(
         let mut enc = png::Encoder::new(&mut bytes, w32, h32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let png_err = |e: png::EncodingError| VtkError::new(path, format!("PNG encoding failed ({e})"));
+        let png_err = |e: png::EncodingError| ChartError::at(path, format!("PNG encoding failed ({e})"));
         let mut writer = enc.write_header().map_err(png_err)?;
         writer.write_image_data(&rgb).map_err(png_err)?;
         writer.finish().map_err(png_err)?;
@@ -426,17 +427,17 @@ pub fn write_curves_svg(
     x_label: &str,
     y_label: &str,
     series: &[(&str, &[(f64, f64)])],
-) -> Result<(), VtkError> {
+) -> Result<(), ChartError> {
     let finite = || series.iter().flat_map(|(_, p)| p.iter()).filter(|(x, y)| x.is_finite() && y.is_finite());
     if finite().next().is_none() {
-        return Err(VtkError::new(path, format!("no finite data points in the {} series to draw", series.len())));
+        return Err(ChartError::at(path, format!("no finite data points in the {} series to draw", series.len())));
     }
     let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in finite() {
         (x_lo, x_hi, y_lo, y_hi) = (x_lo.min(x), x_hi.max(x), y_lo.min(y), y_hi.max(y));
     }
     if !((x_hi - x_lo).is_finite() && (y_hi - y_lo).is_finite()) {
-        return Err(VtkError::new(path, "the data span more than the largest f64; nothing sensible to draw"));
+        return Err(ChartError::at(path, "the data span more than the largest f64; nothing sensible to draw"));
     }
     let (xr, xticks, xstep) = axis_range(x_lo, x_hi);
     let (yr, yticks, ystep) =

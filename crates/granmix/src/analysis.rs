@@ -1,6 +1,7 @@
 //! Mixing analysis of a run: the indices of one frame for the time series, and the reports of a
 //! whole run directory (`granmix analyze`, also called at the end of `granmix run`).
 
+use crate::error::Error;
 use crate::io::charts::slice_png_from_svg;
 use crate::io::documents::write_json;
 use crate::io::maps::{write_curves_svg, write_slice_svg, ScalarField, SliceAxis};
@@ -15,7 +16,6 @@ use crate::mixing::lacey::{lacey, Basis, Lacey};
 use crate::mixing::porosity::{bed_porosity, Porosity};
 use crate::mixing::sampling::{virtual_sampling, Discharged, SamplingPlan, SamplingResult};
 use crate::mixing::{Bed, SpeciesMass};
-use crate::run::RunError;
 use crate::scenario::{MixerGeometry, Plan, SamplingSource, Scenario, API, EXCIPIENT};
 use glam::DVec3;
 use granmix_contact::MaterialId;
@@ -205,8 +205,8 @@ pub struct RunAnalysis {
     pub files: Vec<String>,
 }
 
-fn run_err(e: impl std::fmt::Display) -> RunError {
-    RunError(e.to_string())
+fn run_err(e: impl Into<Error>) -> Error {
+    e.into()
 }
 
 /// Analyses the frames and the discharge of the run in `dir` and writes the reports there:
@@ -215,13 +215,13 @@ fn run_err(e: impl std::fmt::Display) -> RunError {
 /// vertical section through the axis and a horizontal one through the fullest layer, like the
 /// paper's Fig. 3 and 7), `mixing_curve.svg` (like its Fig. 6), `cell_size_study.csv`,
 /// `sampling.csv` (when the run discharged) and `analysis.json`.
-pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, RunError> {
+pub fn analyze_run(dir: &Path) -> Result<RunAnalysis, Error> {
     let scenario_path = dir.join("scenario.ron");
     let scenario = Scenario::load(&scenario_path).map_err(run_err)?;
     let plan = scenario.plan(&scenario_path).map_err(run_err)?;
     let mut analyzer = Analyzer::new(&scenario, &plan);
     let pvd = dir.join("particles.pvd");
-    let list = read_pvd(&pvd).map_err(|e| RunError(format!("{e}; is {} a granmix run directory?", dir.display())))?;
+    let list = read_pvd(&pvd).map_err(|e| Error::run(format!("{e}; is {} a granmix run directory?", dir.display())))?;
     let t_open = scenario.phases.fill + scenario.phases.settle + scenario.phases.mix;
     let density =
         |species: i32| if species == API.0 as i32 { plan.api.true_density } else { plan.excipient.true_density };
@@ -437,16 +437,16 @@ fn species_and_mass(
 
 /// Refuses a frame whose species are not the excipient (0) or the API (1), or whose radii are
 /// not finite and positive, naming the file and the particle.
-fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
+fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), Error> {
     for (i, (&s, &r)) in f.species.iter().zip(&f.radius).enumerate() {
         if s != EXCIPIENT.0 as i32 && s != API.0 as i32 {
-            return Err(RunError(format!(
+            return Err(Error::run(format!(
                 "{}: particle {i} has species {s}; granmix frames hold 0 (excipient) and 1 (API)",
                 path.display()
             )));
         }
         if !(r > 0.0 && r.is_finite()) {
-            return Err(RunError(format!(
+            return Err(Error::run(format!(
                 "{}: particle {i} has radius {r} m; radii must be finite and positive",
                 path.display()
             )));
@@ -455,7 +455,7 @@ fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
     // A non-finite position would fall out of every analysis cell and change the mixing degree
     // without a word.
     if let Some(i) = f.position.iter().position(|x| !x.is_finite()) {
-        return Err(RunError(format!(
+        return Err(Error::run(format!(
             "{}: particle {i} has position {:?} m; frames must hold finite positions (the frame is damaged, or the run \
              that wrote it went unstable)",
             path.display(),
@@ -466,7 +466,7 @@ fn check_frame(f: &ParticleFrame, path: &Path) -> Result<(), RunError> {
 }
 
 /// Reads a run's `discharge.csv` (empty when the run did not discharge).
-pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
+pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, Error> {
     if !path.exists() {
         return Ok(Vec::new());
     }
@@ -476,7 +476,7 @@ pub fn read_discharge(path: &Path) -> Result<Vec<Discharged>, RunError> {
         if !(r.mass > 0.0 && r.mass.is_finite() && r.time.is_finite())
             || (r.species != API.0 && r.species != EXCIPIENT.0)
         {
-            return Err(RunError(format!(
+            return Err(Error::run(format!(
                 "{}: line {line}: expected species 0 or 1, a finite time and a positive mass, found {r:?}",
                 path.display()
             )));

@@ -16,11 +16,14 @@
 use crate::gap::dataset::DatasetError;
 use crate::gap::diagnose::DiagnoseError;
 use crate::gap::observe::ObserveError;
+use crate::io::atomic::AtomicWriteError;
 use crate::io::charts::ChartError;
 use crate::io::checkpoint::CheckpointError;
+use crate::io::documents::DocumentError;
 use crate::io::dump::DumpError;
 use crate::io::positions::PositionsError;
 use crate::io::stl::StlError;
+use crate::io::tables::TableError;
 use crate::io::vtk::VtkError;
 use crate::scenario::ScenarioError;
 use crate::sim::{StartMotionError, StepError};
@@ -63,6 +66,12 @@ pub enum Error {
     Vtk(VtkError),
     /// A chart cannot be drawn or written.
     Chart(ChartError),
+    /// A CSV table cannot be read or written (file, line, column).
+    Table(TableError),
+    /// A RON or JSON document cannot be read or written (file, line, column).
+    Document(DocumentError),
+    /// A file could not be written; it keeps its old content.
+    Write(AtomicWriteError),
     /// A file or folder could not be read, written or made.
     Io {
         /// The file or folder.
@@ -147,6 +156,9 @@ impl fmt::Display for Error {
             Error::Dump(e) => e.fmt(f),
             Error::Vtk(e) => e.fmt(f),
             Error::Chart(e) => e.fmt(f),
+            Error::Table(e) => e.fmt(f),
+            Error::Document(e) => e.fmt(f),
+            Error::Write(e) => e.fmt(f),
             // The operating system's reason is the source, printed by the chain; the message
             // alone says where and what.
             Error::Io { path, action, source } => write!(f, "{}: {action}: {source}", path.display()),
@@ -174,6 +186,9 @@ impl std::error::Error for Error {
             Error::Dump(e) => e.source(),
             Error::Vtk(e) => e.source(),
             Error::Chart(e) => e.source(),
+            Error::Table(e) => e.source(),
+            Error::Document(e) => e.source(),
+            Error::Write(e) => e.source(),
             Error::Io { .. } | Error::Run(_) => None,
             Error::Context { source, .. } => Some(source.as_ref()),
         }
@@ -205,7 +220,23 @@ from_layer!(
     DumpError => Dump,
     VtkError => Vtk,
     ChartError => Chart,
+    TableError => Table,
+    DocumentError => Document,
+    AtomicWriteError => Write,
 );
+
+/// A message of the program's own (a command's refusal) as [`Error::Run`].
+impl From<String> for Error {
+    fn from(message: String) -> Self {
+        Error::Run(message)
+    }
+}
+
+impl From<&str> for Error {
+    fn from(message: &str) -> Self {
+        Error::Run(message.to_string())
+    }
+}
 
 /// Adds what was being done to the error of a fallible step: `read(path).context("resuming")?`.
 pub trait Context<T> {

@@ -19,20 +19,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use crate::scenario::{API, EXCIPIENT, WALL};
 
-/// Why a run could not go on.
-#[derive(Debug)]
-pub struct RunError(pub String);
+/// The library's error type; a run's errors are its variants.
+pub use crate::error::Error;
 
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for RunError {}
-
-fn err(e: impl std::fmt::Display) -> RunError {
-    RunError(e.to_string())
+/// Any layer's error as the library's.
+fn err(e: impl Into<Error>) -> Error {
+    e.into()
 }
 
 /// Progress of a run besides the world (saved in every checkpoint).
@@ -177,35 +169,34 @@ fn splitmix(state: &mut u64) -> f64 {
 
 impl Runner {
     /// Starts a run of the scenario file in `dir` (created; refused if it already holds a run).
-    pub fn start(scenario_path: &Path, dir: &Path) -> Result<Self, RunError> {
+    pub fn start(scenario_path: &Path, dir: &Path) -> Result<Self, Error> {
         let scenario = Scenario::load(scenario_path).map_err(err)?;
         Self::start_scenario(scenario, scenario_path, dir)
     }
 
     /// Starts a run of a scenario already in memory; STL paths are relative to `scenario_path`.
-    pub fn start_scenario(scenario: Scenario, scenario_path: &Path, dir: &Path) -> Result<Self, RunError> {
+    pub fn start_scenario(scenario: Scenario, scenario_path: &Path, dir: &Path) -> Result<Self, Error> {
         let plan = scenario.plan(scenario_path).map_err(err)?;
         if dir.join("checkpoint.bin").exists() {
-            return Err(RunError(format!(
+            return Err(Error::run(format!(
                 "{} already holds a run; resume it with `granmix resume {}` or choose another directory",
                 dir.display(),
                 dir.display()
             )));
         }
         if let Some(f) = RUN_OUTPUTS.iter().find(|f| dir.join(f).exists()) {
-            return Err(RunError(format!(
+            return Err(Error::run(format!(
                 "{} holds the output of an earlier run ({f}) but no checkpoint to resume; a new run would mix its \
                  output with the old one. Choose another directory (`--out`, or another `name` in the scenario) or \
                  remove this one",
                 dir.display()
             )));
         }
-        std::fs::create_dir_all(dir)
-            .map_err(|e| RunError(format!("{}: cannot create the run directory ({e})", dir.display())))?;
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create the run directory", e))?;
         // The run directory's copy names STL files by absolute path, so that `resume` and
         // `analyze` find them from there.
         let saved = scenario.with_absolute_paths(scenario_path);
-        let text = ron_string(&saved).map_err(err)?;
+        let text = ron_string(&saved).map_err(|e| Error::run(format!("cannot write the run's scenario.ron: {e}")))?;
         crate::io::atomic::write(&dir.join("scenario.ron"), &text).map_err(err)?;
         // The hash of the copy as `resume` will read it back.
         let hash = scenario_hash(&Scenario::parse(&text, &dir.join("scenario.ron")).map_err(err)?);
@@ -217,7 +208,7 @@ impl Runner {
                 continue;
             }
             write_mesh_vtp(&dir.join(format!("{}.vtp", tool.name)), &tool.mesh, &tool.motion.pose(0.0))
-                .map_err(|e| RunError(format!("tool {k}: {e}")))?;
+                .map_err(|e| Error::run(format!("tool {k}: {e}")))?;
         }
         let r = Self::assemble(scenario, plan, world, params, state, dir);
         write_table::<TimeSeriesRow>(&dir.join("timeseries.csv"), &[]).map_err(err)?;
@@ -225,24 +216,24 @@ impl Runner {
     }
 
     /// Resumes the run in `dir` from its last checkpoint.
-    pub fn resume(dir: &Path) -> Result<Self, RunError> {
+    pub fn resume(dir: &Path) -> Result<Self, Error> {
         let path = dir.join("scenario.ron");
         let scenario = Scenario::load(&path).map_err(err)?;
         let plan = scenario.plan(&path).map_err(err)?;
         let (world, extra) = read_checkpoint_with(&dir.join("checkpoint.bin")).map_err(|e| {
             if dir.join(PREVIOUS_CHECKPOINT).exists() {
-                RunError(format!(
+                Error::run(format!(
                     "{e}. The checkpoint before it is kept as {PREVIOUS_CHECKPOINT}: rename it to checkpoint.bin and \
                      resume again (the run goes back one checkpoint interval)"
                 ))
             } else {
-                RunError(format!("{e}. No earlier checkpoint is kept: start the run again in a new directory"))
+                Error::run(format!("{e}. No earlier checkpoint is kept: start the run again in a new directory"))
             }
         })?;
         let state = match bincode::deserialize::<RunState>(&extra) {
             Ok(state) => {
                 if state.scenario_hash != scenario_hash(&scenario) {
-                    return Err(RunError(format!(
+                    return Err(Error::run(format!(
                         "{} was changed after the run started (only its `analysis` may change): the checkpoint holds \
                          the state of the scenario as it was, and resuming would mix the two. Undo the edit, or start \
                          the edited scenario as a new run in another directory",
@@ -252,7 +243,9 @@ impl Runner {
                 state
             }
             Err(_) => {
-                let old: RunStateWithoutHash = bincode::deserialize(&extra).map_err(err)?;
+                let old: RunStateWithoutHash = bincode::deserialize(&extra).map_err(|e| {
+                    Error::run(format!("{}: the run state in the checkpoint cannot be read ({e})", dir.display()))
+                })?;
                 RunState {
                     inserted: old.inserted,
                     rng: old.rng,
@@ -337,7 +330,7 @@ impl Runner {
     }
 
     /// Runs to the end (or until `stop` is set), calling `progress` at every frame.
-    pub fn run(&mut self, stop: &AtomicBool, mut progress: impl FnMut(&Progress)) -> Result<Outcome, RunError> {
+    pub fn run(&mut self, stop: &AtomicBool, mut progress: impl FnMut(&Progress)) -> Result<Outcome, Error> {
         let started = std::time::Instant::now();
         let dt = self.params.dt;
         while self.phase() != RunPhase::Done {
@@ -387,7 +380,7 @@ impl Runner {
     /// A step error with what the run knows about its cause: a parcel that left the domain far
     /// faster than the stirrer or the fall from the inlets could move it was shot out of an
     /// overlap (time step, speed, parcel size or mesh unit), a slow one found a gap.
-    fn step_error(&self, e: crate::sim::StepError) -> RunError {
+    fn step_error(&self, e: crate::sim::StepError) -> Error {
         let crate::sim::StepError::LeftDomain { velocity, .. } = e else {
             return err(e);
         };
@@ -411,7 +404,7 @@ impl Runner {
                  close the vessel)."
             )
         };
-        RunError(format!("{e} {cause}"))
+        Error::run(format!("{e} {cause}"))
     }
 
     fn progress(&self, wall: f64) -> Progress {
@@ -431,7 +424,7 @@ impl Runner {
     /// Inserts the parcels due by the end of this step in the columns under the two inlets
     /// (100 mm tall, falling at 2 m/s); a crowded column defers the rest to the next step, and
     /// parcels not in by the end of filling follow during settling.
-    fn insert(&mut self) -> Result<(), RunError> {
+    fn insert(&mut self) -> Result<(), Error> {
         if self.plan.initial.is_some() {
             return self.insert_bed();
         }
@@ -513,7 +506,7 @@ impl Runner {
 
     /// Places the particles of a positions fill at rest, all at once; refuses a particle that
     /// lies outside the domain or cuts deep into a part (a tenth of its radius).
-    fn insert_bed(&mut self) -> Result<(), RunError> {
+    fn insert_bed(&mut self) -> Result<(), Error> {
         let Some(bed) = &self.plan.initial else { return Ok(()) };
         let jitter = match &self.scenario.fill.mode {
             FillMode::Positions { jitter, .. } => *jitter,
@@ -528,7 +521,7 @@ impl Runner {
                 x += jitter * DVec3::new(u(), u(), u());
             }
             let fail = |what: String| {
-                RunError(format!(
+                Error::run(format!(
                     "{}: particle {} at ({:.2}, {:.2}, {:.2}) mm {what}; fix the file or the vessel (`fill.mode`)",
                     bed.file.display(),
                     bed.id[k],
@@ -551,7 +544,7 @@ impl Runner {
         Ok(())
     }
 
-    fn frame(&mut self) -> Result<(), RunError> {
+    fn frame(&mut self) -> Result<(), Error> {
         let k = self.state.frames.len() as u32;
         write_particles_vtu(&self.dir.join(format!("particles_{k:05}.vtu")), &self.world.particles).map_err(err)?;
         let tool = &self.world.tools[self.stirrer];
@@ -597,7 +590,7 @@ impl Runner {
     }
 
     /// Appends the parcels that left since the last call to `discharge.csv`.
-    fn append_discharge(&mut self) -> Result<(), RunError> {
+    fn append_discharge(&mut self) -> Result<(), Error> {
         let removed = &self.world.removed;
         if removed.len() == self.state.discharge_rows {
             return Ok(());
@@ -621,13 +614,15 @@ impl Runner {
     /// Writes `checkpoint.bin` (world + run state) atomically, keeping the one before as
     /// [`PREVIOUS_CHECKPOINT`]: a hard link to it is made before the new file replaces it, so a
     /// kill at any moment leaves `checkpoint.bin` whole.
-    pub fn checkpoint(&self) -> Result<(), RunError> {
-        let extra = bincode::serialize(&self.state).map_err(err)?;
+    pub fn checkpoint(&self) -> Result<(), Error> {
+        let extra =
+            bincode::serialize(&self.state).map_err(|e| Error::run(format!("cannot encode the run state ({e})")))?;
         let (current, previous) = (self.dir.join("checkpoint.bin"), self.dir.join(PREVIOUS_CHECKPOINT));
         if current.exists() {
             let _ = std::fs::remove_file(&previous);
             if std::fs::hard_link(&current, &previous).is_err() {
-                std::fs::copy(&current, &previous).map_err(err)?;
+                std::fs::copy(&current, &previous)
+                    .map_err(|e| Error::io(&previous, "cannot keep the previous checkpoint", e))?;
             }
         }
         write_checkpoint_with(&current, &self.world, &extra).map_err(err)
@@ -673,12 +668,12 @@ pub fn run_to_completion(
     scenario_path: &Path,
     dir: &Path,
     options: RunOptions,
-) -> Result<RunReport, RunError> {
+) -> Result<RunReport, Error> {
     Runner::start_scenario(scenario, scenario_path, dir)?.run_to_completion(options)
 }
 
 /// Resumes the run in `dir` from its checkpoint and takes it to the end like [`run_to_completion`].
-pub fn resume_to_completion(dir: &Path, options: RunOptions) -> Result<RunReport, RunError> {
+pub fn resume_to_completion(dir: &Path, options: RunOptions) -> Result<RunReport, Error> {
     Runner::resume(dir)?.run_to_completion(options)
 }
 
@@ -689,7 +684,7 @@ pub const SUMMARY: &str = "summary.json";
 
 impl Runner {
     /// Runs to the end like [`run_to_completion`].
-    pub fn run_to_completion(mut self, options: RunOptions) -> Result<RunReport, RunError> {
+    pub fn run_to_completion(mut self, options: RunOptions) -> Result<RunReport, Error> {
         let never = AtomicBool::new(false);
         let stop = options.stop.unwrap_or(&never);
         let mut no_progress = |_: &Progress| {};
@@ -734,7 +729,7 @@ impl Runner {
         if outcome == Outcome::Finished {
             let t = std::time::Instant::now();
             let analysis = crate::analysis::analyze_run(&dir).map_err(|e| {
-                RunError(format!("the run finished, but its analysis failed: {e}; fix and run `granmix analyze`"))
+                Error::run(format!("the run finished, but its analysis failed: {e}; fix and run `granmix analyze`"))
             })?;
             report.analysis_wall_time_s = t.elapsed().as_secs_f64();
             manifest["analysis_wall_time_s"] = serde_json::json!(report.analysis_wall_time_s);
@@ -752,7 +747,7 @@ pub fn write_summary(
     dir: &Path,
     scenario: &Scenario,
     analysis: &crate::analysis::RunAnalysis,
-) -> Result<RunSummary, RunError> {
+) -> Result<RunSummary, Error> {
     let summary = RunSummary::from_run_dir(dir, scenario, analysis)?;
     write_json(&dir.join(SUMMARY), &summary).map_err(err)?;
     Ok(summary)
@@ -822,7 +817,7 @@ fn sidedness(spec: &PartSpec) -> Sidedness {
 
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
-pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), RunError> {
+pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), Error> {
     let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
     let params = step_params(scenario, plan);
     // Tool search margins reach the largest possible parcel.

@@ -7,7 +7,7 @@
 //! including runs made elsewhere (a cluster) and copied back.
 
 use crate::analysis::{BedShape, FrameIndices, RunAnalysis};
-use crate::run::RunError;
+use crate::error::Error;
 use crate::scenario::{SamplingSource, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -124,9 +124,9 @@ pub fn load_warnings(rows: &[&LoadRow]) -> Vec<String> {
 pub type LoadRow = (f64, String, f64, f64);
 
 /// The rows of `timeseries.csv` a summary needs.
-fn read_loads(path: &Path) -> Result<Vec<LoadRow>, RunError> {
+fn read_loads(path: &Path) -> Result<Vec<LoadRow>, Error> {
     let rows = crate::io::tables::read_table::<crate::io::tables::TimeSeriesRow>(path)
-        .map_err(|e| RunError(format!("{e}; is this a granmix time series?")))?;
+        .map_err(|e| Error::run(format!("{e}; is this a granmix time series?")))?;
     Ok(rows.into_iter().map(|r| (r.time, r.phase, r.stirrer_torque, r.stirrer_power)).collect())
 }
 
@@ -143,10 +143,10 @@ pub fn time_to_fraction(curve: &[(f64, f64)], target: f64, fraction: f64) -> Opt
 
 impl RunSummary {
     /// The summary of the finished run in `dir`, from its manifest, time series and `analysis`.
-    pub fn from_run_dir(dir: &Path, scenario: &Scenario, analysis: &RunAnalysis) -> Result<Self, RunError> {
+    pub fn from_run_dir(dir: &Path, scenario: &Scenario, analysis: &RunAnalysis) -> Result<Self, Error> {
         let manifest_path = dir.join("manifest.json");
         let manifest: serde_json::Value = crate::io::documents::read_json(&manifest_path)
-            .map_err(|e| RunError(format!("{e}; did the run finish?")))?;
+            .map_err(|e| Error::run(format!("{e}; did the run finish?")))?;
         let number = |k: &str| manifest.get(k).and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
         let ph = &scenario.phases;
         let mix_start = ph.fill + ph.settle;

@@ -127,7 +127,7 @@ pub fn library() -> Vec<Candidate> {
 
 /// The candidates named in `names` (all when empty; none for `["none"]`, which answers only
 /// where the gap lies), in library order; an unknown name is an error that lists the known ones.
-pub fn select(names: &[String]) -> Result<Vec<Candidate>, String> {
+pub fn select(names: &[String]) -> crate::Result<Vec<Candidate>> {
     let all = library();
     if names.is_empty() {
         return Ok(all);
@@ -138,7 +138,7 @@ pub fn select(names: &[String]) -> Result<Vec<Candidate>, String> {
     for n in names {
         if !all.iter().any(|c| &c.name == n) {
             let known: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
-            return Err(format!("no candidate effect `{n}`; the library has: {}", known.join(", ")));
+            return Err(crate::Error::run(format!("no candidate effect `{n}`; the library has: {}", known.join(", "))));
         }
     }
     Ok(all.into_iter().filter(|c| names.contains(&c.name)).collect())

@@ -76,6 +76,17 @@ pub fn condition_from_run(
     set: Vec<AxisSpec>,
     out: &Path,
     noise: &LabNoise,
+) -> crate::Result<ConditionSpec> {
+    condition_spec(run_dir, name, group, set, out, noise).map_err(crate::Error::run)
+}
+
+fn condition_spec(
+    run_dir: &Path,
+    name: &str,
+    group: Option<String>,
+    set: Vec<AxisSpec>,
+    out: &Path,
+    noise: &LabNoise,
 ) -> Result<ConditionSpec, String> {
     let run = RunRecord::read(run_dir).map_err(|e| e.to_string())?;
     let mut rng = Noise::new(noise.seed);

@@ -325,18 +325,19 @@ pub struct GapResult {
 }
 
 /// Runs a diagnosis end to end with the library's candidates named in `opt.candidates`.
-pub fn run_gap(opt: &GapOptions) -> Result<Option<GapResult>, String> {
+pub fn run_gap(opt: &GapOptions) -> crate::Result<Option<GapResult>> {
     let candidates = effects::select(&opt.candidates)?;
     run_gap_with(opt, &candidates)
 }
 
 /// Runs a diagnosis end to end with the given candidates: the library (through the cache), the
 /// measurement, the statistics, the report. `None` for a dry run.
-pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> Result<Option<GapResult>, String> {
-    let data = Dataset::load(&opt.data).map_err(|e| e.to_string())?;
-    let model = Scenario::load(&opt.model).map_err(|e| e.to_string())?;
+pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> crate::Result<Option<GapResult>> {
+    use crate::Error;
+    let data = Dataset::load(&opt.data)?;
+    let model = Scenario::load(&opt.model)?;
     let name = format!("gap-{}", data.spec.name);
-    let study = library_study(&name, &model, &opt.model, &data, candidates, opt.replicates)?;
+    let study = library_study(&name, &model, &opt.model, &data, candidates, opt.replicates).map_err(Error::run)?;
     let cost: f64 = study.estimated_seconds();
     eprintln!(
         "gap {}: {} conditions, {} candidates, {} library runs (about {} on 2 threads, before the cache)",
@@ -349,10 +350,10 @@ pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> Result<Option
     if opt.dry_run {
         return Ok(None);
     }
-    let measured = measured(&model, &opt.model, &data)?;
-    let results = crate::sweep::run_points(&study, &opt.runner, &opt.cache)?;
-    let (input, library) = gap_input(&data, &measured, &results, candidates, &opt.cache)?;
-    let diagnosis = diagnose::diagnose(&input, &opt.diagnose).map_err(|e| e.to_string())?;
+    let measured = measured(&model, &opt.model, &data).map_err(Error::run)?;
+    let results = crate::sweep::run_points(&study, &opt.runner, &opt.cache).map_err(Error::run)?;
+    let (input, library) = gap_input(&data, &measured, &results, candidates, &opt.cache).map_err(Error::run)?;
+    let diagnosis = diagnose::diagnose(&input, &opt.diagnose)?;
     let result = GapResult {
         dataset: data.spec.name.clone(),
         model: opt.model.display().to_string(),
@@ -361,6 +362,6 @@ pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> Result<Option
         input,
         diagnosis,
     };
-    report::write(&result, &data, &opt.out)?;
+    report::write(&result, &data, &opt.out).map_err(Error::run)?;
     Ok(Some(result))
 }
