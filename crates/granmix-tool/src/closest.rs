@@ -104,4 +104,39 @@ mod tests {
             assert!(d <= best + 1e-12 && d >= best - 0.02, "{d} vs {best}");
         }
     }
+
+    /// parry's projection, which the contact search does not use because it is slower, finds the
+    /// same feature and the same point to rounding, away from the region borders and on them.
+    #[test]
+    fn agrees_with_parry() {
+        use crate::parry::closest_point_triangle_parry;
+        let (a, b, c) = (DVec3::new(0.1, 0.0, 0.2), DVec3::new(1.0, 0.3, 0.0), DVec3::new(0.2, 0.9, 0.4));
+        let mut s = 3u64;
+        let mut rnd = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 * 3.0 - 1.0
+        };
+        let mut seen = std::collections::HashSet::new();
+        for _ in 0..20_000 {
+            let p = DVec3::new(rnd(), rnd(), rnd());
+            let (q, f) = closest_point_triangle(p, a, b, c);
+            let (qp, fp) = closest_point_triangle_parry(p, a, b, c);
+            assert_eq!(f, fp, "at {p:?}");
+            assert!((q - qp).length() < 1e-14, "at {p:?}: {q:?} vs {qp:?}");
+            seen.insert(f);
+        }
+        assert_eq!(seen.len(), 7, "every region is visited: {seen:?}");
+        // On the borders (the corners, the edges' midpoints, the centroid, offset along the
+        // normal) both put the point on the same spot; the feature may differ only in which of
+        // two coinciding answers is reported.
+        let n = (b - a).cross(c - a).normalize();
+        for base in [a, b, c, (a + b) / 2.0, (b + c) / 2.0, (c + a) / 2.0, (a + b + c) / 3.0] {
+            for h in [0.0, 0.5, -0.5] {
+                let p = base + h * n;
+                let (q, _) = closest_point_triangle(p, a, b, c);
+                let (qp, _) = closest_point_triangle_parry(p, a, b, c);
+                assert!((q - qp).length() < 1e-14, "at {p:?}: {q:?} vs {qp:?}");
+            }
+        }
+    }
 }

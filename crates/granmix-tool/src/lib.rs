@@ -18,6 +18,8 @@ mod grid;
 mod mesh;
 pub mod mixer;
 mod motion;
+#[doc(hidden)]
+pub mod parry;
 mod schedule;
 pub mod shapes;
 mod tool;
