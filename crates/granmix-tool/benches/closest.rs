@@ -100,5 +100,10 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+#[allow(missing_docs)]
+mod harness {
+    use super::*;
+    criterion_group!(benches, bench);
+}
+use harness::benches;
 criterion_main!(benches);

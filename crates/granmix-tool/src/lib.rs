@@ -1,7 +1,8 @@
 //! Rigid tools for granmix: the chamber, stirrers, stators and deflectors of a mixer.
 //!
 //! * [`TriMesh`]: an in-memory triangle mesh with its topology ([`MeshTopology`]: edge
-//!   adjacency, angle-weighted pseudo-normals, smooth patches) and load checks ([`check_mesh`]).
+//!   adjacency and angle-weighted pseudo-normals, from parry3d-f64's half-edge mesh; smooth
+//!   patches) and load checks ([`check_mesh`]).
 //! * [`SpeedSchedule`]: constant speed, phases with finite motor acceleration, and the paper's
 //!   400/100/400 rpm three-phase preset; `rpm(t)` and its exact integral `angle(t)`.
 //! * [`Motion`]: fixed, or rotation about an axis through a point.

@@ -1,4 +1,5 @@
-//! Triangle meshes, their topology and load checks.
+//! Triangle meshes, their topology (neighbours and pseudo-normals from parry3d-f64's half-edge
+//! mesh, smooth patches) and load checks.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -241,7 +242,8 @@ pub struct MeshTopology {
     pub edge_normals: Vec<[DVec3; 3]>,
     /// Angle-weighted pseudo-normal of each vertex (Bærentzen & Aanæs 2005).
     pub vertex_normals: Vec<DVec3>,
-    /// Triangle across each edge (`u32::MAX` on an open or non-manifold edge).
+    /// Triangle across each edge (`u32::MAX` on an open edge, and on the edges of a triangle that
+    /// does not fit the half-edge mesh: see [`MeshTopology::build`]).
     pub neighbors: Vec<[u32; 3]>,
     /// Triangles using each vertex (CSR: `vertex_start[v]..vertex_start[v + 1]` into `vertex_triangles`).
     pub vertex_start: Vec<u32>,
@@ -257,18 +259,35 @@ pub struct MeshTopology {
 impl MeshTopology {
     /// Builds the topology; neighbouring triangles whose normals differ by less than
     /// `smooth_angle` [rad] belong to one smooth patch.
+    ///
+    /// Neighbours and pseudo-normals come from parry's half-edge mesh: a triangle's edge `k`
+    /// (from its vertex `k` to vertex `k + 1`) is paired with the opposite half-edge of the
+    /// triangle across it. parry refuses an edge that two triangles traverse in the same
+    /// direction (inconsistent winding, or more than two triangles on one edge): it drops the
+    /// later triangle from its half-edge mesh, and that triangle gets no neighbours and takes no
+    /// part in the pseudo-normals of its edges and vertices. [`check_mesh`] reports such meshes,
+    /// and the STL loader refuses them.
     pub fn build(mesh: &TriMesh, smooth_angle: f64) -> Self {
         let nt = mesh.triangles.len();
         let normals: Vec<DVec3> = (0..nt).map(|t| mesh.area_normal(t).normalize_or_zero()).collect();
-        let mut edges: HashMap<(u32, u32), Vec<(u32, u8)>> = HashMap::new();
-        for (t, tri) in mesh.triangles.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                edges.entry((a.min(b), a.max(b))).or_default().push((t as u32, k as u8));
-            }
-        }
         let mut neighbors = vec![[u32::MAX; 3]; nt];
         let mut edge_normals: Vec<[DVec3; 3]> = normals.iter().map(|n| [*n; 3]).collect();
+        let mut vertex_normals = vec![DVec3::ZERO; mesh.vertices.len()];
+        if let Some(half) = crate::parry::HalfEdgeMesh::build(mesh) {
+            for (t, kept) in half.kept.iter().enumerate() {
+                let Some(f) = *kept else { continue };
+                for k in 0..3 {
+                    let Some(nb) = half.across(f, k) else { continue };
+                    neighbors[t][k] = nb;
+                    edge_normals[t][k] = half.edge_normal(f, k).normalize_or_zero();
+                }
+            }
+            for (v, n) in vertex_normals.iter_mut().enumerate() {
+                *n = half.vertex_normal(v).normalize_or_zero();
+            }
+        }
+        // Smooth patches: union-find over the neighbour pairs, numbered in order of their
+        // lowest triangle.
         let mut parent: Vec<u32> = (0..nt as u32).collect();
         fn find(p: &mut [u32], mut x: u32) -> u32 {
             while p[x as usize] != x {
@@ -278,26 +297,16 @@ impl MeshTopology {
             x
         }
         let cos_smooth = smooth_angle.cos();
-        let mut keys: Vec<_> = edges.keys().copied().collect();
-        keys.sort_unstable();
-        for key in keys {
-            let users = &edges[&key];
-            if users.len() == 2 {
-                let ((t0, k0), (t1, k1)) = (users[0], users[1]);
-                neighbors[t0 as usize][k0 as usize] = t1;
-                neighbors[t1 as usize][k1 as usize] = t0;
-                let sum = (normals[t0 as usize] + normals[t1 as usize]).normalize_or_zero();
-                edge_normals[t0 as usize][k0 as usize] = sum;
-                edge_normals[t1 as usize][k1 as usize] = sum;
-                if normals[t0 as usize].dot(normals[t1 as usize]) >= cos_smooth {
-                    let (a, b) = (find(&mut parent, t0), find(&mut parent, t1));
+        for t in 0..nt {
+            for &nb in &neighbors[t] {
+                if nb != u32::MAX && normals[t].dot(normals[nb as usize]) >= cos_smooth {
+                    let (a, b) = (find(&mut parent, t as u32), find(&mut parent, nb));
                     if a != b {
                         parent[a.max(b) as usize] = a.min(b);
                     }
                 }
             }
         }
-        // Patch ids numbered in order of their lowest triangle.
         let mut patch = vec![0u32; nt];
         let mut id_of_root: HashMap<u32, u32> = HashMap::new();
         for t in 0..nt {
@@ -307,20 +316,11 @@ impl MeshTopology {
         }
         let patch_count = id_of_root.len() as u32;
         let nv = mesh.vertices.len();
-        let mut vertex_normals = vec![DVec3::ZERO; nv];
         let mut counts = vec![0u32; nv + 1];
-        for (t, tri) in mesh.triangles.iter().enumerate() {
-            let c = mesh.corners(t);
-            for k in 0..3 {
-                let e1 = (c[(k + 1) % 3] - c[k]).normalize_or_zero();
-                let e2 = (c[(k + 2) % 3] - c[k]).normalize_or_zero();
-                let angle = e1.dot(e2).clamp(-1.0, 1.0).acos();
-                vertex_normals[tri[k] as usize] += angle * normals[t];
-                counts[tri[k] as usize + 1] += 1;
+        for tri in &mesh.triangles {
+            for &v in tri {
+                counts[v as usize + 1] += 1;
             }
-        }
-        for n in &mut vertex_normals {
-            *n = n.normalize_or_zero();
         }
         for v in 0..nv {
             counts[v + 1] += counts[v];
@@ -408,5 +408,79 @@ pub(crate) mod tests {
         assert!(!check_mesh(&m, false).iter().any(|i| matches!(i, MeshIssue::OpenEdge { .. })));
         m.triangles.push([0, 0, 1]);
         assert!(check_mesh(&m, false).iter().any(|i| matches!(i, MeshIssue::Degenerate { .. })));
+    }
+
+    /// Every edge of a closed, consistently wound mesh has the triangle across it, which
+    /// traverses it the other way and has this triangle across it in turn; the edge's
+    /// pseudo-normal is the normalised sum of the two unit normals.
+    fn assert_consistent_topology(m: &TriMesh) {
+        let topo = MeshTopology::build(m, 15f64.to_radians());
+        for (t, tri) in m.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let nb = topo.neighbors[t][k];
+                assert_ne!(nb, u32::MAX, "triangle {t} edge {k} has a neighbour");
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let o = m.triangles[nb as usize];
+                let j = (0..3).find(|&j| o[j] == b && o[(j + 1) % 3] == a).expect("the neighbour runs the edge back");
+                assert_eq!(topo.neighbors[nb as usize][j], t as u32);
+                let sum = (topo.normals[t] + topo.normals[nb as usize]).normalize();
+                assert_eq!(topo.edge_normals[t][k], sum);
+            }
+        }
+        for (v, n) in topo.vertex_normals.iter().enumerate() {
+            assert!((n.length() - 1.0).abs() < 1e-12, "vertex {v}");
+        }
+    }
+
+    #[test]
+    fn closed_parts_have_full_neighbour_tables() {
+        assert_consistent_topology(&cube());
+        assert_consistent_topology(&crate::shapes::paddle(0.05, 0.006, 0.008, 0.028, 0.004, 0.12));
+        assert_consistent_topology(&crate::shapes::cylinder_vessel(0.06, 0.12, 36, true, true));
+    }
+
+    #[test]
+    fn open_edges_keep_their_own_normal_and_a_flat_sheet_is_one_patch() {
+        let m = crate::shapes::floor((0.0, 1.0), (0.0, 1.0), 0.0, 4, 4);
+        let topo = MeshTopology::build(&m, 15f64.to_radians());
+        assert_eq!(topo.patch_count, 1);
+        let mut open = 0;
+        for t in 0..m.triangles.len() {
+            for k in 0..3 {
+                if topo.neighbors[t][k] == u32::MAX {
+                    open += 1;
+                    assert_eq!(topo.edge_normals[t][k], topo.normals[t]);
+                }
+            }
+        }
+        assert_eq!(open, 16, "the sheet's rim");
+        assert!(topo.vertex_normals.iter().all(|n| (*n - DVec3::Z).length() < 1e-15));
+    }
+
+    /// parry's half-edge mesh takes every triangle exactly when the checks find no edge
+    /// traversed twice in one direction (inconsistent winding, non-manifold edges).
+    #[test]
+    fn parry_refuses_what_the_checks_report() {
+        let takes_all = |m: &TriMesh| crate::parry::HalfEdgeMesh::build(m).unwrap().kept.iter().all(Option::is_some);
+        let edge_problem = |m: &TriMesh| {
+            check_mesh(m, false)
+                .iter()
+                .any(|i| matches!(i, MeshIssue::InconsistentWinding { .. } | MeshIssue::NonManifoldEdge { .. }))
+        };
+        let mut m = cube();
+        assert!(takes_all(&m) && !edge_problem(&m));
+        m.triangles.pop();
+        assert!(takes_all(&m) && !edge_problem(&m), "an open edge is no half-edge problem");
+        let mut m = cube();
+        m.triangles[0] = [m.triangles[0][0], m.triangles[0][2], m.triangles[0][1]];
+        assert!(!takes_all(&m) && edge_problem(&m));
+        let mut m = cube();
+        let fin = m.vertices.len() as u32;
+        m.vertices.push(DVec3::new(0.5, -1.0, 0.0));
+        m.triangles.push([m.triangles[0][0], m.triangles[0][1], fin]);
+        assert!(!takes_all(&m) && edge_problem(&m), "a fin on a cube edge makes it non-manifold");
+        // The topology of a refused mesh still builds; the dropped triangle has no neighbours.
+        let topo = MeshTopology::build(&m, 15f64.to_radians());
+        assert_eq!(topo.neighbors[m.triangles.len() - 1], [u32::MAX; 3]);
     }
 }
