@@ -7,8 +7,12 @@
 //! cohesion against it.
 //!
 //! With LIGGGHTS's rule for rolling friction against a wall (`WallRollingRule::Liggghts`, which
-//! ignores the blade's own spin) granmix follows LIGGGHTS's trajectory to a micrometre and a
-//! hundredth of a percent of the strike speed over 50 ms. With granmix's default rule (the spin
+//! ignores the blade's own spin) granmix follows LIGGGHTS's trajectory through the first strike
+//! and the flight after it (30 ms) to 2 µm and 2·10⁻⁴ m/s. A later, longer contact with the
+//! turning blade departs by up to a few hundredths of a metre per second. Of the two deliberate
+//! differences only one is left under that rule, and it acts in just such contacts: the stored
+//! rolling torque is turned with the contact normal in granmix and not in LIGGGHTS (physics
+//! revision 2). With granmix's default rule (the spin
 //! of the wall subtracted; docs/validation.md, "Known differences") the face strike sends the
 //! sphere off with more speed along the blade towards the axis, as documented.
 
@@ -21,6 +25,8 @@ use granmix::tool::{Motion, Sidedness, Tool, TriMesh};
 use std::path::{Path, PathBuf};
 
 const CASES: [&str; 4] = ["face", "topedge", "tipedge", "botedge"];
+/// The first strike and the free flight after it end by then in every case [s].
+const FIRST_STRIKE: f64 = 0.03;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
@@ -84,18 +90,26 @@ fn a_sphere_struck_by_the_turning_paddle_follows_liggghts() {
     for case in CASES {
         let l = liggghts(case);
         let g = granmix(l[0].1, WallRollingRule::Liggghts, l.len());
-        let struck = l.iter().any(|r| r.2.length() > 0.3);
-        assert!(struck, "{case}: the blade never reaches the sphere in the LIGGGHTS run");
-        let (mut dx, mut dv) = (0.0f64, 0.0f64);
+        let struck = l.iter().take_while(|r| r.0 <= FIRST_STRIKE + 1e-9).any(|r| r.2.length() > 0.3);
+        assert!(struck, "{case}: the blade does not reach the sphere within {FIRST_STRIKE} s in the LIGGGHTS run");
+        let (mut dx, mut dv) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
         for ((t, xl, vl), (xg, vg)) in l.iter().zip(&g) {
-            dx = dx.max((*xg - *xl).length());
-            dv = dv.max((*vg - *vl).length());
-            assert!(
-                (*xg - *xl).length() < 2e-6 && (*vg - *vl).length() < 2e-4,
-                "{case} at {t:.3} s: granmix {xg:?} {vg:?}, LIGGGHTS {xl:?} {vl:?}"
-            );
+            let (ex, ev) = ((*xg - *xl).length(), (*vg - *vl).length());
+            let first = *t <= FIRST_STRIKE + 1e-9;
+            let (limit_x, limit_v) = if first { (2e-6, 2e-4) } else { (5e-4, 0.05) };
+            assert!(ex < limit_x && ev < limit_v, "{case} at {t:.3} s: granmix {xg:?} {vg:?}, LIGGGHTS {xl:?} {vl:?}");
+            if first {
+                dx.0 = dx.0.max(ex);
+                dv.0 = dv.0.max(ev);
+            } else {
+                dx.1 = dx.1.max(ex);
+                dv.1 = dv.1.max(ev);
+            }
         }
-        eprintln!("{case}: largest difference {:.2e} m, {:.2e} m/s", dx, dv);
+        eprintln!(
+            "{case}: largest difference to {FIRST_STRIKE} s {:.1e} m, {:.1e} m/s; after {:.1e} m, {:.1e} m/s",
+            dx.0, dv.0, dx.1, dv.1
+        );
     }
 }
 

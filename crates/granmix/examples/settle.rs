@@ -38,23 +38,26 @@ fn main() {
     let tm = pipe.timers;
     let total = tm.total().as_secs_f64().max(1e-12);
     if json {
-        println!(
-            "{{\"particles\":{n_particles},\"steps\":{steps},\"threads\":{},\"wall_s\":{wall:.6},\"particle_steps_per_s\":{pss:.1},\
-             \"pair_frac\":{:.4},\"wall_frac\":{:.4},\"neighbor_frac\":{:.4},\"integrate_frac\":{:.4},\"rebuilds\":{},\
-             \"ke\":{},\"ke_rot\":{:.6e},\"zmax\":{:.6e},\"zmean\":{:.6e},\"phi\":{:.6},\"contacts\":{:.4}}}",
-            rayon::current_num_threads(),
-            tm.pair_forces.as_secs_f64() / total,
-            tm.wall_forces.as_secs_f64() / total,
-            tm.neighbors.as_secs_f64() / total,
-            tm.integrate.as_secs_f64() / total,
-            tm.rebuilds,
-            format!("{:?}", ke.iter().map(|k| format!("{k:.6e}")).collect::<Vec<_>>()).replace('"', ""),
-            world.rotational_energy(),
-            world.max_height(),
-            world.mean_height(),
-            settle::packing_fraction(&world, n),
-            world.coordination_number()
-        );
+        // Numbers at full precision: the benchmark and the parity checks read them back.
+        let report = serde_json::json!({
+            "particles": n_particles,
+            "steps": steps,
+            "threads": rayon::current_num_threads(),
+            "wall_s": wall,
+            "particle_steps_per_s": pss,
+            "pair_frac": tm.pair_forces.as_secs_f64() / total,
+            "wall_frac": tm.wall_forces.as_secs_f64() / total,
+            "neighbor_frac": tm.neighbors.as_secs_f64() / total,
+            "integrate_frac": tm.integrate.as_secs_f64() / total,
+            "rebuilds": tm.rebuilds,
+            "ke": ke,
+            "ke_rot": world.rotational_energy(),
+            "zmax": world.max_height(),
+            "zmean": world.mean_height(),
+            "phi": settle::packing_fraction(&world, n),
+            "contacts": world.coordination_number(),
+        });
+        println!("{report}");
     } else {
         for (k, e) in ke.iter().enumerate() {
             println!("step {:5}  KE {e:.4e} J", (k + 1) * 1000);

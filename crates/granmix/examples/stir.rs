@@ -43,25 +43,27 @@ fn main() {
     let pss = n as f64 * steps as f64 / wall;
     let tm = pipe.timers;
     let total = tm.total().as_secs_f64().max(1e-12);
-    let list = |v: &[f64]| v.iter().map(|k| format!("{k:.6e}")).collect::<Vec<_>>().join(",");
     if json {
-        println!(
-            "{{\"particles\":{n},\"steps\":{steps},\"threads\":{},\"wall_s\":{wall:.6},\"particle_steps_per_s\":{pss:.1},\
-             \"pair_frac\":{:.4},\"mesh_frac\":{:.4},\"neighbor_frac\":{:.4},\"integrate_frac\":{:.4},\"rebuilds\":{},\
-             \"settled_zmax\":{settled_zmax:.6e},\"ke\":[{}],\"paddle_torque\":[{}],\"ke_rot\":{:.6e},\"zmax\":{:.6e},\"zmean\":{:.6e},\"contacts\":{:.4}}}",
-            rayon::current_num_threads(),
-            tm.pair_forces.as_secs_f64() / total,
-            tm.mesh_forces.as_secs_f64() / total,
-            tm.neighbors.as_secs_f64() / total,
-            tm.integrate.as_secs_f64() / total,
-            tm.rebuilds,
-            list(&ke),
-            list(&torque),
-            world.rotational_energy(),
-            world.max_height(),
-            world.mean_height(),
-            world.coordination_number()
-        );
+        let report = serde_json::json!({
+            "particles": n,
+            "steps": steps,
+            "threads": rayon::current_num_threads(),
+            "wall_s": wall,
+            "particle_steps_per_s": pss,
+            "pair_frac": tm.pair_forces.as_secs_f64() / total,
+            "mesh_frac": tm.mesh_forces.as_secs_f64() / total,
+            "neighbor_frac": tm.neighbors.as_secs_f64() / total,
+            "integrate_frac": tm.integrate.as_secs_f64() / total,
+            "rebuilds": tm.rebuilds,
+            "settled_zmax": settled_zmax,
+            "ke": ke,
+            "paddle_torque": torque,
+            "ke_rot": world.rotational_energy(),
+            "zmax": world.max_height(),
+            "zmean": world.mean_height(),
+            "contacts": world.coordination_number(),
+        });
+        println!("{report}");
     } else {
         println!("settled: highest centre {:.2} mm", settled_zmax * 1e3);
         for (k, e) in ke.iter().enumerate() {
