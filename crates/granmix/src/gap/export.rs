@@ -77,27 +77,16 @@ pub fn condition_from_run(
     out: &Path,
     noise: &LabNoise,
 ) -> crate::Result<ConditionSpec> {
-    condition_spec(run_dir, name, group, set, out, noise).map_err(crate::Error::run)
-}
-
-fn condition_spec(
-    run_dir: &Path,
-    name: &str,
-    group: Option<String>,
-    set: Vec<AxisSpec>,
-    out: &Path,
-    noise: &LabNoise,
-) -> Result<ConditionSpec, String> {
-    let run = RunRecord::read(run_dir).map_err(|e| e.to_string())?;
+    let run = RunRecord::read(run_dir)?;
     let mut rng = Noise::new(noise.seed);
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let write = |file: &str, text: &str| crate::io::atomic::write(&out.join(file), text).map_err(|e| e.to_string());
+    std::fs::create_dir_all(out).map_err(|e| crate::Error::io(out, "cannot create the dataset folder", e))?;
+    let write = |file: &str, text: &str| crate::io::atomic::write(&out.join(file), text);
     let mut measured = MeasuredSpec::default();
     if let (Some(values), Some(s)) = (run.samples(), run.analysis.sampling.as_ref()) {
         let noisy: Vec<f64> =
             values.iter().map(|x| (x * (1.0 + noise.assay_rsd * rng.normal())).clamp(0.0, 1.0)).collect();
         let file = format!("{name}_samples.csv");
-        write_samples(&out.join(&file), &noisy).map_err(|e| e.to_string())?;
+        write_samples(&out.join(&file), &noisy)?;
         let ctx = run.context();
         let parcel = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
         measured.samples = Some(SamplesSpec {
@@ -122,7 +111,7 @@ fn condition_spec(
                 .map(|(t, v, _)| (*t, v * (1.0 + noise.torque_rsd * rng.normal()), Some(noise.torque_rsd * v.abs())))
                 .collect();
             let file = format!("{name}_torque.csv");
-            write_series(&out.join(&file), &noisy).map_err(|e| e.to_string())?;
+            write_series(&out.join(&file), &noisy)?;
             measured.series.push(SeriesSpec { quantity: Quantity::Torque, file: file.into() });
         }
     }
@@ -144,7 +133,7 @@ fn condition_spec(
     }
     if noise.snapshot {
         let mix = run.summary.mix_end - run.summary.mix_start;
-        let (t, snap) = run.snapshot(mix).map_err(|e| e.to_string())?;
+        let (t, snap) = run.snapshot(mix)?;
         let file = format!("{name}_snapshot.csv");
         write(&file, &snapshot_csv(&snap))?;
         // The frame's time to the microsecond (a model run compares its frame at that time).
