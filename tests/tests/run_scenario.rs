@@ -86,3 +86,46 @@ fn discharge_needs_an_outlet_to_open() {
     let e = Runner::start_scenario(s, Path::new("tiny.ron"), &dir("discharge")).err().unwrap().to_string();
     assert!(e.contains("phases.discharge") && e.contains("OutletPlate"), "{e}");
 }
+
+#[test]
+fn loads_every_writes_the_stirrer_loads_without_changing_the_run_and_survives_a_resume() {
+    let with_loads = |d: &Path| {
+        let mut s = Scenario::parse(TINY, Path::new("tiny.ron")).unwrap();
+        s.output.loads_every = Some(0.002);
+        Runner::start_scenario(s, Path::new("tiny.ron"), d).unwrap()
+    };
+    // Without loads_every the run writes no loads.csv; with it, the state is the same bit for bit.
+    let d0 = dir("loads-none");
+    let mut a = start(&d0);
+    a.run(&AtomicBool::new(false), |_| {}).unwrap();
+    assert!(!d0.join("loads.csv").exists());
+    let d1 = dir("loads-straight");
+    let mut b = with_loads(&d1);
+    b.run(&AtomicBool::new(false), |_| {}).unwrap();
+    assert_eq!((state_hash(&b.world), b.world.time.to_bits()), (state_hash(&a.world), a.world.time.to_bits()));
+    let rows: Vec<granmix::io::tables::LoadsRow> = granmix::io::tables::read_table(&d1.join("loads.csv")).unwrap();
+    // 0.12 s of run at 2 ms: 60 rows, one every 2 ms to within a step.
+    assert_eq!(rows.len(), 60, "{} rows", rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        assert!((r.time - 0.002 * (k + 1) as f64).abs() < 1e-4, "row {k} at {} s", r.time);
+    }
+    let mixing: Vec<_> = rows.iter().filter(|r| r.time > 0.09 + 1e-9).collect();
+    assert!(mixing.iter().all(|r| r.stirrer_rpm == 400.0) && mixing.iter().any(|r| r.stirrer_torque != 0.0));
+    // Stopped at the second frame and resumed: the same loads.csv, byte for byte.
+    let d2 = dir("loads-stopped");
+    let mut c = with_loads(&d2);
+    let stop = AtomicBool::new(false);
+    let mut frames = 0;
+    c.run(&stop, |_| {
+        frames += 1;
+        if frames == 2 {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    })
+    .unwrap();
+    drop(c);
+    let mut c = Runner::resume(&d2).unwrap();
+    assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);
+    let (l1, l2) = (std::fs::read_to_string(d1.join("loads.csv")), std::fs::read_to_string(d2.join("loads.csv")));
+    assert_eq!(l1.unwrap(), l2.unwrap(), "same loads.csv after the resume");
+}

@@ -26,7 +26,7 @@ use granmix::analysis::Analyzer;
 use granmix::gap::dataset::Quantity;
 use granmix::gap::export::snapshot_from_dump;
 use granmix::gap::observe::{snapshot_features, Context, RunRecord};
-use granmix::io::tables::{read_table, TimeSeriesRow};
+use granmix::io::tables::{read_table, LoadsRow, TimeSeriesRow};
 use granmix::scenario::{Scenario, ScheduleSpec};
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -34,8 +34,31 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The case both codes run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Case {
+    /// The LIGGGHTS gap case (`data/liggghts-stir/`): 6000 spheres, excipient below, API on top.
+    Layered,
+    /// The shared stirred reference case B (`shared/reference/liggghts/in.stir`): 20,000 spheres
+    /// of one material in the same cylinder under the same paddle and lid, the top 40 % labelled
+    /// as a tracer so that the mixing observables apply (written to `WORK/case/`).
+    Reference,
+}
+
+impl Case {
+    /// Spheres in the case [-].
+    fn particles(self) -> usize {
+        match self {
+            Case::Layered => crate::gap_liggghts::PARTICLES,
+            Case::Reference => 20_000,
+        }
+    }
+}
+
 /// What `cargo xtask ensemble` runs.
 pub struct Params {
+    /// The case.
+    pub case: Case,
     /// Runs per code [-].
     pub members: usize,
     /// Paddle speed [rpm].
@@ -58,6 +81,11 @@ const WINDOW: (f64, f64) = (0.05, 0.2);
 const EVERY: f64 = 0.01;
 /// Level of the Holm-corrected test.
 const LEVEL: f64 = 0.05;
+/// Sampling interval of the torque for its spectrum [s].
+const SPECTRUM_EVERY: f64 = 0.001;
+/// Frequency bands of the torque spectrum [Hz]: the blade passing (13.3 Hz for two blades at
+/// 400 rpm) with the slow drift, the collisional band above it, and the fastest fluctuations.
+const BANDS: [(f64, f64); 3] = [(0.0, 30.0), (30.0, 150.0), (150.0, 500.0)];
 
 /// One code's values of every observable, member by member.
 type Table = Vec<(String, Vec<f64>)>;
@@ -84,13 +112,20 @@ pub struct Comparison {
 /// Runs both ensembles (runs already finished are kept) and writes the comparison.
 pub fn run(p: &Params) -> granmix::Result<()> {
     let root = crate::project_root();
-    let data = root.join("data/liggghts-stir");
+    let io = |e: std::io::Error| e.to_string();
+    std::fs::create_dir_all(&p.work).map_err(io)?;
+    let data = match p.case {
+        Case::Layered => root.join("data/liggghts-stir"),
+        Case::Reference => {
+            let dir = p.work.join("case");
+            crate::gap_liggghts::write_case(&dir, p.case.particles())?;
+            dir
+        }
+    };
     let model_file = data.join("model.ron");
     if !model_file.exists() {
         return Err(format!("{} is missing: run `cargo xtask gap-liggghts` first", model_file.display()).into());
     }
-    let io = |e: std::io::Error| e.to_string();
-    std::fs::create_dir_all(&p.work).map_err(io)?;
     let bed = granmix::io::positions::read_positions(&data.join("bed.data"))?;
     crate::liggghts::Liggghts::prepare(&p.work)?;
     // LIGGGHTS members: one jittered lattice each.
@@ -133,6 +168,9 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         s.name = format!("ensemble-{k}");
         s.schedule = ScheduleSpec::Constant(p.rpm);
         s.seed = 1000 + k as u64;
+        // The paddle's loads every 1 ms for the torque spectrum (LIGGGHTS: a thermo row every
+        // 100 steps).
+        s.output.loads_every = Some(SPECTRUM_EVERY);
         if let Some(mu_r) = p.rolling {
             set_rolling_friction(&mut s, mu_r);
         }
@@ -177,6 +215,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     let mut g_table: Table = Vec::new();
     let mut l_table: Table = Vec::new();
     let (mut g_series, mut l_series) = (Vec::new(), Vec::new());
+    let (mut g_spectra, mut l_spectra) = (Vec::new(), Vec::new());
     for k in 0..p.members {
         let g = granmix_member(&p.work.join(format!("granmix_{k}/run")), &ctx, &mut analyzer)?;
         let l = liggghts_member(&p.work.join(format!("liggghts_{k}")), &ctx, &mut analyzer)?;
@@ -184,11 +223,23 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         push(&mut l_table, l.0);
         g_series.push(g.1);
         l_series.push(l.1);
+        g_spectra.push(g.2);
+        l_spectra.push(l.2);
     }
     let comparisons = compare(&g_table, &l_table)?;
     std::fs::create_dir_all(&p.out).map_err(io)?;
+    let (g_mean, l_mean) = (mean_spectrum(&g_spectra), mean_spectrum(&l_spectra));
+    spectrum_chart(&p.out.join("torque_spectrum"), p, &g_mean, &l_mean)?;
+    let case = match p.case {
+        Case::Layered => "data/liggghts-stir/model.ron".to_string(),
+        Case::Reference => format!("{}/case/model.ron (reference case B)", p.work.display()),
+    };
     let json = serde_json::json!({
-        "case": "data/liggghts-stir/model.ron",
+        "case": case,
+        "particles": p.case.particles(),
+        // Mean over the members of the torque amplitude spectrum over the window: (f [Hz], N m).
+        "granmix_spectrum": g_mean,
+        "liggghts_spectrum": l_mean,
         "rpm": p.rpm,
         "members": p.members,
         "level": LEVEL,
@@ -204,6 +255,42 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     let n = comparisons.iter().filter(|c| c.significant).count();
     eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
     println!("{}", report(p, &comparisons));
+    Ok(())
+}
+
+/// The members' mean amplitude spectrum (root of the mean power per frequency).
+fn mean_spectrum(spectra: &[Vec<(f64, f64)>]) -> Vec<(f64, f64)> {
+    let Some(first) = spectra.first() else { return Vec::new() };
+    first
+        .iter()
+        .enumerate()
+        .map(|(k, &(f, _))| {
+            let powers: Vec<f64> = spectra.iter().filter_map(|s| s.get(k)).map(|(_, a)| a * a).collect();
+            (f, (powers.iter().sum::<f64>() / powers.len() as f64).sqrt())
+        })
+        .collect()
+}
+
+/// Both codes' mean torque spectra in one chart (`STEM.svg` and `STEM.png`).
+fn spectrum_chart(stem: &Path, p: &Params, g: &[(f64, f64)], l: &[(f64, f64)]) -> granmix::Result<()> {
+    use granmix::io::charts::{write_chart, LineChart, Point, Series};
+    let series = |name: &str, s: &[(f64, f64)]| Series {
+        name: name.to_string(),
+        points: s.iter().map(|&(x, y)| Point { x, y: 1e3 * y, err: None }).collect(),
+    };
+    let chart = LineChart {
+        title: format!(
+            "Paddle torque spectrum, {} members each, {:.0} rpm, {}–{} s of mixing",
+            p.members, p.rpm, WINDOW.0, WINDOW.1
+        ),
+        x_label: "frequency [Hz]".into(),
+        y_label: "torque amplitude [mN m]".into(),
+        series: vec![series("granmix", g), series("LIGGGHTS", l)],
+        y_range: None,
+        x_categories: None,
+        markers_only: false,
+    };
+    write_chart(stem, &chart.svg())?;
     Ok(())
 }
 
@@ -276,8 +363,49 @@ fn snapshot_observables(
     out
 }
 
-/// A member's observables, and its torque and kinetic-energy series `(t [s], torque [N m], KE [J])`.
-type Member = (Vec<(String, f64)>, Vec<(f64, f64, f64)>);
+/// A member's observables, its torque and kinetic-energy series `(t [s], torque [N m], KE [J])`
+/// every 10 ms, and its torque amplitude spectrum `(f [Hz], amplitude [N m])` over the window.
+type Member = (Vec<(String, f64)>, Vec<(f64, f64, f64)>, Vec<(f64, f64)>);
+
+/// The one-sided spectrum of the torque `(t [s], torque [N m])` sampled every
+/// [`SPECTRUM_EVERY`] inside the averaging window: the mean removed, a Hann window, and scaled so
+/// that the sum of the squared amplitudes is the variance of the torque; `(f [Hz], amplitude)`
+/// from the first non-zero frequency to the Nyquist frequency.
+pub(crate) fn torque_spectrum(torque: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let x: Vec<f64> = torque.iter().filter(|r| r.0 >= WINDOW.0 - 1e-9 && r.0 <= WINDOW.1 + 1e-9).map(|r| r.1).collect();
+    let n = x.len();
+    if n < 8 {
+        return Vec::new();
+    }
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let w: Vec<f64> =
+        (0..n).map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1) as f64).cos()).collect();
+    let w2: f64 = w.iter().map(|v| v * v).sum();
+    (1..=n / 2)
+        .map(|k| {
+            let (mut re, mut im) = (0.0, 0.0);
+            for (j, (xj, wj)) in x.iter().zip(&w).enumerate() {
+                let phase = -2.0 * std::f64::consts::PI * (k * j) as f64 / n as f64;
+                re += (xj - mean) * wj * phase.cos();
+                im += (xj - mean) * wj * phase.sin();
+            }
+            // One-sided: every bin but the Nyquist one stands for its negative twin too.
+            let twice = if 2 * k == n { 1.0 } else { 2.0 };
+            (k as f64 / (n as f64 * SPECTRUM_EVERY), (twice * (re * re + im * im) / (n as f64 * w2)).sqrt())
+        })
+        .collect()
+}
+
+/// The RMS torque fluctuation in each of [`BANDS`] from a spectrum [N m].
+fn band_rms(spectrum: &[(f64, f64)]) -> Vec<(String, f64)> {
+    BANDS
+        .iter()
+        .map(|&(lo, hi)| {
+            let power: f64 = spectrum.iter().filter(|(f, _)| *f > lo && *f <= hi).map(|(_, a)| a * a).sum();
+            (format!("torque RMS {lo:.0}–{hi:.0} Hz [N m]"), power.sqrt())
+        })
+        .collect()
+}
 
 /// The torque rows with the kinetic energy of the same time, over mixing.
 fn series_of(torque: &[(f64, f64)], ke: &[(f64, f64)]) -> Vec<(f64, f64, f64)> {
@@ -304,13 +432,19 @@ fn granmix_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmix
     for t in SNAPSHOTS {
         snaps.push(run.snapshot(t)?);
     }
-    Ok(finish(&torque, &ke, &cn, &snaps, ctx, analyzer))
+    let fine: Vec<(f64, f64)> = read_table::<LoadsRow>(&dir.join(granmix::run::LOADS_FILE))?
+        .iter()
+        .filter(|r| r.time > mix_start + 1e-9)
+        .map(|r| (r.time - mix_start, r.stirrer_torque))
+        .collect();
+    Ok(finish(&torque, &fine, &ke, &cn, &snaps, ctx, analyzer))
 }
 
 fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmix::Result<Member> {
     let log = std::fs::read_to_string(dir.join("log.lammps")).map_err(|e| e.to_string())?;
-    let (mut torque, mut ke, mut cn) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut torque, mut ke, mut cn, mut fine) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut cols: Option<(usize, usize, usize)> = None;
+    let fine_every = (SPECTRUM_EVERY / DT).round() as u64;
     let every = (EVERY / DT).round() as u64;
     for line in log.lines() {
         let w: Vec<&str> = line.split_whitespace().collect();
@@ -326,6 +460,9 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmi
         let Ok(step) = w.first().map_or(Err(()), |s| s.parse::<u64>().map_err(|_| ())) else { continue };
         let num = |k: usize| w.get(k).and_then(|v| v.parse::<f64>().ok());
         if let (Some(e), Some(tz), Some(c)) = (num(a), num(b), num(c)) {
+            if step > SETTLE_STEPS && (step - SETTLE_STEPS).is_multiple_of(fine_every) {
+                fine.push(((step - SETTLE_STEPS) as f64 * DT, tz));
+            }
             // The same sampling as granmix's time series: every 10 ms of mixing.
             if step > SETTLE_STEPS && (step - SETTLE_STEPS).is_multiple_of(every) {
                 let t = (step - SETTLE_STEPS) as f64 * DT;
@@ -344,35 +481,31 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmi
         snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
-    Ok(finish(&torque, &ke, &cn, &snaps, ctx, analyzer))
+    Ok(finish(&torque, &fine, &ke, &cn, &snaps, ctx, analyzer))
 }
 
-/// A member from its torque, kinetic-energy and contact series `(t, value)` and its snapshots.
+/// A member from its torque (every 10 ms, and every 1 ms for the spectrum), kinetic-energy and
+/// contact series `(t, value)` and its snapshots.
 fn finish(
     torque: &[(f64, f64)],
+    fine: &[(f64, f64)],
     ke: &[(f64, f64)],
     cn: &[(f64, f64)],
     snaps: &[(f64, granmix::gap::dataset::Snapshot)],
     ctx: &Context,
     analyzer: &mut Analyzer,
 ) -> Member {
-    let obs = member(
-        window_stats(torque),
-        window_stats(ke).0,
-        window_stats(cn).0,
-        snapshot_observables(snaps, ctx, analyzer),
-    );
-    (obs, series_of(torque, ke))
+    let spectrum = torque_spectrum(fine);
+    let mut obs = member(window_stats(torque), window_stats(ke).0, window_stats(cn).0, band_rms(&spectrum));
+    obs.extend(snapshot_observables(snaps, ctx, analyzer));
+    (obs, series_of(torque, ke), spectrum)
 }
 
-fn member(torque: (f64, f64), ke: f64, cn: f64, snaps: Vec<(String, f64)>) -> Vec<(String, f64)> {
-    let mut out = vec![
-        ("torque mean [N m]".to_string(), torque.0),
-        ("torque std [N m]".to_string(), torque.1),
-        ("kinetic energy [J]".to_string(), ke),
-        ("contacts per particle".to_string(), cn),
-    ];
-    out.extend(snaps);
+fn member(torque: (f64, f64), ke: f64, cn: f64, bands: Vec<(String, f64)>) -> Vec<(String, f64)> {
+    let mut out = vec![("torque mean [N m]".to_string(), torque.0), ("torque std [N m]".to_string(), torque.1)];
+    out.extend(bands);
+    out.push(("kinetic energy [J]".to_string(), ke));
+    out.push(("contacts per particle".to_string(), cn));
     out
 }
 
@@ -428,19 +561,34 @@ fn compare(g: &Table, l: &Table) -> granmix::Result<Vec<Comparison>> {
 fn report(p: &Params, c: &[Comparison]) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Stirred parity with LIGGGHTS as ensembles\n");
+    let (flag, case) = match p.case {
+        Case::Layered => (
+            "",
+            "the case of `data/liggghts-stir/model.ron` (6000 spheres of 4 mm, excipient below and API on top, in the \
+             reference cylinder)",
+        ),
+        Case::Reference => (
+            " --case reference",
+            "the shared stirred reference case B (20,000 spheres of 4 mm of one material in the reference cylinder \
+             under its paddle and lid; the top 40 % labelled as a tracer for the mixing observables)",
+        ),
+    };
+    let rolling = p.rolling.map_or(String::new(), |r| format!(" --rolling {r}"));
     let _ = writeln!(
         s,
-        "`cargo xtask ensemble --members {} --rpm {}`: the case of `data/liggghts-stir/model.ron` (6000 spheres of \
-         4 mm, layered, in the reference cylinder; paddle at rest 0.08 s, then 0.2 s at {} rpm), {} runs of each code \
-         from jittered copies of one lattice (±0.1 µm). Time series sampled every 10 ms of mixing and averaged over \
-         {}–{} s. Welch's two-sided t-test per observable; a difference counts when its Holm-corrected p-value over \
-         all {} observables is below {LEVEL}.\n",
+        "`cargo xtask ensemble{flag} --members {} --rpm {}{rolling}`: {case}; paddle at rest 0.08 s, then 0.2 s at {} \
+         rpm; {} runs of each code from jittered copies of one lattice (±0.1 µm){}. Time series sampled every 10 ms of \
+         mixing and averaged over {}–{} s; the torque spectrum from the torque every 1 ms over the same window (Hann \
+         window, {} Hz resolution), its RMS in bands. Welch's two-sided t-test per observable; a difference counts \
+         when its Holm-corrected p-value over all {} observables is below {LEVEL}.\n",
         p.members,
         p.rpm,
         p.rpm,
         p.members,
+        p.rolling.map_or(String::new(), |r| format!(", rolling friction {r} on every pair in both codes")),
         WINDOW.0,
         WINDOW.1,
+        (1.0 / (WINDOW.1 - WINDOW.0 + SPECTRUM_EVERY)).round(),
         c.len()
     );
     let _ =
@@ -464,6 +612,11 @@ fn report(p: &Params, c: &[Comparison]) -> String {
             if x.significant { "**yes**" } else { "no" }
         );
     }
+    let _ = writeln!(
+        s,
+        "\n![Paddle torque spectrum of both codes](torque_spectrum.png)\n\n*The members' mean torque amplitude spectrum \
+         (SVG beside the PNG; the spectra per code in `ensemble.json`).*"
+    );
     s
 }
 
@@ -474,4 +627,46 @@ fn g4(v: f64) -> String {
     }
     let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
     format!("{v:.digits$}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A torque of mean 0.2 N m with a 13.3 Hz oscillation of amplitude 0.05 N m and a 200 Hz one
+    /// of 0.01 N m, sampled every 1 ms over the window.
+    fn signal() -> Vec<(f64, f64)> {
+        (0..=200)
+            .map(|k| {
+                let t = k as f64 * SPECTRUM_EVERY;
+                let w = 2.0 * std::f64::consts::PI * t;
+                (t, 0.2 + 0.05 * (w * 40.0 / 3.0).sin() + 0.01 * (w * 200.0).cos())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_spectrum_carries_the_variance_in_the_right_bands() {
+        let spectrum = torque_spectrum(&signal());
+        // 151 samples in 0.05–0.2 s: bins of 6.6 Hz up to the Nyquist 500 Hz.
+        assert_eq!(spectrum.len(), 75);
+        assert!((spectrum[0].0 - 1000.0 / 151.0).abs() < 1e-9);
+        // Parseval with the Hann window: the total is the variance, 0.05²/2 + 0.01²/2, within
+        // the leakage of tones that do not fall on a bin.
+        let total: f64 = spectrum.iter().map(|(_, a)| a * a).sum();
+        let variance = 0.5 * (0.05f64.powi(2) + 0.01f64.powi(2));
+        assert!((total / variance - 1.0).abs() < 0.05, "total {total:.3e} against {variance:.3e}");
+        let bands = band_rms(&spectrum);
+        let rms = |k: usize| bands[k].1;
+        assert!((rms(0) / (0.05 / 2f64.sqrt()) - 1.0).abs() < 0.05, "{bands:?}");
+        assert!(rms(1) < 0.1 * rms(0), "{bands:?}");
+        assert!((rms(2) / (0.01 / 2f64.sqrt()) - 1.0).abs() < 0.05, "{bands:?}");
+    }
+
+    #[test]
+    fn a_constant_torque_has_no_spectrum() {
+        let flat: Vec<(f64, f64)> = (0..=200).map(|k| (k as f64 * SPECTRUM_EVERY, 0.3)).collect();
+        assert!(torque_spectrum(&flat).iter().all(|(_, a)| *a < 1e-12));
+        assert!(torque_spectrum(&flat[..20]).is_empty());
+    }
 }

@@ -41,30 +41,42 @@ const ROLLING_EFFECT: f64 = 0.5;
 pub(crate) const DIAMETER: f64 = 4.0e-3;
 pub(crate) const DENSITY: f64 = 1536.0;
 
-/// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
-/// datasets under `out`; LIGGGHTS works in `work`.
-pub fn run(out: &Path, work: &Path) -> granmix::Result<()> {
+/// Writes the case of `particles` spheres into `out`: the meshes (`meshes/*.stl`), the layered
+/// lattice (`bed.data`: the lowest 60 % of the spheres excipient, type 1, the rest API, type 2,
+/// with one material) and granmix's model of it (`model.ron`).
+pub(crate) fn write_case(out: &Path, particles: usize) -> granmix::Result<()> {
     let io = |e: std::io::Error| e.to_string();
     std::fs::create_dir_all(out.join("meshes")).map_err(io)?;
-    std::fs::create_dir_all(work).map_err(io)?;
     let meshes = granmix::stir::reference_meshes();
     for (name, mesh) in [("container", &meshes.container), ("lid", &meshes.lid), ("paddle", &meshes.paddle)] {
         granmix::io::stl::write_binary(&out.join(format!("meshes/{name}.stl")), mesh, granmix::io::stl::LengthUnit::M)?;
     }
     let mut lattice = granmix::stir::lattice();
-    lattice.truncate(PARTICLES);
+    if particles > lattice.len() {
+        return Err(format!("the reference lattice has {} sites, fewer than {particles}", lattice.len()).into());
+    }
+    lattice.truncate(particles);
     lattice.sort_by(|a, b| a.z.total_cmp(&b.z));
-    let n_exc = (EXCIPIENT_SHARE * PARTICLES as f64).round() as usize;
+    let n_exc = (EXCIPIENT_SHARE * particles as f64).round() as usize;
     let bed = granmix::io::positions::Positions {
-        id: (1..=PARTICLES as u64).collect(),
-        species: (0..PARTICLES).map(|k| if k < n_exc { 1 } else { 2 }).collect(),
-        position: lattice.clone(),
-        radius: Some(vec![DIAMETER / 2.0; PARTICLES]),
+        id: (1..=particles as u64).collect(),
+        species: (0..particles).map(|k| if k < n_exc { 1 } else { 2 }).collect(),
+        position: lattice,
+        radius: Some(vec![DIAMETER / 2.0; particles]),
         density: None,
     };
     let (lo, hi) = (glam::DVec3::new(-0.062, -0.062, -0.001), glam::DVec3::new(0.062, 0.062, 0.125));
-    granmix::io::positions::write_data(&out.join("bed.data"), &bed, &[DENSITY; PARTICLES], lo, hi, 3)?;
-    granmix_io::atomic::write(&out.join("model.ron"), model(n_exc))?;
+    granmix::io::positions::write_data(&out.join("bed.data"), &bed, &vec![DENSITY; particles], lo, hi, 3)?;
+    granmix_io::atomic::write(&out.join("model.ron"), model(particles, n_exc))?;
+    Ok(())
+}
+
+/// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
+/// datasets under `out`; LIGGGHTS works in `work`.
+pub fn run(out: &Path, work: &Path) -> granmix::Result<()> {
+    let io = |e: std::io::Error| e.to_string();
+    std::fs::create_dir_all(work).map_err(io)?;
+    write_case(out, PARTICLES)?;
     crate::liggghts::Liggghts::prepare(work)?;
     for (variant, rolling) in [("rolling", ROLLING_EFFECT), ("null", ROLLING_MODEL)] {
         let mut conditions = Vec::new();
@@ -131,15 +143,15 @@ pub(crate) fn run_once(dir: &Path, name: &str, text: &str) -> granmix::Result<bo
 
 /// The granmix model of the LIGGGHTS case: the same meshes, lattice, materials, contact law and
 /// time step; a sub-micron jitter of the lattice makes its seeds an ensemble.
-fn model(n_exc: usize) -> String {
+fn model(particles: usize, n_exc: usize) -> String {
     let volume = std::f64::consts::PI / 6.0 * DIAMETER.powi(3);
-    let total = PARTICLES as f64 * DENSITY * volume;
-    let api_fraction = (PARTICLES - n_exc) as f64 / PARTICLES as f64;
+    let total = particles as f64 * DENSITY * volume;
+    let api_fraction = (particles - n_exc) as f64 / particles as f64;
     let settle = SETTLE_STEPS as f64 * DT;
     let mix = MIX_STEPS as f64 * DT;
     format!(
         r#"// The granmix model of the LIGGGHTS datasets in this folder (cargo xtask gap-liggghts): the
-// reference cylinder, lid and paddle, {PARTICLES} spheres of 4 mm (the lattice of bed.data: excipient
+// reference cylinder, lid and paddle, {particles} spheres of 4 mm (the lattice of bed.data: excipient
 // below, API on top), E = 26 MPa, ν = 0.3, e = 0.17, μ = 0.6 (particles) and 0.4 (walls),
 // μ_r = {ROLLING_MODEL}, k_c = 4000 J/m³, Δt = 10 µs, the paddle at rest for {settle} s, then {mix} s of
 // stirring. Not coarse grained (s = 1: the spheres are what LIGGGHTS simulates).

@@ -124,6 +124,9 @@ enum Command {
     /// Stirred parity with LIGGGHTS as ensembles: both codes from jittered copies of one lattice,
     /// observables compared with Welch's test (`reports/ensemble/`).
     Ensemble {
+        /// The case: the layered LIGGGHTS gap case, or the shared reference case B.
+        #[arg(long, value_enum, default_value_t = ensemble::Case::Layered)]
+        case: ensemble::Case,
         /// Runs per code.
         #[arg(long, default_value_t = 8)]
         members: usize,
@@ -183,9 +186,10 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
-        Command::Ensemble { members, rpm, out, work, jobs, rolling } => {
+        Command::Ensemble { case, members, rpm, out, work, jobs, rolling } => {
             let root = project_root();
-            ensemble::run(&ensemble::Params { members, rpm, out: root.join(out), work: root.join(work), jobs, rolling })
+            let (out, work) = (root.join(out), root.join(work));
+            ensemble::run(&ensemble::Params { case, members, rpm, out, work, jobs, rolling })
         }
         Command::GapLiggghts { out, work } => {
             let root = project_root();

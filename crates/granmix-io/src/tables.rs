@@ -269,6 +269,22 @@ pub struct TimeSeriesRow {
     pub discharged: f64,
 }
 
+/// A row of `loads.csv`: the stirrer's instantaneous loads at the interval `output.loads_every`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct LoadsRow {
+    /// Simulated time [s].
+    #[serde(rename = "time_s")]
+    pub time: f64,
+    /// Stirrer speed [rpm].
+    pub stirrer_rpm: f64,
+    /// Torque of the bed on the stirrer about its axis [N m].
+    #[serde(rename = "stirrer_torque_Nm")]
+    pub stirrer_torque: f64,
+    /// Power the stirrer puts into the bed [W].
+    #[serde(rename = "stirrer_power_W")]
+    pub stirrer_power: f64,
+}
+
 /// A row of `discharge.csv`: one parcel that left through the outlet, in the order they left.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct DischargeRow {

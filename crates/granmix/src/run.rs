@@ -5,7 +5,7 @@
 use crate::analysis::{Analyzer, FrameIndices};
 use crate::io::checkpoint::{read_checkpoint_with, write_checkpoint_with};
 use crate::io::documents::{ron_string, write_json};
-use crate::io::tables::{append_rows, keep_rows, write_table, DischargeRow, TimeSeriesRow};
+use crate::io::tables::{append_rows, keep_rows, read_table, write_table, DischargeRow, LoadsRow, TimeSeriesRow};
 use crate::io::vtk::{write_mesh_vtp, write_particles_vtu, write_pvd};
 use crate::scenario::{FillMode, GeneratedPart, PartSpec, Plan, Scenario, SIZE_STREAM_API, SIZE_STREAM_EXCIPIENT};
 use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParams, World};
@@ -67,13 +67,16 @@ pub fn scenario_hash(scenario: &Scenario) -> [u8; 32] {
     Sha256::digest(serde_json::to_string(&s).unwrap_or_default().as_bytes()).into()
 }
 
+/// The stirrer's loads at the interval `output.loads_every` ([`LoadsRow`]).
+pub const LOADS_FILE: &str = "loads.csv";
+
 /// The checkpoint kept from before the last one (`checkpoint.bin` is rotated into it).
 pub const PREVIOUS_CHECKPOINT: &str = "checkpoint.prev.bin";
 
 /// Files a run writes into its directory besides the checkpoints: their presence marks a
 /// directory that already holds a run's output.
-const RUN_OUTPUTS: [&str; 6] =
-    ["timeseries.csv", "discharge.csv", "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
+const RUN_OUTPUTS: [&str; 7] =
+    ["timeseries.csv", "discharge.csv", "loads.csv", "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
 
 /// Where the run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -156,6 +159,10 @@ pub struct Runner {
     last: Option<FrameIndices>,
     near_inlets: Vec<(DVec3, f64)>,
     particle_steps: f64,
+    /// Time of the next row of `loads.csv` [s] (infinite without `output.loads_every`).
+    next_loads: f64,
+    /// Rows of `loads.csv` not yet written (written at every frame and checkpoint).
+    loads: Vec<LoadsRow>,
 }
 
 fn splitmix(state: &mut u64) -> f64 {
@@ -270,6 +277,14 @@ impl Runner {
             let rows: Vec<DischargeRow> = world.removed[..state.discharge_rows].iter().map(discharge_row).collect();
             write_table(&dir.join("discharge.csv"), &rows).map_err(err)?;
         }
+        // The stirrer's load rows up to the checkpoint; the run writes the later ones again.
+        let loads = dir.join(LOADS_FILE);
+        if loads.exists() {
+            let t = world.time;
+            let rows: Vec<LoadsRow> =
+                read_table::<LoadsRow>(&loads).map_err(err)?.into_iter().filter(|r| r.time <= t + 1e-12).collect();
+            write_table(&loads, &rows).map_err(err)?;
+        }
         let mut r = Self::assemble(scenario, plan, world, params, state, dir);
         let p = &r.world.particles;
         r.last = Some(r.analyzer.frame(r.world.time, &p.position, &p.material, &p.mass, &p.radius));
@@ -284,6 +299,10 @@ impl Runner {
         let t_end = t_discharge + ph.discharge;
         let stirrer = world.tools.len() - 1 - scenario.mixer.fixed.len();
         let analyzer = Analyzer::new(&scenario, &plan);
+        let next_loads = scenario
+            .output
+            .loads_every
+            .map_or(f64::INFINITY, |every| ((world.time / every + 1e-6).floor() + 1.0) * every);
         Self {
             scenario,
             plan,
@@ -301,6 +320,8 @@ impl Runner {
             last: None,
             near_inlets: Vec::new(),
             particle_steps: 0.0,
+            next_loads,
+            loads: Vec::new(),
         }
     }
 
@@ -335,6 +356,7 @@ impl Runner {
         let dt = self.params.dt;
         while self.phase() != RunPhase::Done {
             if stop.load(Ordering::Relaxed) {
+                self.flush_loads()?;
                 self.checkpoint()?;
                 return Ok(Outcome::Stopped);
             }
@@ -347,7 +369,8 @@ impl Runner {
                 self.insert()?;
             }
             // Step up to the next event: a frame, a checkpoint, the end, or one step while filling.
-            let mut next_event = self.state.next_output.min(self.state.next_checkpoint).min(self.t_end);
+            let mut next_event =
+                self.state.next_output.min(self.state.next_checkpoint).min(self.t_end).min(self.next_loads);
             if self.world.time < self.t_discharge - 1e-12 {
                 // Frame the bed as mixing ends, before the outlet opens.
                 next_event = next_event.min(self.t_discharge);
@@ -359,6 +382,9 @@ impl Runner {
             steps = steps.min(1000);
             self.particle_steps += self.world.particles.len() as f64 * steps as f64;
             self.pipeline.run(&mut self.world, &self.params, steps).map_err(|e| self.step_error(e))?;
+            if self.world.time >= self.next_loads - 1e-12 {
+                self.record_loads();
+            }
             let mix_end = self.world.time >= self.t_discharge - 1e-12
                 && self.state.frames.last().is_none_or(|&(t, _)| t < self.t_discharge - 1e-12);
             if self.world.time >= self.state.next_output - 1e-12 || mix_end {
@@ -366,6 +392,7 @@ impl Runner {
                 progress(&self.progress(started.elapsed().as_secs_f64()));
             }
             if self.world.time >= self.state.next_checkpoint - 1e-12 {
+                self.flush_loads()?;
                 self.checkpoint()?;
                 self.state.next_checkpoint += self.scenario.output.checkpoint_every;
             }
@@ -373,6 +400,7 @@ impl Runner {
         if self.state.frames.last().is_none_or(|&(t, _)| t < self.world.time) {
             self.frame()?;
         }
+        self.flush_loads()?;
         self.checkpoint()?;
         Ok(Outcome::Finished)
     }
@@ -584,8 +612,37 @@ impl Runner {
             discharged: w.removed.iter().map(|r| r.mass).sum(),
         };
         append_rows(&self.dir.join("timeseries.csv"), &[row]).map_err(err)?;
+        self.flush_loads()?;
         let every = self.scenario.output.every;
         self.state.next_output = ((self.world.time / every + 1e-6).floor() + 1.0) * every;
+        Ok(())
+    }
+
+    /// Keeps the stirrer's loads of this step for `loads.csv` and sets the time of the next row.
+    fn record_loads(&mut self) {
+        let Some(every) = self.scenario.output.loads_every else { return };
+        let w = &self.world;
+        let load = w.tool_loads.get(self.stirrer).copied().unwrap_or_default();
+        self.loads.push(LoadsRow {
+            time: w.time,
+            stirrer_rpm: w.tools[self.stirrer].motion.rpm(w.time),
+            stirrer_torque: load.axial_torque,
+            stirrer_power: load.power,
+        });
+        self.next_loads = ((w.time / every + 1e-6).floor() + 1.0) * every;
+    }
+
+    /// Writes the load rows kept since the last call to `loads.csv`.
+    fn flush_loads(&mut self) -> Result<(), Error> {
+        if self.scenario.output.loads_every.is_none() {
+            return Ok(());
+        }
+        let path = self.dir.join(LOADS_FILE);
+        if !path.exists() {
+            write_table::<LoadsRow>(&path, &[]).map_err(err)?;
+        }
+        append_rows(&path, &self.loads).map_err(err)?;
+        self.loads.clear();
         Ok(())
     }
 

@@ -455,11 +455,18 @@ pub struct OutputSpec {
     pub every: f64,
     /// Interval of checkpoints [s].
     pub checkpoint_every: f64,
+    /// Interval of the stirrer's load rows in `loads.csv` (time, speed, torque, power) [s]; none:
+    /// no `loads.csv`, the loads are in `timeseries.csv` at every frame only. The instantaneous
+    /// torque of a stirred bed fluctuates at the blade-passing frequency and above (13 Hz for a
+    /// two-blade paddle at 400 rpm), which frames every 10–50 ms cannot resolve: 1 ms gives a
+    /// spectrum to 500 Hz.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub loads_every: Option<f64>,
 }
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { every: 0.05, checkpoint_every: 1.0 }
+        Self { every: 0.05, checkpoint_every: 1.0, loads_every: None }
     }
 }
 
@@ -1042,9 +1049,12 @@ impl Scenario {
             }
         }
         positive(self.output.every, "output.every", "s")?;
-        for (v, name) in
-            [(self.output.every, "output.every"), (self.output.checkpoint_every, "output.checkpoint_every")]
-        {
+        let intervals = [
+            Some((self.output.every, "output.every")),
+            Some((self.output.checkpoint_every, "output.checkpoint_every")),
+            self.output.loads_every.map(|v| (v, "output.loads_every")),
+        ];
+        for (v, name) in intervals.into_iter().flatten() {
             positive(v, name, "s")?;
             if v < dt {
                 return Err(err(
