@@ -11,6 +11,7 @@ mod determinism_threads;
 mod discharge;
 mod ensemble_guard;
 mod gap_dataset;
+mod golden_contact_law;
 mod mixer_stirred;
 mod neighbor_history;
 mod output_vtk;
