@@ -29,6 +29,13 @@ impl CellGrid {
         Self::default()
     }
 
+    /// Heap bytes held (capacities of the cell starts, the sorted indices, the cell of each
+    /// particle and the sort cursors).
+    pub fn memory_bytes(&self) -> usize {
+        (self.cell_start.capacity() + self.sorted.capacity() + self.cell_of.capacity() + self.cursor.capacity())
+            * std::mem::size_of::<u32>()
+    }
+
     /// Edge length of a cell [m].
     pub fn cell_size(&self) -> f64 {
         self.cell_size

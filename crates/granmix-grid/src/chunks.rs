@@ -37,6 +37,11 @@ impl ForceChunks {
         Self { bounds }
     }
 
+    /// Heap bytes held (capacity of the boundaries).
+    pub fn memory_bytes(&self) -> usize {
+        self.bounds.capacity() * std::mem::size_of::<u32>()
+    }
+
     /// Boundaries `s_0..=s_K`.
     pub fn bounds(&self) -> &[u32] {
         &self.bounds

@@ -45,6 +45,18 @@ impl NeighborList {
         Self::default()
     }
 
+    /// Heap bytes held (capacities): offsets, neighbours, reference positions, the per-block
+    /// build buffers and the force chunks.
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let blocks: usize = self.blocks.iter().map(|(c, n)| (c.capacity() + n.capacity()) * size_of::<u32>()).sum();
+        (self.offsets.capacity() + self.neighbors.capacity()) * size_of::<u32>()
+            + self.reference.capacity() * size_of::<DVec3>()
+            + self.blocks.capacity() * size_of::<(Vec<u32>, Vec<u32>)>()
+            + blocks
+            + self.chunks.memory_bytes()
+    }
+
     /// Rebuilds the list for `positions` [m] and `radii` [m] with the given `skin` [m] using `grid`,
     /// which must have been binned on the same positions with cells of at least
     /// `2 max(R) + skin`. Runs in parallel; the result does not depend on the thread count.

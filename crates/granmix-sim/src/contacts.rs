@@ -22,6 +22,29 @@ pub struct CarriedContact {
     pub history: ContactHistory,
 }
 
+/// Heap bytes the engine holds for its particles, by what they hold: capacities of the arrays,
+/// not their lengths, so that it is what the allocator gave out (tool meshes not counted).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MemoryUse {
+    /// Particle arrays (`ParticleSet`) [bytes].
+    pub particles: usize,
+    /// Verlet list: offsets, neighbours, reference positions, build blocks, force chunks [bytes].
+    pub neighbor_list: usize,
+    /// Pair contact histories and touching flags [bytes].
+    pub pair_histories: usize,
+    /// Plane-wall and tool contact histories and the wall candidates [bytes].
+    pub wall_histories: usize,
+    /// Buffers reused by neighbour rebuilds: history carry-over, permutation, cell grid [bytes].
+    pub scratch: usize,
+}
+
+impl MemoryUse {
+    /// Sum of the parts [bytes].
+    pub fn total(&self) -> usize {
+        self.particles + self.neighbor_list + self.pair_histories + self.wall_histories + self.scratch
+    }
+}
+
 /// Neighbour list plus contact histories.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ContactState {
@@ -52,6 +75,24 @@ pub struct ContactState {
 }
 
 impl ContactState {
+    /// Heap bytes held (capacities), split as [`MemoryUse`] counts them; `particles` is left 0.
+    pub fn memory_use(&self) -> MemoryUse {
+        use std::mem::size_of;
+        let history = size_of::<ContactHistory>();
+        MemoryUse {
+            particles: 0,
+            neighbor_list: self.list.memory_bytes(),
+            pair_histories: self.pair_history.capacity() * history + self.pair_touching.capacity(),
+            wall_histories: self.wall_history.capacity() * history
+                + self.mesh_slots.capacity() * size_of::<MeshSlot>()
+                + self.wall_candidates.capacity() * size_of::<(u32, u32)>(),
+            scratch: self.carried.capacity() * size_of::<CarriedContact>()
+                + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
+                + self.wall_scratch.capacity() * history
+                + self.mesh_scratch.capacity() * size_of::<MeshSlot>(),
+        }
+    }
+
     /// `true` when the list must be rebuilt (some particle moved more than half the skin).
     pub fn needs_rebuild(&self, particles: &ParticleSet) -> Result<bool, NonFiniteParticle> {
         if self.is_stale(particles) {

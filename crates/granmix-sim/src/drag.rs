@@ -83,6 +83,14 @@ pub(crate) struct AirGrid {
 }
 
 impl AirGrid {
+    /// Heap bytes held (capacities).
+    pub(crate) fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.volume.capacity() * size_of::<f64>()
+            + self.momentum.capacity() * size_of::<DVec3>()
+            + (self.cell_of.capacity() + self.touched.capacity()) * size_of::<u32>()
+    }
+
     /// Sizes the grid for the particles' box grown by `reach` [m] (the skin: how far a particle
     /// may move before the next rebuild); called at each neighbour rebuild (allocates only when
     /// the grid grows).

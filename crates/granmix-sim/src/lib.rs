@@ -25,7 +25,7 @@ mod pipeline;
 mod walls;
 mod world;
 
-pub use contacts::{CarriedContact, ContactState};
+pub use contacts::{CarriedContact, ContactState, MemoryUse};
 pub use drag::{AirDrag, AIR_VISCOSITY, CARRIED_SOLIDS_FRACTION, MAX_AIR_CELLS};
 pub use mesh_walls::{MeshSlot, ToolLoad, MESH_SLOTS};
 pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarge, DEFAULT_RAYLEIGH_FRACTION};

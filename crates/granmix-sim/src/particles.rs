@@ -115,6 +115,17 @@ impl ParticleSet {
     pub fn max_radius(&self) -> f64 {
         self.radius.iter().copied().fold(0.0, f64::max)
     }
+
+    /// Heap bytes held by the arrays (capacities).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let vectors = [&self.position, &self.velocity, &self.omega, &self.force, &self.torque];
+        let scalars = [&self.radius, &self.mass, &self.inv_mass, &self.inv_inertia];
+        vectors.iter().map(|v| v.capacity() * size_of::<DVec3>()).sum::<usize>()
+            + scalars.iter().map(|v| v.capacity() * size_of::<f64>()).sum::<usize>()
+            + self.id.capacity() * size_of::<ParticleId>()
+            + self.material.capacity() * size_of::<MaterialId>()
+    }
 }
 
 /// Reusable buffers for [`ParticleSet::permute`].
@@ -124,6 +135,17 @@ pub struct PermuteScratch {
     vectors: Vec<DVec3>,
     scalars: Vec<f64>,
     materials: Vec<MaterialId>,
+}
+
+impl PermuteScratch {
+    /// Heap bytes held (capacities).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.ids.capacity() * size_of::<ParticleId>()
+            + self.vectors.capacity() * size_of::<DVec3>()
+            + self.scalars.capacity() * size_of::<f64>()
+            + self.materials.capacity() * size_of::<MaterialId>()
+    }
 }
 
 /// `v[k] = old v[order[k]]`, through a reusable buffer (in parallel).

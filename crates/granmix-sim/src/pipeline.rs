@@ -139,6 +139,16 @@ impl Pipeline {
         Self::default()
     }
 
+    /// Heap bytes held by the scratch buffers (capacities): the cell grid, the permutation
+    /// buffers, tool poses and block loads, the air grid.
+    pub fn memory_bytes(&self) -> usize {
+        self.grid.memory_bytes()
+            + self.permute.memory_bytes()
+            + self.poses.capacity() * std::mem::size_of::<Pose>()
+            + self.block_loads.capacity() * std::mem::size_of::<ToolLoad>()
+            + self.air.memory_bytes()
+    }
+
     /// Validates `params` for `world` (time step against the Rayleigh limit).
     pub fn check(&self, world: &World, params: &StepParams) -> Result<(), StepError> {
         check_time_step(params, &world.particles, &world.materials).map_err(StepError::TimeStep)

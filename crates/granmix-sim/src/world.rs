@@ -93,6 +93,13 @@ impl std::fmt::Display for StartMotionError {
 impl std::error::Error for StartMotionError {}
 
 impl World {
+    /// Heap bytes held by the particles, the neighbour list and the contact histories
+    /// (capacities); add [`Pipeline::memory_bytes`](crate::Pipeline::memory_bytes) for the
+    /// pipeline's scratch.
+    pub fn memory_use(&self) -> crate::MemoryUse {
+        crate::MemoryUse { particles: self.particles.memory_bytes(), ..self.contacts.memory_use() }
+    }
+
     /// A world at `t = 0` with standard gravity `(0, 0, -9.81) m/s²`.
     pub fn new(particles: ParticleSet, planes: Vec<PlaneWall>, materials: PairTable, law: ContactLaw) -> Self {
         let n = particles.len();

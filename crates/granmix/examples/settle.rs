@@ -6,6 +6,13 @@
 use granmix::contact::{cohesion::CohesionModel, WallRollingRule};
 use granmix::sim::{settle, Pipeline};
 
+/// Peak resident set size of this process [bytes] (Linux `VmHWM`), if known.
+fn peak_rss() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse::<f64>().ok().map(|kb| kb * 1024.0)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let nums: Vec<u64> = args.iter().take_while(|a| !a.starts_with("--")).filter_map(|s| s.parse().ok()).collect();
@@ -37,6 +44,8 @@ fn main() {
     let pss = n_particles as f64 * steps as f64 / wall;
     let tm = pipe.timers;
     let total = tm.total().as_secs_f64().max(1e-12);
+    let mut memory = world.memory_use();
+    memory.scratch += pipe.memory_bytes();
     if json {
         // Numbers at full precision: the benchmark and the parity checks read them back.
         let report = serde_json::json!({
@@ -56,6 +65,9 @@ fn main() {
             "zmean": world.mean_height(),
             "phi": settle::packing_fraction(&world, n),
             "contacts": world.coordination_number(),
+            "engine_bytes": memory.total(),
+            "engine_memory": memory,
+            "peak_rss_bytes": peak_rss(),
         });
         println!("{report}");
     } else {
@@ -79,6 +91,12 @@ fn main() {
             100.0 * tm.neighbors.as_secs_f64() / total,
             tm.rebuilds,
             100.0 * tm.integrate.as_secs_f64() / total
+        );
+        println!(
+            "engine memory {:.0} B per particle ({:?}); peak RSS {:.0} B per particle",
+            memory.total() as f64 / n_particles as f64,
+            memory,
+            peak_rss().unwrap_or(0.0) / n_particles as f64
         );
     }
 }
