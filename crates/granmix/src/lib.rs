@@ -9,6 +9,7 @@
 //! * [`mixing`]: mixing indices (the paper's mixing degree, Lacey, RSD, virtual sampling, porosity);
 //! * [`io`]: STL meshes, checkpoints, VTK output;
 //! * [`scenario`], [`run`], [`analysis`]: scenario files, running them, analysing the runs;
+//! * [`stir`], [`mixer_case`]: the benchmark cases with meshes (the reference cylinder, a study's mixer);
 //! * [`Error`]: why any of it could not be done, with its causes.
 //!
 //! ```
@@ -35,6 +36,7 @@ pub mod findings;
 pub mod gap;
 pub mod invariance;
 pub mod lognormal;
+pub mod mixer_case;
 pub mod plausibility;
 pub mod powders;
 pub mod run;

@@ -763,7 +763,7 @@ fn discharge_row(r: &RemovedParticle) -> DischargeRow {
 /// inside a thin blade or ribbon counts too, of the vessel walls by 0.25 mm. A parcel fed into a
 /// ribbon that reaches into the insertion columns would start deep inside it and be shot out of
 /// the vessel.
-fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
+pub(crate) fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
     let mut out = [crate::tool::MeshContact::NONE; crate::tool::MAX_CONTACTS_PER_TOOL];
     world.tools.iter().filter(|t| t.is_active(world.time)).all(|t| {
         let solid = t.name == "stirrer" || t.name.starts_with("fixed_");
@@ -775,7 +775,7 @@ fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
 
 /// Adds one parcel of the API (`api`) or the excipient of `plan` at `x` [m] moving at `v`
 /// [m/s] to `world`, and counts it in `inserted` (excipient, API).
-fn push_parcel(
+pub(crate) fn push_parcel(
     world: &mut World,
     inserted: &mut (usize, usize),
     plan: &Plan,

@@ -1,0 +1,141 @@
+//! The study's mixer case (`granmix::mixer_case`), used by `cargo xtask bench mixer`:
+//!
+//! * `mixer prepare DIR [settle_steps]`: builds the case, settles the bed with the paddle at rest
+//!   (not timed) and writes the settled state (`DIR/settled.bin`), the same particles as a
+//!   LIGGGHTS data file (`DIR/bed.data`: types 1 = lactose, 2 = API) and every part as STL in
+//!   metres (`DIR/meshes/NAME.stl`); prints a JSON line describing the state;
+//! * `mixer run DIR [steps] [--json]`: stirs the settled bed at 400 rpm for `steps` steps
+//!   (default 5,000), timed, and prints throughput, stage shares and the state after the window.
+//!
+//! Threads: `RAYON_NUM_THREADS`.
+
+use granmix::io::checkpoint::{read_checkpoint, write_checkpoint};
+use granmix::io::positions::{write_data, Positions};
+use granmix::io::stl::{write_binary, LengthUnit};
+use granmix::mixer_case::MixerCase;
+use granmix::scenario::API;
+use granmix::sim::{Pipeline, World};
+use std::path::{Path, PathBuf};
+
+fn fail(e: impl std::fmt::Display) -> ! {
+    eprintln!("error: {e}");
+    std::process::exit(1)
+}
+
+/// Peak resident set size of this process [bytes] (Linux `VmHWM`), if known.
+fn peak_rss() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse::<f64>().ok().map(|kb| kb * 1024.0)
+}
+
+fn state(world: &World) -> serde_json::Value {
+    let stirrer = world.tool_load("stirrer").map_or(0.0, |l| l.axial_torque);
+    serde_json::json!({
+        "particles": world.particles.len(),
+        "api_particles": world.particles.material.iter().filter(|m| **m == API).count(),
+        "time": world.time,
+        "ke": world.kinetic_energy(),
+        "ke_rot": world.rotational_energy(),
+        "zmean": world.mean_height(),
+        "zmax": world.max_height(),
+        "contacts": world.coordination_number(),
+        "stirrer_torque": stirrer,
+    })
+}
+
+fn prepare(dir: &Path, settle_steps: Option<u64>) {
+    let mut case = MixerCase::study();
+    if let Some(s) = settle_steps {
+        case.settle_steps = s;
+    }
+    let (mut world, params) = case.build().unwrap_or_else(|e| fail(e));
+    let t = std::time::Instant::now();
+    Pipeline::new().run(&mut world, &params, case.settle_steps).unwrap_or_else(|e| fail(e));
+    let settle_s = t.elapsed().as_secs_f64();
+    std::fs::create_dir_all(dir.join("meshes")).unwrap_or_else(|e| fail(e));
+    write_checkpoint(&dir.join("settled.bin"), &world).unwrap_or_else(|e| fail(e));
+    let p = &world.particles;
+    let volume = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let bed = Positions {
+        id: (1..=p.len() as u64).collect(),
+        species: p.material.iter().map(|m| i32::from(m.0) + 1).collect(),
+        position: p.position.clone(),
+        radius: Some(p.radius.clone()),
+        density: None,
+    };
+    let density: Vec<f64> = p.mass.iter().zip(&p.radius).map(|(m, r)| m / volume(*r)).collect();
+    let (lo, hi) = world.domain.expect("the mixer case has a domain");
+    let types = world.materials.len();
+    write_data(&dir.join("bed.data"), &bed, &density, lo, hi, types).unwrap_or_else(|e| fail(e));
+    let mut parts = Vec::new();
+    for tool in world.tools.iter().filter(|t| t.is_active(world.time)) {
+        let file = dir.join("meshes").join(format!("{}.stl", tool.name));
+        write_binary(&file, &tool.mesh, LengthUnit::M).unwrap_or_else(|e| fail(e));
+        parts.push(serde_json::json!({ "name": tool.name, "file": file, "turns": tool.name == "stirrer" }));
+    }
+    let mut report = state(&world);
+    report["settle_steps"] = case.settle_steps.into();
+    report["settle_wall_s"] = settle_s.into();
+    report["dt"] = params.dt.into();
+    report["skin"] = params.skin.into();
+    report["rpm"] = case.rpm.into();
+    report["parts"] = parts.into();
+    println!("{report}");
+}
+
+fn run(dir: &Path, steps: u64, json: bool) {
+    let mut world = read_checkpoint(&dir.join("settled.bin")).unwrap_or_else(|e| fail(e));
+    let params = MixerCase::study().step_params().unwrap_or_else(|e| fail(e));
+    let mut pipe = Pipeline::new();
+    let t = std::time::Instant::now();
+    let mut ke = Vec::new();
+    let mut done = 0;
+    while done < steps {
+        let chunk = (steps - done).min(1000);
+        pipe.run(&mut world, &params, chunk).unwrap_or_else(|e| fail(e));
+        done += chunk;
+        ke.push(world.kinetic_energy());
+    }
+    let wall = t.elapsed().as_secs_f64();
+    let n = world.particles.len();
+    let pss = n as f64 * steps as f64 / wall;
+    let tm = pipe.timers;
+    let total = tm.total().as_secs_f64().max(1e-12);
+    let share = |d: std::time::Duration| d.as_secs_f64() / total;
+    let mut memory = world.memory_use();
+    memory.scratch += pipe.memory_bytes();
+    let mut report = state(&world);
+    report["steps"] = steps.into();
+    report["threads"] = rayon::current_num_threads().into();
+    report["wall_s"] = wall.into();
+    report["particle_steps_per_s"] = pss.into();
+    report["pair_frac"] = share(tm.pair_forces).into();
+    report["mesh_frac"] = share(tm.mesh_forces).into();
+    report["wall_frac"] = share(tm.wall_forces).into();
+    report["neighbor_frac"] = share(tm.neighbors).into();
+    report["integrate_frac"] = share(tm.integrate).into();
+    report["rebuilds"] = tm.rebuilds.into();
+    report["ke_series"] = ke.into();
+    report["engine_bytes"] = memory.total().into();
+    report["engine_memory"] = serde_json::to_value(memory).expect("a struct of numbers serialises");
+    report["peak_rss_bytes"] = peak_rss().into();
+    if json {
+        println!("{report}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&report).expect("a JSON value prints"));
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: mixer prepare DIR [settle_steps] | mixer run DIR [steps] [--json]";
+    let (Some(command), Some(dir)) = (args.first(), args.get(1)) else { fail(usage) };
+    let dir = PathBuf::from(dir);
+    let number = args.get(2).filter(|a| !a.starts_with("--")).map(|s| s.parse::<u64>().unwrap_or_else(|e| fail(e)));
+    match command.as_str() {
+        "prepare" => prepare(&dir, number),
+        "run" => run(&dir, number.unwrap_or(5000), args.iter().any(|a| a == "--json")),
+        _ => fail(usage),
+    }
+}
