@@ -195,7 +195,6 @@ pub(crate) fn input_for(out: &Path, data: &Path, rolling: f64, rpm: f64, ensembl
     let data = data.canonicalize().unwrap_or_else(|_| data.to_path_buf());
     let meshes = out.join("meshes");
     let m = |name: &str| meshes.join(name).display().to_string();
-    let r = rolling;
     let period = 60.0 / rpm;
     // A frame every 10 ms of mixing. LIGGGHTS dumps on multiples of the interval counted from
     // step 0, not from the start of the run: the interval divides the settling steps, so that
@@ -214,29 +213,10 @@ pub(crate) fn input_for(out: &Path, data: &Path, rolling: f64, rpm: f64, ensembl
     let _ = write!(
         s,
         "# granmix gap dataset: two-species layered bed in the reference cylinder (cargo xtask gap-liggghts)
-atom_style granular
-atom_modify map array
-boundary f f f
-newton off
-communicate single vel yes
-units si
-read_data {data}
-neighbor 0.001 bin
-neigh_modify delay 0
-fix m1 all property/global youngsModulus peratomtype 2.6e7 2.6e7 2.6e7
-fix m2 all property/global poissonsRatio peratomtype 0.3 0.3 0.3
-fix m3 all property/global coefficientRestitution peratomtypepair 3 0.17 0.17 0.17 0.17 0.17 0.17 0.17 0.17 0.17
-fix m4 all property/global coefficientFriction peratomtypepair 3 0.6 0.6 0.4 0.6 0.6 0.4 0.4 0.4 0.4
-fix m5 all property/global coefficientRollingFriction peratomtypepair 3 {r} {r} {r} {r} {r} {r} {r} {r} {r}
-fix m6 all property/global cohesionEnergyDensity peratomtypepair 3 4000 4000 4000 4000 4000 4000 4000 4000 4000
-pair_style gran model hertz tangential history cohesion sjkr rolling_friction epsd2
-pair_coeff * *
-timestep {DT:e}
-fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
-fix container all mesh/surface file {container} type 3
+{preamble}fix container all mesh/surface file {container} type 3
 fix lid all mesh/surface file {lid} type 3
 fix paddle all mesh/surface/stress file {paddle} type 3 reference_point 0. 0. 0.
-fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 3 meshes container lid paddle
+fix walls all wall/gran {model} mesh n_meshes 3 meshes container lid paddle
 fix integr all nve/sphere
 thermo_style custom step atoms ke
 thermo 1000
@@ -250,12 +230,35 @@ variable tz equal f_paddle[6]
 thermo 100
 run {MIX_STEPS}
 ",
-        data = data.display(),
+        preamble =
+            crate::liggghts::preamble(&format!("read_data {}", data.display()), &pair_table(rolling), DT, 1.0e-3),
         container = m("container.stl"),
         lid = m("lid.stl"),
         paddle = m("paddle.stl"),
+        model = crate::liggghts::MODEL,
     );
     s
+}
+
+/// The materials of the LIGGGHTS runs: lactose (type 1), the API (type 2) and the walls (type 3),
+/// one elastic material, μ = 0.6 between particles and 0.4 against walls, `rolling` as every
+/// pair's rolling friction.
+fn pair_table(rolling: f64) -> granmix::contact::PairTable {
+    use granmix::contact::{Interaction, Material, MaterialId, PairTableBuilder};
+    let material = Material { youngs_modulus: 2.6e7, poisson_ratio: 0.3, density: DENSITY };
+    let pp =
+        Interaction { restitution: 0.17, friction: 0.6, rolling_friction: rolling, cohesion_energy_density: 4000.0 };
+    let pw = Interaction { friction: 0.4, ..pp };
+    let (exc, api, wall) = (MaterialId(0), MaterialId(1), MaterialId(2));
+    PairTableBuilder::new(vec![material; 3])
+        .pair(exc, exc, pp)
+        .pair(exc, api, pp)
+        .pair(api, api, pp)
+        .pair(exc, wall, pw)
+        .pair(api, wall, pw)
+        .pair(wall, wall, pw)
+        .build()
+        .expect("the gap datasets' materials are valid")
 }
 
 /// One condition of a dataset from the LIGGGHTS run in `run`: snapshots, torque, thief samples.

@@ -2,6 +2,7 @@
 //! side-by-side benchmark. The input script and the lattice data file are generated here from the
 //! case definition (`granmix_sim::settle`), so both codes start from the identical state.
 
+use granmix::contact::{Interaction, Material, MaterialId, PairTable};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -155,6 +156,27 @@ impl Liggghts {
         })
     }
 
+    /// Runs the mixer case: the input `text` on the data file `data` for `steps` steps on `ranks`
+    /// ranks; returns the timing and the last thermo row (step, atoms, kinetic energy, rotational
+    /// energy, mean and highest centre).
+    pub fn run_mixer(
+        &self,
+        text: &str,
+        data: &Path,
+        particles: usize,
+        ranks: usize,
+        steps: u64,
+    ) -> granmix::Result<(Timing, Vec<f64>)> {
+        std::fs::write(self.dir.join("in.mixer"), text).map_err(|e| e.to_string())?;
+        let log = self.dir.join(format!("mixer_np{ranks}.log"));
+        let vars = format!("-var data {} -var steps {steps} -log {} -echo none", data.display(), log.display());
+        let timing = self.run_timed(&command("in.mixer", &vars, ranks), &log, particles, ranks, steps)?;
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let row = last_thermo_row(&text, steps)
+            .ok_or_else(|| format!("LIGGGHTS wrote no thermo row for the mixer case; see {}", log.display()))?;
+        Ok((timing, row))
+    }
+
     /// Runs the settle case for `steps` steps on `ranks` MPI ranks and reads LIGGGHTS's loop time.
     pub fn run_settle(&self, particles: usize, n: usize, ranks: usize, steps: u64) -> granmix::Result<Timing> {
         let data = self.write_data(particles, n)?;
@@ -167,54 +189,88 @@ impl Liggghts {
     }
 }
 
-const MATERIAL_AND_MODEL: &str = "\
-atom_style      granular
+/// The paper's contact law in LIGGGHTS's words, for `pair_style gran` and `fix wall/gran`.
+pub(crate) const MODEL: &str = "model hertz tangential history cohesion sjkr rolling_friction epsd2";
+
+/// The opening of every LIGGGHTS input of these comparisons: granular atoms in SI units, the
+/// particles from `read` (a `read_data` or `read_restart` line), every material of `table` as an
+/// atom type (material k is type k + 1, particles and walls alike: E and ν per type, e, μ, μ_r
+/// and k_c per type pair), the paper's contact law, the time step `dt` [s], the skin [m] and
+/// gravity along −z.
+pub(crate) fn preamble(read: &str, table: &PairTable, dt: f64, skin: f64) -> String {
+    let n = table.len();
+    let per_type =
+        |f: &dyn Fn(&Material) -> f64| -> String { table.materials().iter().map(|m| format!(" {}", f(m))).collect() };
+    let per_pair = |f: &dyn Fn(&Interaction) -> f64| -> String {
+        let mut s = format!(" {n}");
+        for a in 0..n {
+            for b in 0..n {
+                let _ = write!(s, " {}", f(&table.get(MaterialId(a as u16), MaterialId(b as u16)).interaction));
+            }
+        }
+        s
+    };
+    format!(
+        "atom_style      granular
 atom_modify     map array
 boundary        f f f
 newton          off
 communicate     single vel yes
 units           si
-";
-
-const COEFFICIENTS: &str = "\
-neighbor        0.001 bin
+{read}
+neighbor        {skin} bin
 neigh_modify    delay 0
-fix m1 all property/global youngsModulus peratomtype 2.6e7 2.6e7
-fix m2 all property/global poissonsRatio peratomtype 0.3 0.3
-fix m3 all property/global coefficientRestitution peratomtypepair 2 0.17 0.17 0.17 0.17
-fix m4 all property/global coefficientFriction peratomtypepair 2 0.6 0.4 0.4 0.4
-fix m5 all property/global coefficientRollingFriction peratomtypepair 2 0.2 0.2 0.2 0.2
-fix m6 all property/global cohesionEnergyDensity peratomtypepair 2 4000 4000 4000 4000
-pair_style gran model hertz tangential history cohesion sjkr rolling_friction epsd2
+fix m1 all property/global youngsModulus peratomtype{}
+fix m2 all property/global poissonsRatio peratomtype{}
+fix m3 all property/global coefficientRestitution peratomtypepair{}
+fix m4 all property/global coefficientFriction peratomtypepair{}
+fix m5 all property/global coefficientRollingFriction peratomtypepair{}
+fix m6 all property/global cohesionEnergyDensity peratomtypepair{}
+pair_style gran {MODEL}
 pair_coeff      * *
-timestep        1.0e-5
+timestep        {dt}
 fix gravi all gravity 9.81 vector 0.0 0.0 -1.0
-";
+",
+        per_type(&|m| m.youngs_modulus),
+        per_type(&|m| m.poisson_ratio),
+        per_pair(&|i| i.restitution),
+        per_pair(&|i| i.friction),
+        per_pair(&|i| i.rolling_friction),
+        per_pair(&|i| i.cohesion_energy_density),
+    )
+}
+
+/// The reference cases' preamble: their material table (type 1 particles, type 2 walls), step
+/// 10 µs and skin 1 mm.
+fn reference_preamble(read: &str) -> String {
+    preamble(read, &granmix::sim::settle::reference_materials(true), 1.0e-5, 1.0e-3)
+}
 
 /// Case B preparation: fill and settle with the paddle at rest, then a restart file.
 fn stir_prep_input() -> String {
     format!(
-        "{MATERIAL_AND_MODEL}read_data       ${{data}}\n{COEFFICIENTS}\
+        "{}\
 fix container all mesh/surface file ${{meshes}}/container.stl type 2
 fix paddle    all mesh/surface file ${{meshes}}/paddle.stl    type 2
-fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 2 meshes container paddle
+fix walls all wall/gran {MODEL} mesh n_meshes 2 meshes container paddle
 fix integr all nve/sphere
 thermo          1000
 thermo_modify   lost ignore norm no
 run             ${{steps}}
 write_restart   stir_settled.restart
-"
+",
+        reference_preamble("read_data       ${data}")
     )
 }
 
 /// Case B timed run: the paddle turns at 400 rpm (period 0.15 s) under a lid.
 fn stir_input() -> String {
     format!(
-        "{MATERIAL_AND_MODEL}read_restart    stir_settled.restart\n{COEFFICIENTS}\
+        "{}\
 fix container all mesh/surface file ${{meshes}}/container.stl type 2
 fix paddle    all mesh/surface file ${{meshes}}/paddle.stl    type 2
 fix lid       all mesh/surface file ${{meshes}}/lid.stl       type 2
-fix walls all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 mesh n_meshes 3 meshes container paddle lid
+fix walls all wall/gran {MODEL} mesh n_meshes 3 meshes container paddle lid
 fix rot all move/mesh mesh paddle rotate origin 0. 0. 0. axis 0. 0. 1. period 0.15
 fix integr all nve/sphere
 compute rke all erotate/sphere
@@ -222,23 +278,98 @@ thermo_style    custom step atoms ke c_rke
 thermo          1000
 thermo_modify   lost ignore norm no
 run             ${{steps}}
-"
+",
+        reference_preamble("read_restart    stir_settled.restart")
     )
 }
 
 /// The settle case in LIGGGHTS syntax: the paper's contact model on particles (type 1) and the
 /// five plane walls (type 2), the material and step of `granmix_sim::settle`.
 fn settle_input() -> String {
-    format!("{MATERIAL_AND_MODEL}read_data       ${{data}}\n{COEFFICIENTS}fix wx0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane 0.0
-fix wx1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 xplane ${{L}}
-fix wy0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 yplane 0.0
-fix wy1 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 yplane ${{L}}
-fix wz0 all wall/gran model hertz tangential history cohesion sjkr rolling_friction epsd2 primitive type 2 zplane 0.0
-fix integr all nve/sphere
+    let mut s = reference_preamble("read_data       ${data}");
+    for (name, plane, at) in [
+        ("wx0", "xplane", "0.0"),
+        ("wx1", "xplane", "${L}"),
+        ("wy0", "yplane", "0.0"),
+        ("wy1", "yplane", "${L}"),
+        ("wz0", "zplane", "0.0"),
+    ] {
+        let _ = writeln!(s, "fix {name} all wall/gran {MODEL} primitive type 2 {plane} {at}");
+    }
+    s.push_str(
+        "fix integr all nve/sphere
 compute rke all erotate/sphere
 thermo_style    custom step atoms ke c_rke
 thermo          1000
 thermo_modify   lost ignore norm no
-run             ${{steps}}
-")
+run             ${steps}
+",
+    );
+    s
+}
+
+/// The study's mixer case from a settled bed: the particles of the data file `${data}`, the
+/// `parts` as `(fix name, STL file in metres)` of the walls' type (the last of `table`), the one
+/// named `stirrer` turning about z at `rpm` from the first step; `${steps}` steps with the
+/// atoms, kinetic energies and the mean and highest centre as thermo output.
+pub(crate) fn mixer_input(parts: &[(String, PathBuf)], table: &PairTable, dt: f64, skin: f64, rpm: f64) -> String {
+    let mut s = preamble("read_data       ${data}", table, dt, skin);
+    let wall_type = table.len();
+    for (name, file) in parts {
+        let _ = writeln!(s, "fix {name} all mesh/surface file {} type {wall_type}", file.display());
+    }
+    let names: Vec<&str> = parts.iter().map(|p| p.0.as_str()).collect();
+    let _ = writeln!(s, "fix walls all wall/gran {MODEL} mesh n_meshes {} meshes {}", names.len(), names.join(" "));
+    let _ =
+        writeln!(s, "fix rot all move/mesh mesh stirrer rotate origin 0. 0. 0. axis 0. 0. 1. period {}", 60.0 / rpm);
+    s.push_str(
+        "fix integr all nve/sphere
+compute rke all erotate/sphere
+variable zr atom z
+compute zave all reduce ave v_zr
+compute ztop all reduce max v_zr
+thermo_style    custom step atoms ke c_rke c_zave c_ztop
+thermo          1000
+thermo_modify   lost ignore norm no
+run             ${steps}
+",
+    );
+    s
+}
+
+/// The last thermo row before the loop time of a run of `steps` steps in a LIGGGHTS log.
+pub(crate) fn last_thermo_row(log: &str, steps: u64) -> Option<Vec<f64>> {
+    let lines: Vec<&str> = log.lines().collect();
+    let end = lines.iter().position(|l| l.starts_with("Loop time of") && l.contains(&format!("for {steps} steps")))?;
+    lines[..end].iter().rev().find_map(|l| {
+        let v: Vec<f64> = l.split_whitespace().map(|w| w.parse::<f64>()).collect::<Result<_, _>>().ok()?;
+        (!v.is_empty()).then_some(v)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_preamble_writes_every_type_and_pair_of_the_table() {
+        let s = reference_preamble("read_data x.data");
+        assert!(s.contains("youngsModulus peratomtype 26000000 26000000\n"), "{s}");
+        assert!(s.contains("coefficientFriction peratomtypepair 2 0.6 0.4 0.4 0.4\n"), "{s}");
+        assert!(s.contains("cohesionEnergyDensity peratomtypepair 2 4000 4000 4000 4000\n"), "{s}");
+        assert!(s.contains("neighbor        0.001 bin\n") && s.contains("timestep        0.00001\n"), "{s}");
+        let case = granmix::mixer_case::MixerCase::study();
+        let plan = case.plan().unwrap();
+        let text = mixer_input(&[("stirrer".into(), PathBuf::from("s.stl"))], &plan.table, 1e-5, 6e-4, 400.0);
+        assert!(text.contains("coefficientRestitution peratomtypepair 3 "), "{text}");
+        assert!(text.contains("fix stirrer all mesh/surface file s.stl type 3\n"), "{text}");
+        assert!(text.contains("period 0.15\n"), "{text}");
+    }
+
+    #[test]
+    fn the_last_thermo_row_is_read() {
+        let log =
+            "Step Atoms KinEng\n 0 10 0\n 1000 10 0.5\nLoop time of 1.5 on 1 procs for 1000 steps with 10 atoms\n";
+        assert_eq!(last_thermo_row(log, 1000), Some(vec![1000.0, 10.0, 0.5]));
+    }
 }

@@ -1,8 +1,8 @@
 //! `cargo xtask <command>`: repository tasks that are not part of the library.
 //!
-//! * `bench settle|stir [--vs liggghts]`: throughput of the reference settle and stirred cases on
-//!   1 and 2 threads, optionally side by side with LIGGGHTS on 1 and 2 MPI ranks in the same
-//!   invocation;
+//! * `bench settle|stir|mixer [--vs liggghts] [--large]`: throughput of the reference settle and
+//!   stirred cases and of a study point's mixer case on 1 and 2 threads, optionally side by side
+//!   with LIGGGHTS on 1 and 2 MPI ranks in the same invocation (`--large`: settle at 10⁶);
 //! * `tidy`: repository policy (dependency direction, no I/O in physics kernels);
 //! * `geometry [--check]`: the generated mixer parts (STL) and their pictures;
 //! * `sweep STUDY [--jobs N] [--dry-run] [--force] [--emit-slurm DIR]`: a parameter study's points
@@ -37,7 +37,7 @@ struct Cli {
 enum Command {
     /// Benchmarks (particle-steps per second).
     Bench {
-        /// Which case: `settle` (reference case A).
+        /// Which case: `settle` (reference case A), `stir` (case B), `mixer` (a study point).
         case: bench::Case,
         /// Peer code to run side by side (`liggghts`); installed with apt-get when missing.
         #[arg(long)]
@@ -61,6 +61,10 @@ enum Command {
         /// shared reference folder beside the repository).
         #[arg(long)]
         meshes: Option<PathBuf>,
+        /// Settle only: 80,000 and 1,002,528 spheres (the settle lattice scaled up) instead of
+        /// `--sizes`, with the engine's bytes per particle (not in CI: minutes per run).
+        #[arg(long)]
+        large: bool,
     },
     /// Checks repository policy: dependency direction and forbidden calls in kernel crates.
     Tidy,
@@ -172,8 +176,8 @@ pub fn project_root() -> PathBuf {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Bench { case, vs, sizes, threads, steps, repeats, out, meshes } => {
-            bench::run(&bench::BenchParams { case, vs, sizes, threads, steps, repeats, out, meshes })
+        Command::Bench { case, vs, sizes, threads, steps, repeats, out, meshes, large } => {
+            bench::run(&bench::BenchParams { case, vs, sizes, threads, steps, repeats, out, meshes, large })
         }
         Command::Tidy => tidy::run(),
         Command::Sweep { study, jobs, threads, dry_run, force, cache, emit_slurm, out, granmix } => {
