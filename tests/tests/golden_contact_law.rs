@@ -31,7 +31,7 @@ fn golden_path() -> PathBuf {
 /// below it, the particles started downwards.
 fn case() -> World {
     let mut case = SettleCase::reference(SITES_PER_ROW, true);
-    assert!(PARTICLES <= LAYERS * SITES_PER_ROW * SITES_PER_ROW);
+    const { assert!(PARTICLES <= LAYERS * SITES_PER_ROW * SITES_PER_ROW) };
     case.bands[0].count = PARTICLES;
     case.lattice = Lattice { floor_gap: 14.0e-3, ..Lattice::REFERENCE };
     let (mut w, _) = case.build();
