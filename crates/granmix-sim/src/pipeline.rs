@@ -159,6 +159,26 @@ impl Pipeline {
         self.run(world, params, 1)
     }
 
+    /// Runs `steps` steps in calls of at most `chunk` steps, calling `each` with the world after
+    /// every call (a benchmark samples the kinetic energy this way, outside the time loop).
+    pub fn run_chunked(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        steps: u64,
+        chunk: u64,
+        mut each: impl FnMut(&World),
+    ) -> Result<(), StepError> {
+        let mut done = 0;
+        while done < steps {
+            let n = (steps - done).min(chunk.max(1));
+            self.run(world, params, n)?;
+            done += n;
+            each(world);
+        }
+        Ok(())
+    }
+
     /// Runs `steps` steps on rayon's global pool (the calling thread only waits, which avoids
     /// waking the pool for every parallel stage). Between two steps of one call the final half
     /// kick of a step is fused with the first half kick of the next: the particle arrays are

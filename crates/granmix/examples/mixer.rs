@@ -90,13 +90,7 @@ fn run(dir: &Path, steps: u64, json: bool) {
     let mut pipe = Pipeline::new();
     let t = std::time::Instant::now();
     let mut ke = Vec::new();
-    let mut done = 0;
-    while done < steps {
-        let chunk = (steps - done).min(1000);
-        pipe.run(&mut world, &params, chunk).unwrap_or_else(|e| fail(e));
-        done += chunk;
-        ke.push(world.kinetic_energy());
-    }
+    pipe.run_chunked(&mut world, &params, steps, 1000, |w| ke.push(w.kinetic_energy())).unwrap_or_else(|e| fail(e));
     let wall = t.elapsed().as_secs_f64();
     let n = world.particles.len();
     let pss = n as f64 * steps as f64 / wall;

@@ -32,13 +32,7 @@ fn main() {
     let mut pipe = Pipeline::new();
     let mut ke = Vec::new();
     let t = std::time::Instant::now();
-    let mut done = 0;
-    while done < steps {
-        let chunk = (steps - done).min(1000);
-        pipe.run(&mut world, &params, chunk).expect("settle case runs");
-        done += chunk;
-        ke.push(world.kinetic_energy());
-    }
+    pipe.run_chunked(&mut world, &params, steps, 1000, |w| ke.push(w.kinetic_energy())).expect("settle case runs");
     let wall = t.elapsed().as_secs_f64();
     let n_particles = world.particles.len();
     let pss = n_particles as f64 * steps as f64 / wall;
