@@ -1,11 +1,7 @@
-//! Normal contact slot: the repulsion of the overlapping surfaces.
-//!
-//! Models: [`hertz`] (Hertz spring with restitution-based damping). The slot has no `Off`
-//! model: without a normal force nothing keeps two particles apart.
+//! Normal contact slot: Hertz spring with restitution-based damping.
 
 mod hertz;
 
-use crate::lane::Lane;
 pub use hertz::hertz;
 use serde::{Deserialize, Serialize};
 
@@ -17,34 +13,28 @@ pub enum NormalModel {
     Hertz,
 }
 
-impl NormalModel {
-    /// Every model under the name a scenario gives it.
-    pub const NAMES: [(&'static str, NormalModel); 1] = [("hertz", NormalModel::Hertz)];
-}
-
-/// What the normal slot needs from the contact geometry and kinematics, on lanes
-/// ([`crate::lane`]).
+/// What the normal slot needs from the contact geometry and kinematics.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct NormalInput<L: Lane = f64> {
+pub struct NormalInput {
     /// Overlap `δn > 0` [m].
-    pub overlap: L,
+    pub overlap: f64,
     /// Normal relative velocity `vn = (vi - vj)·n` [m/s]; negative while approaching.
-    pub normal_velocity: L,
+    pub normal_velocity: f64,
     /// Effective radius `R*` [m].
-    pub effective_radius: L,
+    pub effective_radius: f64,
     /// Effective mass `m*` [kg].
-    pub effective_mass: L,
+    pub effective_mass: f64,
 }
 
 /// Typed output of the normal slot, passed explicitly to the cohesion, tangential and rolling slots.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct NormalOutput<L: Lane = f64> {
+pub struct NormalOutput {
     /// Normal force along `n`, elastic plus damping, positive = repulsive [N].
-    pub force: L,
+    pub force: f64,
     /// Elastic part `kn δn` [N].
-    pub elastic_force: L,
+    pub elastic_force: f64,
     /// Tangential (Mindlin) stiffness `kt = 8 G* sqrt(R* δn)` [N/m], also the base of the EPSD2 rolling stiffness.
-    pub tangential_stiffness: L,
+    pub tangential_stiffness: f64,
     /// Tangential dashpot coefficient `γt` [kg/s].
-    pub tangential_damping: L,
+    pub tangential_damping: f64,
 }
