@@ -76,7 +76,7 @@ pub const PREVIOUS_CHECKPOINT: &str = "checkpoint.prev.bin";
 /// Files a run writes into its directory besides the checkpoints: their presence marks a
 /// directory that already holds a run's output.
 const RUN_OUTPUTS: [&str; 7] =
-    ["timeseries.csv", "discharge.csv", "loads.csv", "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
+    ["timeseries.csv", "discharge.csv", LOADS_FILE, "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
 
 /// Where the run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -163,6 +163,12 @@ pub struct Runner {
     next_loads: f64,
     /// Rows of `loads.csv` not yet written (written at every frame and checkpoint).
     loads: Vec<LoadsRow>,
+}
+
+/// The first multiple of `every` after `t` [s] (a time within 10⁻⁶ intervals of a multiple counts
+/// as on it): when the next frame or load row is due.
+fn next_multiple(t: f64, every: f64) -> f64 {
+    ((t / every + 1e-6).floor() + 1.0) * every
 }
 
 fn splitmix(state: &mut u64) -> f64 {
@@ -299,10 +305,7 @@ impl Runner {
         let t_end = t_discharge + ph.discharge;
         let stirrer = world.tools.len() - 1 - scenario.mixer.fixed.len();
         let analyzer = Analyzer::new(&scenario, &plan);
-        let next_loads = scenario
-            .output
-            .loads_every
-            .map_or(f64::INFINITY, |every| ((world.time / every + 1e-6).floor() + 1.0) * every);
+        let next_loads = scenario.output.loads_every.map_or(f64::INFINITY, |every| next_multiple(world.time, every));
         Self {
             scenario,
             plan,
@@ -614,7 +617,7 @@ impl Runner {
         append_rows(&self.dir.join("timeseries.csv"), &[row]).map_err(err)?;
         self.flush_loads()?;
         let every = self.scenario.output.every;
-        self.state.next_output = ((self.world.time / every + 1e-6).floor() + 1.0) * every;
+        self.state.next_output = next_multiple(self.world.time, every);
         Ok(())
     }
 
@@ -629,7 +632,7 @@ impl Runner {
             stirrer_torque: load.axial_torque,
             stirrer_power: load.power,
         });
-        self.next_loads = ((w.time / every + 1e-6).floor() + 1.0) * every;
+        self.next_loads = next_multiple(w.time, every);
     }
 
     /// Writes the load rows kept since the last call to `loads.csv`.
