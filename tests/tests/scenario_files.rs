@@ -39,7 +39,7 @@ fn the_quickstart_is_small() {
 fn bad_inputs_give_clear_errors_naming_file_and_field() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/bad");
     let all = files(&dir);
-    assert_eq!(all.len(), 41);
+    assert_eq!(all.len(), 42);
     let mut wrong = Vec::new();
     for f in all {
         let text = String::from_utf8_lossy(&std::fs::read(&f).unwrap()).into_owned();
@@ -67,4 +67,31 @@ fn a_byte_order_mark_is_skipped() {
     let text = format!("\u{feff}{}", std::fs::read_to_string(&f).unwrap());
     let s = Scenario::parse(&text, &f).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s, Scenario::load(&f).unwrap());
+}
+
+#[test]
+fn the_contact_law_is_chosen_by_name() {
+    use granmix::contact::{rolling::RollingModel, ContactLaw};
+    let f = Path::new("law.ron");
+    let world_law = |text: &str| {
+        let s = Scenario::parse(text, f).unwrap_or_else(|e| panic!("{e}"));
+        let plan = s.plan(f).unwrap_or_else(|e| panic!("{e}"));
+        granmix::run::build_world(&s, &plan).unwrap().0.law
+    };
+    let tiny = granmix_tests::TINY_SCENARIO;
+    assert_eq!(world_law(tiny), ContactLaw::paper());
+    let body = tiny.trim_end().strip_suffix(')').unwrap();
+    let named =
+        format!(r#"{body} contact_law: (normal: "hertz", tangential: "mindlin", cohesion: "sjkr", rolling: "epsd2"))"#);
+    assert_eq!(world_law(&named), ContactLaw::paper());
+    let off = format!(r#"{body} contact_law: (tangential: "off", cohesion: "off", rolling: "off"))"#);
+    assert_eq!(world_law(&off), ContactLaw::hertz_only());
+    let rolling_off = format!(r#"{body} contact_law: (rolling: "off"))"#);
+    assert_eq!(world_law(&rolling_off), ContactLaw { rolling: RollingModel::Off, ..ContactLaw::paper() });
+    let bad = format!(r#"{body} contact_law: (tangential: "coulomb"))"#);
+    let e = Scenario::parse(&bad, f).unwrap().plan(f).unwrap_err().to_string();
+    assert!(
+        e.contains("law.ron: contact_law.tangential: \"coulomb\" is not a tangential model; it must be one of \"mindlin\", \"off\""),
+        "{e}"
+    );
 }

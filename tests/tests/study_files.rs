@@ -169,6 +169,16 @@ fn cache_keys_follow_the_physics_and_the_version() {
     let mut scored = p.scenario.clone();
     scored.analysis.cell = (0.03, 0.03, 0.024);
     assert_eq!(cache_key(&scored, path, &version), key);
+    // The paper's contact law, written out or left out, is not serialised, so the keys of every
+    // scenario from before the field existed stay; another model in a slot is another run.
+    let json = serde_json::to_string(&p.scenario).unwrap();
+    assert!(!json.contains("contact_law"), "{json}");
+    let mut written = p.scenario.clone();
+    written.contact_law = granmix::scenario::ContactLawSpec::default();
+    assert_eq!(cache_key(&written, path, &version), key);
+    let mut rolling_off = p.scenario.clone();
+    rolling_off.contact_law.rolling = "off".into();
+    assert_ne!(cache_key(&rolling_off, path, &version), key);
 }
 
 #[test]

@@ -44,7 +44,8 @@ fn cohesive_force_is_energy_density_times_geometric_area() {
 /// exact lens area).
 fn equilibrium_overlap(r: f64, e_star: f64) -> f64 {
     let net = |d: f64| {
-        4.0 / 3.0 * e_star * (r / 2.0).sqrt() * d.powf(1.5) - KC * contact_area_sphere_sphere(2.0 * r - d, r, r)
+        let dist = 2.0 * r - d;
+        4.0 / 3.0 * e_star * (r / 2.0).sqrt() * d.powf(1.5) - KC * contact_area_sphere_sphere(dist, 1.0 / dist, r, r)
     };
     let (mut lo, mut hi) = (1e-12, 0.5 * r);
     for _ in 0..200 {

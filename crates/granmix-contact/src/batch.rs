@@ -1,170 +1,16 @@
 //! The sphere–sphere contact law evaluated on four contacts at once.
 //!
-//! [`contact_sphere_sphere_x4`] performs, lane by lane, exactly the floating-point operations of
-//! [`crate::contact_sphere_sphere`] in the same order (IEEE arithmetic is exact per lane and no
-//! fused multiply-add is used), so its results are bit-identical to the scalar kernel's; the test
-//! below checks this on random contacts. The lane arrays are plain `[f64; 4]`, which the compiler
-//! turns into SSE2 or AVX instructions; the branches of the Coulomb cap and the rolling limit
-//! become lane selects.
+//! [`contact_sphere_sphere_x4`] runs the slot models of [`crate::contact_sphere_sphere`]
+//! ([`crate::evaluate_contact`] and the pair frame, written once over [`crate::lane::Lane`]) with
+//! the four-lane type [`F4`]. Every lane performs the floating-point operations of the scalar
+//! kernel in the same order (IEEE arithmetic is exact per lane and no fused multiply-add is
+//! used), so its results are bit-identical to the scalar kernel's; the test below checks this on
+//! random contacts. The lane arrays are plain `[f64; 4]`, which the compiler turns into SSE2 or
+//! AVX instructions; the branches of the Coulomb cap and the rolling limit become lane selects.
 
-use crate::cohesion::CohesionModel;
-use crate::rolling::RollingModel;
-use crate::tangential::TangentialModel;
-use crate::{ContactLaw, PairParams};
-
-/// Number of contacts evaluated together.
-pub const LANES: usize = 4;
-
-/// Four `f64` lanes.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct F4(pub [f64; LANES]);
-
-impl std::ops::Add for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn add(self, o: F4) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l] + o.0[l]))
-    }
-}
-impl std::ops::Sub for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn sub(self, o: F4) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l] - o.0[l]))
-    }
-}
-impl std::ops::Mul for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn mul(self, o: F4) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l] * o.0[l]))
-    }
-}
-impl std::ops::Div for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn div(self, o: F4) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l] / o.0[l]))
-    }
-}
-impl std::ops::Neg for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn neg(self) -> F4 {
-        F4(std::array::from_fn(|l| -self.0[l]))
-    }
-}
-
-impl F4 {
-    /// All lanes equal to `x`.
-    #[inline(always)]
-    pub fn splat(x: f64) -> F4 {
-        F4([x; LANES])
-    }
-    /// Lane-wise square root.
-    #[inline(always)]
-    pub fn sqrt(self) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l].sqrt()))
-    }
-    /// Lane-wise absolute value.
-    #[inline(always)]
-    pub fn abs(self) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l].abs()))
-    }
-    /// Lane-wise `self > o`.
-    #[inline(always)]
-    pub fn gt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] > o.0[l])
-    }
-    /// Lane-wise `self < o`.
-    #[inline(always)]
-    pub fn lt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] < o.0[l])
-    }
-    /// `if mask { a } else { b }`, lane-wise.
-    #[inline(always)]
-    pub fn select(mask: [bool; LANES], a: F4, b: F4) -> F4 {
-        F4(std::array::from_fn(|l| if mask[l] { a.0[l] } else { b.0[l] }))
-    }
-}
-
-/// Four 3-vectors, one per lane (structure of arrays).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct V4 {
-    /// x components.
-    pub x: F4,
-    /// y components.
-    pub y: F4,
-    /// z components.
-    pub z: F4,
-}
-
-impl std::ops::Add for V4 {
-    type Output = V4;
-    #[inline(always)]
-    fn add(self, o: V4) -> V4 {
-        V4 { x: self.x + o.x, y: self.y + o.y, z: self.z + o.z }
-    }
-}
-impl std::ops::Sub for V4 {
-    type Output = V4;
-    #[inline(always)]
-    fn sub(self, o: V4) -> V4 {
-        V4 { x: self.x - o.x, y: self.y - o.y, z: self.z - o.z }
-    }
-}
-impl std::ops::Neg for V4 {
-    type Output = V4;
-    #[inline(always)]
-    fn neg(self) -> V4 {
-        V4 { x: -self.x, y: -self.y, z: -self.z }
-    }
-}
-
-impl V4 {
-    /// `self * s`, component-wise (as `DVec3 * f64`).
-    #[inline(always)]
-    pub fn scale(self, s: F4) -> V4 {
-        V4 { x: self.x * s, y: self.y * s, z: self.z * s }
-    }
-    /// `s * self` (as `f64 * DVec3`; the same bits as [`V4::scale`]).
-    #[inline(always)]
-    pub fn scaled_by(self, s: F4) -> V4 {
-        V4 { x: s * self.x, y: s * self.y, z: s * self.z }
-    }
-    /// `self / s`, component-wise.
-    #[inline(always)]
-    pub fn div_lanes(self, s: F4) -> V4 {
-        V4 { x: self.x / s, y: self.y / s, z: self.z / s }
-    }
-    /// Dot product in glam's order `(x·x + y·y) + z·z`.
-    #[inline(always)]
-    pub fn dot(self, o: V4) -> F4 {
-        self.x * o.x + self.y * o.y + self.z * o.z
-    }
-    /// Cross product in glam's order.
-    #[inline(always)]
-    pub fn cross(self, o: V4) -> V4 {
-        V4 { x: self.y * o.z - o.y * self.z, y: self.z * o.x - o.z * self.x, z: self.x * o.y - o.x * self.y }
-    }
-    /// Lane-wise select.
-    #[inline(always)]
-    pub fn select(mask: [bool; LANES], a: V4, b: V4) -> V4 {
-        V4 { x: F4::select(mask, a.x, b.x), y: F4::select(mask, a.y, b.y), z: F4::select(mask, a.z, b.z) }
-    }
-    /// Writes lane `l` of each component.
-    #[inline(always)]
-    pub fn set(&mut self, l: usize, v: [f64; 3]) {
-        self.x.0[l] = v[0];
-        self.y.0[l] = v[1];
-        self.z.0[l] = v[2];
-    }
-    /// Lane `l` as `[x, y, z]`.
-    #[inline(always)]
-    pub fn get(&self, l: usize) -> [f64; 3] {
-        [self.x.0[l], self.y.0[l], self.z.0[l]]
-    }
-}
+pub use crate::lane::{F4, LANES, V4};
+use crate::law::{sphere_pair_frame, SpherePair};
+use crate::{evaluate_contact, ContactHistory, ContactLaw, PairCoefficients, PairParams};
 
 /// Four touching sphere pairs, laid out lane by lane. Lanes not in use must hold a copy of a used
 /// lane (their results are ignored).
@@ -273,94 +119,33 @@ pub struct ForcesX4 {
 #[inline(always)]
 pub fn contact_sphere_sphere_x4(law: &ContactLaw, batch: &mut SpherePairBatch, dt: f64) -> ForcesX4 {
     let b = &*batch;
-    let (ri, rj) = (b.radius_i, b.radius_j);
-    // Geometry (law::sphere_pair_frame).
-    let rsum = ri + rj;
-    let r = b.r2.sqrt();
-    let msum = b.mass_i + b.mass_j;
-    let inv = F4::splat(1.0) / (r * rsum * msum);
-    let inv_r = rsum * msum * inv;
-    let n = b.d.scale(inv_r);
-    let overlap = rsum - r;
-    let half = F4::splat(0.5);
-    let lever_i = ri - half * overlap;
-    let lever_j = rj - half * overlap;
-    let area = match law.cohesion {
-        CohesionModel::Off => F4::splat(0.0),
-        CohesionModel::Sjkr => {
-            let f = (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj);
-            F4::splat(-0.25 * std::f64::consts::PI) * f * inv_r * inv_r
-        }
+    let pair = SpherePair {
+        d: b.d,
+        r2: b.r2,
+        radius_i: b.radius_i,
+        radius_j: b.radius_j,
+        mass_i: b.mass_i,
+        mass_j: b.mass_j,
+        velocity_i: b.velocity_i,
+        velocity_j: b.velocity_j,
+        omega_i: b.omega_i,
+        omega_j: b.omega_j,
     };
-    let r_eff = ri * rj * r * msum * inv;
-    let m_eff = b.mass_i * b.mass_j * r * rsum * inv;
-    let rel_v = b.velocity_i - b.velocity_j;
-    let spin = b.omega_i.scaled_by(lever_i) + b.omega_j.scaled_by(lever_j);
-    let rel_w = b.omega_i - b.omega_j;
-
-    // Normal slot (normal::hertz).
-    let vn = rel_v.dot(n);
-    let sqrt_rd = (r_eff * overlap).sqrt();
-    let sn = F4::splat(2.0) * b.effective_youngs_modulus * sqrt_rd;
-    let st = F4::splat(8.0) * b.effective_shear_modulus * sqrt_rd;
-    let kn = F4::splat(4.0 / 3.0) * b.effective_youngs_modulus * sqrt_rd;
-    let gamma_n = b.damping_prefactor * (sn * m_eff).sqrt();
-    let gamma_t = if law.tangential_damping { gamma_n * b.tangential_damping_ratio } else { F4::splat(0.0) };
-    let elastic = kn * overlap;
-    let mut fnorm = elastic - gamma_n * vn;
-    if law.limit_force {
-        fnorm = F4::select(fnorm.lt(F4::splat(0.0)), F4::splat(0.0), fnorm);
-    }
-    // Cohesion slot.
-    let fcoh = match law.cohesion {
-        CohesionModel::Off => F4::splat(0.0),
-        CohesionModel::Sjkr => -b.cohesion_energy_density * area,
+    let params = PairCoefficients {
+        effective_youngs_modulus: b.effective_youngs_modulus,
+        effective_shear_modulus: b.effective_shear_modulus,
+        damping_prefactor: b.damping_prefactor,
+        tangential_damping_ratio: b.tangential_damping_ratio,
+        friction: b.friction,
+        rolling_friction: b.rolling_friction,
+        cohesion_energy_density: b.cohesion_energy_density,
     };
-    let fn_limit = if law.tangential_reduce { fnorm + fcoh } else { fnorm };
-    let mut force = n.scale(fnorm + fcoh);
-    let mut torque_i = V4::default();
-    let mut torque_j = V4::default();
-
-    // Tangential slot (tangential::history).
-    let mut shear = b.shear;
-    if let TangentialModel::History = law.tangential {
-        let vt = rel_v - n.scale(vn);
-        let slip = vt + n.cross(spin);
-        let mut xi = shear + slip.scale(F4::splat(dt));
-        xi = xi - n.scale(xi.dot(n));
-        let kt = st;
-        let ft = xi.scaled_by(-kt);
-        let ft_limit = b.friction * fn_limit.abs();
-        let e2 = kt * kt * xi.dot(xi);
-        let sliding = e2.gt(ft_limit * ft_limit);
-        let ratio = ft_limit / e2.sqrt();
-        let ft_slide = ft.scale(ratio);
-        let xi_slide = (-ft_slide).div_lanes(kt);
-        let ft_stick = ft - slip.scaled_by(gamma_t);
-        let ft = V4::select(sliding, ft_slide, ft_stick);
-        shear = V4::select(sliding, xi_slide, xi);
-        force = force + ft;
-        let nxf = n.cross(ft);
-        torque_i = nxf.scaled_by(-lever_i);
-        torque_j = nxf.scaled_by(-lever_j);
-    }
-    // Rolling slot (rolling::epsd2).
-    let mut rolling = b.rolling_torque;
-    if let RollingModel::Epsd2 = law.rolling {
-        let wt = rel_w - n.scale(rel_w.dot(n));
-        let kr = st * r_eff * r_eff;
-        let m = rolling + wt.scale(F4::splat(dt) * kr);
-        let m = m - n.scale(m.dot(n));
-        let limit = fn_limit.abs() * r_eff * b.rolling_friction;
-        let mag2 = m.dot(m);
-        let capped = m.scale(limit / mag2.sqrt());
-        rolling = V4::select(mag2.gt(limit * limit), capped, m);
-        torque_i = torque_i - rolling;
-        torque_j = torque_j + rolling;
-    }
-    batch.shear = shear;
-    batch.rolling_torque = rolling;
-    ForcesX4 { force_on_i: force, torque_on_i: torque_i, torque_on_j: torque_j }
+    let mut history = ContactHistory { shear: b.shear, rolling_torque: b.rolling_torque };
+    let (geom, kin) = sphere_pair_frame(law, &pair);
+    let out = evaluate_contact(law, &params, &geom, &kin, &mut history, dt);
+    batch.shear = history.shear;
+    batch.rolling_torque = history.rolling_torque;
+    ForcesX4 { force_on_i: out.force_on_i, torque_on_i: out.torque_on_i, torque_on_j: out.torque_on_j }
 }
 
 #[cfg(test)]

@@ -1,15 +1,20 @@
 //! Composition of the four slots into one contact law, and the two pairwise kernels
 //! [`contact_sphere_sphere`] and [`contact_sphere_wall`].
 //!
+//! The composition [`evaluate_contact`] and the pair frame are written once over a lane type
+//! ([`crate::lane`]): the scalar kernels here and the four-lane kernel of [`crate::batch`] run
+//! the same slot models.
+//!
 //! Sign convention: the unit normal `n` points from the partner (sphere j or the wall) to
 //! sphere i; forces and torques are returned for i (and the torque for j). Slot order is that of
 //! LIGGGHTS: normal, cohesion, tangential, rolling.
 
 use crate::cohesion::{self, CohesionModel};
+use crate::lane::{Lane, Vec3Lane};
 use crate::normal::{self, NormalInput, NormalModel};
 use crate::rolling::{self, RollingInput, RollingModel};
 use crate::tangential::{self, TangentialInput, TangentialModel};
-use crate::PairParams;
+use crate::{PairCoefficients, PairParams};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -78,13 +83,14 @@ impl Default for ContactLaw {
     }
 }
 
-/// Per-contact state of the slots. Antisymmetric: seen from the other partner both vectors flip sign.
+/// Per-contact state of the slots, one contact's (`V = DVec3`) or one per lane
+/// ([`crate::lane::V4`]). Antisymmetric: seen from the other partner both vectors flip sign.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct ContactHistory {
+pub struct ContactHistory<V = DVec3> {
     /// Tangential shear displacement `ξ` [m].
-    pub shear: DVec3,
+    pub shear: V,
     /// EPSD2 stored rolling torque `M_r` [N m].
-    pub rolling_torque: DVec3,
+    pub rolling_torque: V,
 }
 
 impl ContactHistory {
@@ -97,62 +103,63 @@ impl ContactHistory {
     }
 }
 
-/// Contact geometry shared by all slots.
+/// Contact geometry shared by all slots, on lanes ([`crate::lane`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PairGeometry {
+pub struct PairGeometry<L: Lane = f64> {
     /// Unit normal from j (or the wall) to i.
-    pub normal: DVec3,
+    pub normal: L::Vec3,
     /// Overlap `δn > 0` [m].
-    pub overlap: f64,
+    pub overlap: L,
     /// Effective radius `R*` [m].
-    pub effective_radius: f64,
+    pub effective_radius: L,
     /// Effective mass `m*` [kg].
-    pub effective_mass: f64,
+    pub effective_mass: L,
     /// Lever arm from the centre of i to the contact point, `R_i - δ/2` [m].
-    pub lever_i: f64,
+    pub lever_i: L,
     /// Lever arm from the centre of j, `R_j - δ/2` [m] (0 for a wall).
-    pub lever_j: f64,
+    pub lever_j: L,
     /// Contact area for cohesion [m²].
-    pub cohesion_area: f64,
+    pub cohesion_area: L,
 }
 
-/// Contact kinematics shared by all slots.
+/// Contact kinematics shared by all slots, on lanes ([`crate::lane`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PairKinematics {
+pub struct PairKinematics<L: Lane = f64> {
     /// Relative translational velocity `v_i - v_j` (for a wall, minus the wall's velocity at the contact point) [m/s].
-    pub relative_velocity: DVec3,
+    pub relative_velocity: L::Vec3,
     /// `c_i ω_i + c_j ω_j` [m/s]: the surface slip is `v_t + n × spin_term`.
-    pub spin_term: DVec3,
+    pub spin_term: L::Vec3,
     /// Relative rolling rate `ω_r` [rad/s].
-    pub relative_omega: DVec3,
+    pub relative_omega: L::Vec3,
 }
 
-/// What a contact does to its two partners.
+/// What a contact does to its two partners, on lanes ([`crate::lane`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ContactForces {
+pub struct ContactForces<L: Lane = f64> {
     /// Force on i [N] (j receives the opposite).
-    pub force_on_i: DVec3,
+    pub force_on_i: L::Vec3,
     /// Torque on i [N m].
-    pub torque_on_i: DVec3,
+    pub torque_on_i: L::Vec3,
     /// Torque on j [N m] (for a wall: the torque the wall receives about the sphere centre is not
     /// meaningful; use the force and the contact point instead).
-    pub torque_on_j: DVec3,
+    pub torque_on_j: L::Vec3,
     /// Normal force of the normal slot, elastic plus damping, positive = repulsive [N].
-    pub normal_force: f64,
+    pub normal_force: L,
     /// Cohesive force along the normal, negative = attractive [N].
-    pub cohesion_force: f64,
+    pub cohesion_force: L,
 }
 
-/// Evaluates the slots in order for one touching contact and updates its history.
+/// Evaluates the slots in order for one touching contact (or one per lane) and updates its
+/// history. `params` is [`PairParams::coefficients`] for one contact.
 #[inline(always)]
-pub fn evaluate_contact(
+pub fn evaluate_contact<L: Lane>(
     law: &ContactLaw,
-    params: &PairParams,
-    geom: &PairGeometry,
-    kin: &PairKinematics,
-    history: &mut ContactHistory,
+    params: &PairCoefficients<L>,
+    geom: &PairGeometry<L>,
+    kin: &PairKinematics<L>,
+    history: &mut ContactHistory<L::Vec3>,
     dt: f64,
-) -> ContactForces {
+) -> ContactForces<L> {
     let n = geom.normal;
     let vn = kin.relative_velocity.dot(n);
     let nin = NormalInput {
@@ -165,33 +172,33 @@ pub fn evaluate_contact(
         NormalModel::Hertz => normal::hertz(params, &nin, law.limit_force, law.tangential_damping),
     };
     let cohesion_force = match law.cohesion {
-        CohesionModel::Off => 0.0,
-        CohesionModel::Sjkr => cohesion::sjkr_force(params.interaction.cohesion_energy_density, geom.cohesion_area),
+        CohesionModel::Off => L::splat(0.0),
+        CohesionModel::Sjkr => cohesion::sjkr_force(params.cohesion_energy_density, geom.cohesion_area),
     };
     let limit_force = if law.tangential_reduce { normal_out.force + cohesion_force } else { normal_out.force };
 
-    let mut force = n * (normal_out.force + cohesion_force);
-    let mut torque_i = DVec3::ZERO;
-    let mut torque_j = DVec3::ZERO;
+    let mut force = n.scale(normal_out.force + cohesion_force);
+    let mut torque_i = L::Vec3::ZERO;
+    let mut torque_j = L::Vec3::ZERO;
 
     match law.tangential {
         TangentialModel::Off => {}
         TangentialModel::History => {
-            let vt = kin.relative_velocity - n * vn;
+            let vt = kin.relative_velocity - n.scale(vn);
             let slip = vt + n.cross(kin.spin_term);
             let tin = TangentialInput {
                 normal: n,
                 slip_velocity: slip,
                 stiffness: normal_out.tangential_stiffness,
                 damping: normal_out.tangential_damping,
-                friction: params.interaction.friction,
+                friction: params.friction,
                 normal_force: limit_force,
             };
-            let ft = tangential::history(&tin, &mut history.shear, dt);
-            force += ft;
+            let ft = tangential::mindlin(&tin, &mut history.shear, dt);
+            force = force + ft;
             let nxf = n.cross(ft);
-            torque_i = -geom.lever_i * nxf;
-            torque_j = -geom.lever_j * nxf;
+            torque_i = nxf.scale(-geom.lever_i);
+            torque_j = nxf.scale(-geom.lever_j);
         }
     }
     match law.rolling {
@@ -202,12 +209,12 @@ pub fn evaluate_contact(
                 relative_omega: kin.relative_omega,
                 tangential_stiffness: normal_out.tangential_stiffness,
                 effective_radius: geom.effective_radius,
-                rolling_friction: params.interaction.rolling_friction,
+                rolling_friction: params.rolling_friction,
                 normal_force: limit_force,
             };
             let mr = rolling::epsd2(&rin, &mut history.rolling_torque, dt);
-            torque_i -= mr;
-            torque_j += mr;
+            torque_i = torque_i - mr;
+            torque_j = torque_j + mr;
         }
     }
     ContactForces {
@@ -236,8 +243,7 @@ pub struct SphereState {
 
 /// Sphere–sphere contact. Returns `None` (and clears the history) when the spheres do not overlap.
 ///
-/// The geometry uses one division for `1/r`, `R*` and `m*` together; [`crate::batch`] repeats
-/// these operations lane by lane, so both give the same bits.
+/// The geometry uses one division for `1/r`, `R*` and `m*` together.
 #[inline(always)]
 pub fn contact_sphere_sphere(
     law: &ContactLaw,
@@ -254,49 +260,78 @@ pub fn contact_sphere_sphere(
         *history = ContactHistory::ZERO;
         return None;
     }
-    let (geom, kin) = sphere_pair_frame(law, d, r2, a, b);
-    Some(evaluate_contact(law, params, &geom, &kin, history, dt))
+    let pair = SpherePair {
+        d,
+        r2,
+        radius_i: a.radius,
+        radius_j: b.radius,
+        mass_i: a.mass,
+        mass_j: b.mass,
+        velocity_i: a.velocity,
+        velocity_j: b.velocity,
+        omega_i: a.omega,
+        omega_j: b.omega,
+    };
+    let (geom, kin) = sphere_pair_frame(law, &pair);
+    Some(evaluate_contact(law, &params.coefficients(), &geom, &kin, history, dt))
 }
 
-/// Contact frame of two touching spheres from their centre difference `d = x_a - x_b` and `|d|²`.
+/// Two touching spheres (or one pair per lane) as the pair frame needs them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SpherePair<L: Lane> {
+    /// `x_i - x_j` [m].
+    pub d: L::Vec3,
+    /// `|x_i - x_j|²` [m²].
+    pub r2: L,
+    /// Radius of i [m].
+    pub radius_i: L,
+    /// Radius of j [m].
+    pub radius_j: L,
+    /// Mass of i [kg].
+    pub mass_i: L,
+    /// Mass of j [kg].
+    pub mass_j: L,
+    /// Velocity of i [m/s].
+    pub velocity_i: L::Vec3,
+    /// Velocity of j [m/s].
+    pub velocity_j: L::Vec3,
+    /// Angular velocity of i [rad/s].
+    pub omega_i: L::Vec3,
+    /// Angular velocity of j [rad/s].
+    pub omega_j: L::Vec3,
+}
+
+/// Contact frame of two touching spheres.
 #[inline(always)]
-pub(crate) fn sphere_pair_frame(
-    law: &ContactLaw,
-    d: DVec3,
-    r2: f64,
-    a: &SphereState,
-    b: &SphereState,
-) -> (PairGeometry, PairKinematics) {
-    let (ri, rj) = (a.radius, b.radius);
+pub(crate) fn sphere_pair_frame<L: Lane>(law: &ContactLaw, p: &SpherePair<L>) -> (PairGeometry<L>, PairKinematics<L>) {
+    let (ri, rj) = (p.radius_i, p.radius_j);
     let rsum = ri + rj;
-    let r = r2.sqrt();
-    let msum = a.mass + b.mass;
-    let inv = 1.0 / (r * rsum * msum);
+    let r = p.r2.sqrt();
+    let msum = p.mass_i + p.mass_j;
+    let inv = L::splat(1.0) / (r * rsum * msum);
     let inv_r = rsum * msum * inv;
-    let n = d * inv_r;
+    let n = p.d.scale(inv_r);
     let overlap = rsum - r;
-    let lever_i = ri - 0.5 * overlap;
-    let lever_j = rj - 0.5 * overlap;
+    let half = L::splat(0.5);
+    let lever_i = ri - half * overlap;
+    let lever_j = rj - half * overlap;
     let cohesion_area = match law.cohesion {
-        CohesionModel::Off => 0.0,
-        CohesionModel::Sjkr => {
-            let f = (r - ri - rj) * (r + ri - rj) * (r - ri + rj) * (r + ri + rj);
-            -0.25 * std::f64::consts::PI * f * inv_r * inv_r
-        }
+        CohesionModel::Off => L::splat(0.0),
+        CohesionModel::Sjkr => cohesion::contact_area_sphere_sphere(r, inv_r, ri, rj),
     };
     let geom = PairGeometry {
         normal: n,
         overlap,
         effective_radius: ri * rj * r * msum * inv,
-        effective_mass: a.mass * b.mass * r * rsum * inv,
+        effective_mass: p.mass_i * p.mass_j * r * rsum * inv,
         lever_i,
         lever_j,
         cohesion_area,
     };
     let kin = PairKinematics {
-        relative_velocity: a.velocity - b.velocity,
-        spin_term: lever_i * a.omega + lever_j * b.omega,
-        relative_omega: a.omega - b.omega,
+        relative_velocity: p.velocity_i - p.velocity_j,
+        spin_term: p.omega_i.scale(lever_i) + p.omega_j.scale(lever_j),
+        relative_omega: p.omega_i - p.omega_j,
     };
     (geom, kin)
 }
@@ -350,5 +385,5 @@ pub fn contact_sphere_wall(
     };
     let kin =
         PairKinematics { relative_velocity: a.velocity - wall.velocity, spin_term: lever_i * a.omega, relative_omega };
-    Some(evaluate_contact(law, params, &geom, &kin, history, dt))
+    Some(evaluate_contact(law, &params.coefficients(), &geom, &kin, history, dt))
 }

@@ -8,8 +8,10 @@
 //! 3. **tangential** ([`tangential`]): Mindlin history spring with a Coulomb cap;
 //! 4. **rolling** ([`rolling`]): EPSD2 elastic-plastic spring torque.
 //!
-//! Each slot has an `Off` model and owns its part of the per-contact state
-//! ([`ContactHistory`]). Material parameters are per-material-pair tables built once
+//! Each slot but the normal one has an `Off` model; each model lives in a file named after it
+//! (`normal/hertz.rs`, `tangential/mindlin.rs`, `rolling/epsd2.rs`, `cohesion/sjkr.rs`) and owns
+//! its part of the per-contact state ([`ContactHistory`]). The models are written once over a
+//! lane type ([`lane`]): `f64` for the scalar kernels, four lanes for [`batch`]. Material parameters are per-material-pair tables built once
 //! ([`PairTable`]). Everything here is a pure function from contact geometry and kinematics to
 //! forces, torques and the new contact state: no neighbour search, no I/O.
 //!
@@ -36,6 +38,7 @@
 
 pub mod batch;
 pub mod cohesion;
+pub mod lane;
 mod law;
 mod material;
 pub mod normal;
@@ -47,4 +50,6 @@ pub use law::{
     contact_sphere_sphere, contact_sphere_wall, evaluate_contact, ContactForces, ContactHistory, ContactLaw,
     PairGeometry, PairKinematics, SphereState, WallPoint, WallRollingRule,
 };
-pub use material::{Interaction, Material, MaterialError, MaterialId, PairParams, PairTable, PairTableBuilder};
+pub use material::{
+    Interaction, Material, MaterialError, MaterialId, PairCoefficients, PairParams, PairTable, PairTableBuilder,
+};

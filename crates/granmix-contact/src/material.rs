@@ -96,6 +96,42 @@ pub struct PairParams {
     pub interaction: Interaction,
 }
 
+impl PairParams {
+    /// The coefficients the slot models read.
+    #[inline(always)]
+    pub fn coefficients(&self) -> PairCoefficients {
+        PairCoefficients {
+            effective_youngs_modulus: self.effective_youngs_modulus,
+            effective_shear_modulus: self.effective_shear_modulus,
+            damping_prefactor: self.damping_prefactor,
+            tangential_damping_ratio: self.tangential_damping_ratio,
+            friction: self.interaction.friction,
+            rolling_friction: self.interaction.rolling_friction,
+            cohesion_energy_density: self.interaction.cohesion_energy_density,
+        }
+    }
+}
+
+/// The coefficients of a material pair that the slot models read, on lanes ([`crate::lane`]):
+/// one [`PairParams`]'s ([`PairParams::coefficients`]), or one pair's per lane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PairCoefficients<L = f64> {
+    /// `E*` [Pa].
+    pub effective_youngs_modulus: L,
+    /// `G*` [Pa].
+    pub effective_shear_modulus: L,
+    /// `-2 sqrt(5/6) β` [-].
+    pub damping_prefactor: L,
+    /// `sqrt(4 G*/E*)` [-].
+    pub tangential_damping_ratio: L,
+    /// Friction coefficient `μ` [-].
+    pub friction: L,
+    /// Rolling friction coefficient `μ_r` [-].
+    pub rolling_friction: L,
+    /// Cohesion energy density `k_c` [J/m³].
+    pub cohesion_energy_density: L,
+}
+
 /// Why a material table could not be built.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MaterialError {

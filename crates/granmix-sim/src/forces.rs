@@ -11,6 +11,7 @@ use crate::particles::ParticleSet;
 use crate::walls::PlaneWall;
 use glam::DVec3;
 use granmix_contact::batch::{contact_sphere_sphere_x4, SpherePairBatch, F4, LANES, V4};
+use granmix_contact::lane::Vec3Lane;
 use granmix_contact::{ContactHistory, ContactLaw, MaterialId, PairParams, PairTable, SphereState};
 use rayon::prelude::*;
 

@@ -12,7 +12,6 @@ use crate::sim::{ParticleInit, ParticleSet, Pipeline, RemovedParticle, StepParam
 pub use crate::summary::RunSummary;
 use crate::tool::{mixer, Motion, Phase, Sidedness, SpeedSchedule, Tool};
 use glam::DVec3;
-use granmix_contact::ContactLaw;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -878,7 +877,7 @@ fn sidedness(spec: &PartSpec) -> Sidedness {
 /// Builds the (empty) world of a scenario: material table, vessel, stirrer on its schedule
 /// (at rest through filling and settling), fixed parts, domain bounds, step parameters.
 pub fn build_world(scenario: &Scenario, plan: &Plan) -> Result<(World, StepParams), Error> {
-    let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), ContactLaw::paper());
+    let mut world = World::new(ParticleSet::new(), vec![], plan.table.clone(), plan.law);
     let params = step_params(scenario, plan);
     // Tool search margins reach the largest possible parcel.
     let margin = plan.max_parcel_diameter() / 2.0 + params.skin;

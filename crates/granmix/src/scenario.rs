@@ -12,7 +12,10 @@ use crate::sim::AirDrag;
 use crate::tool::{mixer, Phase, SpeedSchedule, TriMesh};
 use glam::DVec3;
 use granmix_contact::timestep::rayleigh_time;
-use granmix_contact::{Interaction, Material, MaterialId, PairTable, PairTableBuilder};
+use granmix_contact::{
+    cohesion::CohesionModel, normal::NormalModel, rolling::RollingModel, tangential::TangentialModel, ContactLaw,
+    Interaction, Material, MaterialId, PairTable, PairTableBuilder,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -495,6 +498,57 @@ impl LimitsSpec {
     }
 }
 
+/// The contact law's model in each slot, by name (`docs/physics.md` §2): `normal: "hertz"`,
+/// `tangential: "mindlin" | "off"`, `cohesion: "sjkr" | "off"`, `rolling: "epsd2" | "off"`. The
+/// default is the paper's law; the switches the names do not choose are the paper's
+/// ([`ContactLaw::paper`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ContactLawSpec {
+    /// Normal slot.
+    pub normal: String,
+    /// Tangential slot.
+    pub tangential: String,
+    /// Cohesion slot.
+    pub cohesion: String,
+    /// Rolling slot.
+    pub rolling: String,
+}
+
+impl Default for ContactLawSpec {
+    fn default() -> Self {
+        Self { normal: "hertz".into(), tangential: "mindlin".into(), cohesion: "sjkr".into(), rolling: "epsd2".into() }
+    }
+}
+
+impl ContactLawSpec {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The law these names choose; an unknown name as `(field, message)`.
+    pub fn law(&self) -> Result<ContactLaw, (&'static str, String)> {
+        fn pick<M: Copy>(slot: &'static str, name: &str, models: &[(&'static str, M)]) -> Result<M, String> {
+            match models.iter().find(|(n, _)| *n == name) {
+                Some((_, m)) => Ok(*m),
+                None => {
+                    let allowed: Vec<String> = models.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                    Err(format!("\"{name}\" is not a {slot} model; it must be one of {}", allowed.join(", ")))
+                }
+            }
+        }
+        Ok(ContactLaw {
+            normal: pick("normal", &self.normal, &NormalModel::NAMES).map_err(|m| ("contact_law.normal", m))?,
+            tangential: pick("tangential", &self.tangential, &TangentialModel::NAMES)
+                .map_err(|m| ("contact_law.tangential", m))?,
+            cohesion: pick("cohesion", &self.cohesion, &CohesionModel::NAMES)
+                .map_err(|m| ("contact_law.cohesion", m))?,
+            rolling: pick("rolling", &self.rolling, &RollingModel::NAMES).map_err(|m| ("contact_law.rolling", m))?,
+            ..ContactLaw::paper()
+        })
+    }
+}
+
 /// A mixer run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -523,6 +577,10 @@ pub struct Scenario {
     /// that study cache keys do not change).
     #[serde(skip_serializing_if = "LimitsSpec::is_default")]
     pub limits: LimitsSpec,
+    /// The contact law's slot models (left out of the saved scenario while they are the paper's,
+    /// so that study cache keys do not change).
+    #[serde(skip_serializing_if = "ContactLawSpec::is_default")]
+    pub contact_law: ContactLawSpec,
 }
 
 impl Default for Scenario {
@@ -539,6 +597,7 @@ impl Default for Scenario {
             analysis: AnalysisSpec::default(),
             seed: 1,
             limits: LimitsSpec::default(),
+            contact_law: ContactLawSpec::default(),
         }
     }
 }
@@ -602,6 +661,8 @@ pub struct Plan {
     pub warnings: Vec<String>,
     /// Material pair table: [`EXCIPIENT`], [`API`], [`WALL`].
     pub table: PairTable,
+    /// The contact law (`contact_law`).
+    pub law: ContactLaw,
     /// Parcel diameters of excipient and API (number means `excipient.diameter`,
     /// `api.diameter`) [m].
     pub sizes: (SizeDistribution, SizeDistribution),
@@ -711,6 +772,7 @@ impl Scenario {
             }
         };
         crate::plausibility::run_name(&self.name).map_err(|m| err("name", m))?;
+        let law = self.contact_law.law().map_err(|(field, m)| err(field, m))?;
         let f = &self.fill;
         positive(f.total_mass, "fill.total_mass", "kg")?;
         if !(f.api_fraction > 0.0 && f.api_fraction < 1.0) {
@@ -1321,6 +1383,7 @@ impl Scenario {
             schedule,
             warnings,
             table,
+            law,
             geometry,
             initial,
             sizes,

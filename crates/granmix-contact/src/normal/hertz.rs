@@ -9,23 +9,29 @@
 //! The restitution this produces is only approximately the input `e` (see the validation tests).
 
 use super::{NormalInput, NormalOutput};
-use crate::PairParams;
+use crate::lane::Lane;
+use crate::PairCoefficients;
 
 /// Evaluates the Hertz normal force. `limit_force` clips attractive damping forces at zero.
 /// `tangential_damping` turns the tangential dashpot coefficient on.
 #[inline(always)]
-pub fn hertz(params: &PairParams, input: &NormalInput, limit_force: bool, tangential_damping: bool) -> NormalOutput {
+pub fn hertz<L: Lane>(
+    params: &PairCoefficients<L>,
+    input: &NormalInput<L>,
+    limit_force: bool,
+    tangential_damping: bool,
+) -> NormalOutput<L> {
     let sqrt_rd = (input.effective_radius * input.overlap).sqrt();
-    let sn = 2.0 * params.effective_youngs_modulus * sqrt_rd;
-    let st = 8.0 * params.effective_shear_modulus * sqrt_rd;
-    let kn = (4.0 / 3.0) * params.effective_youngs_modulus * sqrt_rd;
+    let sn = L::splat(2.0) * params.effective_youngs_modulus * sqrt_rd;
+    let st = L::splat(8.0) * params.effective_shear_modulus * sqrt_rd;
+    let kn = L::splat(4.0 / 3.0) * params.effective_youngs_modulus * sqrt_rd;
     let gamma_n = params.damping_prefactor * (sn * input.effective_mass).sqrt();
     // γt = -2 sqrt(5/6) β sqrt(St m*) = γn sqrt(St/Sn): one square root fewer per contact.
-    let gamma_t = if tangential_damping { gamma_n * params.tangential_damping_ratio } else { 0.0 };
+    let gamma_t = if tangential_damping { gamma_n * params.tangential_damping_ratio } else { L::splat(0.0) };
     let elastic = kn * input.overlap;
     let mut force = elastic - gamma_n * input.normal_velocity;
-    if limit_force && force < 0.0 {
-        force = 0.0;
+    if limit_force {
+        force = L::select(force.lt(L::splat(0.0)), L::splat(0.0), force);
     }
     NormalOutput { force, elastic_force: elastic, tangential_stiffness: st, tangential_damping: gamma_t }
 }
@@ -48,7 +54,7 @@ mod tests {
         let h = 1e-9;
         let fd = (energy(d + h) - energy(d - h)) / (2.0 * h);
         let out = hertz(
-            p,
+            &p.coefficients(),
             &NormalInput { overlap: d, normal_velocity: 0.0, effective_radius: r, effective_mass: 1e-6 },
             false,
             true,

@@ -1,14 +1,11 @@
-//! Rolling slot: EPSD2 elastic-plastic spring torque (LIGGGHTS `rolling_model_epsd2.h`,
-//! after Iwashita & Oda 1998). No dashpot.
+//! Rolling slot: a resisting torque against the relative rolling of the two surfaces.
 //!
-//! * relative rolling rate `ω_r` with its torsional part along `n` removed;
-//! * rolling stiffness `k_r = k_t R*²`;
-//! * `M_r = M_r,old + k_r ω_r,t Δt`, projected onto the tangent plane of the current normal, capped
-//!   at `μ_r R* |F_n|`; the capped value is stored. (LIGGGHTS does not project: see
-//!   `docs/physics.md` §6 for why granmix does.)
-//! * Particle i receives `-M_r`, particle j `+M_r`.
+//! Models: [`epsd2`] (elastic-plastic spring) and `Off`.
 
-use glam::DVec3;
+mod epsd2;
+
+use crate::lane::Lane;
+pub use epsd2::epsd2;
 use serde::{Deserialize, Serialize};
 
 /// Which rolling-resistance model a [`crate::ContactLaw`] uses.
@@ -16,101 +13,29 @@ use serde::{Deserialize, Serialize};
 pub enum RollingModel {
     /// No rolling resistance.
     Off,
-    /// EPSD2 elastic-plastic spring.
+    /// EPSD2 elastic-plastic spring ([`epsd2`]).
     #[default]
     Epsd2,
 }
 
-/// Inputs of the EPSD2 model.
+impl RollingModel {
+    /// Every model under the name a scenario gives it.
+    pub const NAMES: [(&'static str, RollingModel); 2] = [("epsd2", RollingModel::Epsd2), ("off", RollingModel::Off)];
+}
+
+/// Inputs of the rolling slot, on lanes ([`crate::lane`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RollingInput {
+pub struct RollingInput<L: Lane = f64> {
     /// Unit contact normal (from j to i).
-    pub normal: DVec3,
+    pub normal: L::Vec3,
     /// Relative angular velocity `ω_r` [rad/s].
-    pub relative_omega: DVec3,
+    pub relative_omega: L::Vec3,
     /// Tangential stiffness `k_t` [N/m] from the normal slot.
-    pub tangential_stiffness: f64,
+    pub tangential_stiffness: L,
     /// Effective rolling radius `R*` [m] (the particle radius for a wall).
-    pub effective_radius: f64,
+    pub effective_radius: L,
     /// Rolling friction coefficient `μ_r` [-].
-    pub rolling_friction: f64,
+    pub rolling_friction: L,
     /// Normal force magnitude the limit sees `|F_n|` [N].
-    pub normal_force: f64,
-}
-
-/// Updates the stored rolling torque `torque` [N m] and returns `M_r` [N m].
-#[inline(always)]
-pub fn epsd2(input: &RollingInput, torque: &mut DVec3, dt: f64) -> DVec3 {
-    let n = input.normal;
-    let w = input.relative_omega;
-    let wt = w - n * w.dot(n);
-    let kr = input.tangential_stiffness * input.effective_radius * input.effective_radius;
-    let mut m = *torque + wt * (dt * kr);
-    // The stored torque was built in the tangent plane of an earlier normal. Its part along the
-    // current normal would be a torsional torque that no rate unloads and nothing resists: on a
-    // contact whose normal keeps turning (a parcel held on a rotating blade by cohesion) it
-    // spins the sphere up about the normal without bound. Project it out, as the shear history
-    // is projected.
-    m -= n * m.dot(n);
-    let limit = input.normal_force.abs() * input.effective_radius * input.rolling_friction;
-    let mag2 = m.length_squared();
-    if mag2 > limit * limit {
-        m *= limit / mag2.sqrt();
-    }
-    *torque = m;
-    m
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn torque_never_exceeds_the_plastic_limit() {
-        let input = RollingInput {
-            normal: DVec3::Z,
-            relative_omega: DVec3::new(10.0, -3.0, 50.0),
-            tangential_stiffness: 1e4,
-            effective_radius: 1e-3,
-            rolling_friction: 0.2,
-            normal_force: 2.0,
-        };
-        let mut m = DVec3::ZERO;
-        for _ in 0..10_000 {
-            let out = epsd2(&input, &mut m, 1e-5);
-            assert!(out.length() <= 0.2 * 1e-3 * 2.0 * (1.0 + 1e-12));
-            assert_eq!(out.z, 0.0, "torsion is removed");
-        }
-        assert!((m.length() - 4e-4).abs() < 1e-15);
-    }
-
-    #[test]
-    fn stored_torque_stays_in_the_tangent_plane_when_the_normal_turns() {
-        // The face of a blade pitched 45° turning about z at 250 rpm, a sphere rolling on it at
-        // the cap: without the projection a turn of 0.1 rad already leaves a tenth of the stored
-        // torque along the normal, a torsion nothing unloads.
-        let omega = 250.0 * std::f64::consts::TAU / 60.0;
-        let dt = 1e-5;
-        let mut m = DVec3::ZERO;
-        for k in 0..20_000 {
-            let phi = omega * dt * k as f64;
-            let n = DVec3::new(phi.cos(), phi.sin(), 1.0).normalize();
-            let input = RollingInput {
-                normal: n,
-                relative_omega: n.cross(DVec3::Z) * 5.0,
-                tangential_stiffness: 1e4,
-                effective_radius: 1e-3,
-                rolling_friction: 0.12,
-                normal_force: 2.0,
-            };
-            let out = epsd2(&input, &mut m, dt);
-            assert!(
-                out.dot(n).abs() <= 1e-15 * out.length(),
-                "step {k}: torsion {:e} of {:e}",
-                out.dot(n),
-                out.length()
-            );
-            assert!(out.length() <= 0.12 * 1e-3 * 2.0 * (1.0 + 1e-12));
-        }
-    }
+    pub normal_force: L,
 }
