@@ -39,7 +39,7 @@ fn the_quickstart_is_small() {
 fn bad_inputs_give_clear_errors_naming_file_and_field() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/bad");
     let all = files(&dir);
-    assert_eq!(all.len(), 42);
+    assert_eq!(all.len(), 43);
     let mut wrong = Vec::new();
     for f in all {
         let text = String::from_utf8_lossy(&std::fs::read(&f).unwrap()).into_owned();

@@ -11,6 +11,7 @@ use crate::powders::{mixed_interaction, stainless_steel, CohesionScaling, Powder
 use crate::sim::AirDrag;
 use crate::tool::{mixer, Phase, SpeedSchedule, TriMesh};
 use glam::DVec3;
+use granmix_contact::cohesion::resting_overlap;
 use granmix_contact::timestep::rayleigh_time;
 use granmix_contact::{
     cohesion::CohesionModel, normal::NormalModel, rolling::RollingModel, tangential::TangentialModel, ContactLaw,
@@ -684,6 +685,7 @@ pub use crate::vessel::{Inlet, MixerGeometry, Outlet, VesselSource};
 
 /// Material id of the excipient in a scenario's pair table.
 pub const EXCIPIENT: MaterialId = MaterialId(0);
+
 /// Material id of the API.
 pub const API: MaterialId = MaterialId(1);
 /// Material id of the walls and tools.
@@ -992,8 +994,66 @@ impl Scenario {
                 ));
             }
         }
+        // SJKR against Hertz: a resting contact settles where the Hertz repulsion catches up with
+        // the attraction `k_c A(δ)` (docs/physics.md §3). Where the attraction wins at every
+        // overlap up to the smaller radius, parcels sink into each other and are shot out, so such
+        // a law is refused before it runs.
+        let materials = [excipient.material(), api.material(), wall];
+        let radius = |m: MaterialId| match m {
+            EXCIPIENT => Some(0.5 * excipient.diameter),
+            API => Some(0.5 * api.diameter),
+            _ => None,
+        };
+        for (a, b, i, name) in &pairs {
+            let (Some(ri), rj) = (radius(*a), radius(*b)) else { continue };
+            let k_c = i.cohesion_energy_density;
+            if k_c == 0.0 {
+                continue;
+            }
+            let (ma, mb) = (materials[a.0 as usize], materials[b.0 as usize]);
+            let e_star = 1.0
+                / ((1.0 - ma.poisson_ratio.powi(2)) / ma.youngs_modulus
+                    + (1.0 - mb.poisson_ratio.powi(2)) / mb.youngs_modulus);
+            if resting_overlap(e_star, k_c, ri, rj).is_some() {
+                continue;
+            }
+            // The largest k_c that still balances, for the message.
+            let (mut lo, mut hi) = (0.0, k_c);
+            for _ in 0..50 {
+                let mid = 0.5 * (lo + hi);
+                if resting_overlap(e_star, mid, ri, rj).is_some() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let bond = scaling == CohesionScaling::BondPreserving;
+            let field = if bond && k_c / f.coarse_graining <= lo {
+                "fill.cohesion_scaling"
+            } else if *b == WALL && wall_factor != 1.0 {
+                "materials.wall_cohesion_factor"
+            } else {
+                "materials.cohesion_factor"
+            };
+            return Err(err(
+                field,
+                format!(
+                    "the {name} cohesion energy density comes to k_c = {k_c:.3e} J/m³{}, so strong that with \
+                     E* = {e_star:.3e} Pa the SJKR attraction exceeds the Hertz repulsion at every overlap up to \
+                     the smaller parcel's radius: parcels would sink into each other. Keep this k_c at or below \
+                     {lo:.3e} J/m³: {}",
+                    if bond { format!(" (bond-preserving: × s = {})", f.coarse_graining) } else { String::new() },
+                    if bond {
+                        "use `cohesion_scaling: StressPreserving`, a smaller `coarse_graining` or a smaller \
+                         cohesion factor"
+                    } else {
+                        "lower the cohesion factor or the cohesion energy density"
+                    }
+                ),
+            ));
+        }
         // The pair table the run will use; building it validates every interaction.
-        let mut builder = PairTableBuilder::new(vec![excipient.material(), api.material(), wall]);
+        let mut builder = PairTableBuilder::new(materials.to_vec());
         for (a, b, i, _) in pairs {
             builder = builder.pair(a, b, i);
         }

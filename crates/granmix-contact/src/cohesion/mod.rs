@@ -5,7 +5,7 @@
 mod sjkr;
 
 use serde::{Deserialize, Serialize};
-pub use sjkr::{contact_area_sphere_sphere, contact_area_sphere_wall, sjkr_force};
+pub use sjkr::{contact_area_sphere_sphere, contact_area_sphere_wall, resting_overlap, sjkr_force};
 
 /// Which cohesion model a [`crate::ContactLaw`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -30,9 +30,74 @@ pub fn sjkr_force<L: Lane>(cohesion_energy_density: L, area: L) -> L {
     -cohesion_energy_density * area
 }
 
+/// Overlap [m] at which a resting SJKR contact settles: the smallest `δ` where the Hertz
+/// repulsion `4/3 E* √R* δ^{3/2}` [N] catches up with the attraction `k_c A(δ)` (exact lens or
+/// cap area), searched up to the smaller radius. `None` when the attraction wins at every
+/// overlap up to there: the parcels would sink into each other.
+///
+/// `e_star` [Pa] is the pair's effective modulus, `k_c` [J/m³] its cohesion energy density,
+/// `ri` [m] the sphere's radius and `rj` [m] the other sphere's, `None` for a flat wall. Small
+/// overlaps give `δ_eq ≈ (3π k_c / (2E*))² R*`; the exact areas grow slower than `2π R* δ`, so
+/// the true overlap is smaller.
+pub fn resting_overlap(e_star: f64, k_c: f64, ri: f64, rj: Option<f64>) -> Option<f64> {
+    let r_star = rj.map_or(ri, |rj| ri * rj / (ri + rj));
+    let limit = rj.map_or(ri, |rj| ri.min(rj));
+    let net = |d: f64| {
+        let area = match rj {
+            Some(rj) => {
+                let r = ri + rj - d;
+                contact_area_sphere_sphere(r, 1.0 / r, ri, rj)
+            }
+            None => contact_area_sphere_wall(ri, d),
+        };
+        4.0 / 3.0 * e_star * r_star.sqrt() * d.powf(1.5) - k_c * area
+    };
+    const STEPS: usize = 2000;
+    let mut lo = 0.0;
+    for k in 1..=STEPS {
+        let d = limit * k as f64 / STEPS as f64;
+        if net(d) >= 0.0 {
+            let mut hi = d;
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if net(mid) >= 0.0 {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Some(hi);
+        }
+        lo = d;
+    }
+    None
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resting_overlap_balances_hertz_and_sjkr() {
+        use std::f64::consts::PI;
+        let e_star = 1.429e7;
+        // k_c for a cohesion number Co = 3π k_c / (2E*).
+        let k_c = |co: f64| co * 2.0 * e_star / (3.0 * PI);
+        let r = 1.26e-3;
+        // Weak cohesion: the small-overlap law δ = Co² R*.
+        let d = resting_overlap(e_star, k_c(0.05), r, Some(r)).unwrap();
+        assert!((d / (0.0025 * 0.5 * r) - 1.0).abs() < 0.02, "δ/R* = {}", d / (0.5 * r));
+        // Two equal spheres at Co = 1: √(2x)/Co = 1 − x/4 with x = δ/R gives x = 0.40.
+        let x = resting_overlap(e_star, k_c(1.0), r, Some(r)).unwrap() / r;
+        assert!((2.0 * x).sqrt() - (1.0 - x / 4.0) < 1e-9 && (x - 0.40).abs() < 0.01, "x = {x}");
+        // A sphere on a wall at Co = 1.15: (2/Co)√x = 2 − x gives 0.63 R (measured 0.14–0.16 R at
+        // Co = 0.4, 0.63 R at 1.15 in the runs of docs/physics.md §3).
+        let x = resting_overlap(e_star, k_c(1.15), r, None).unwrap() / r;
+        assert!((x - 0.63).abs() < 0.01, "x = {x}");
+        // Bond-preserving cohesion at s = 60: no balance inside the sphere.
+        assert_eq!(resting_overlap(e_star, k_c(3.96), r, Some(r)), None);
+        assert_eq!(resting_overlap(e_star, k_c(11.9), r, None), None);
+    }
 
     #[test]
     fn lens_area_matches_circle_of_intersection() {

@@ -13,7 +13,7 @@
 //!   levels. Its magnitude is fitted (least Σz²) on the conditions of all groups but one and
 //!   scored on the withheld group, for every group in turn: the held-out χ² reduction `ΔG`, the
 //!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
-//!   measurements. A candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
+//!   measurements (the draws' spread, centred on the estimate: see `centred_interval`). A candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
 //!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
 
 use super::export::Noise;
@@ -157,7 +157,7 @@ pub struct CandidateScore {
     pub delta_g: f64,
     /// `1 − ge / g0`.
     pub gap_reduction: f64,
-    /// 5–95 % bootstrap interval of the gap reduction.
+    /// 5–95 % bootstrap interval of the gap reduction, centred on `gap_reduction`.
     pub gap_reduction_interval: (f64, f64),
     /// Cosine between the residuals and the change the candidate makes.
     pub signature: f64,
@@ -406,6 +406,20 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[k]
 }
 
+/// The 5–95 % interval of an estimate from its bootstrap values, centred on the estimate.
+///
+/// The bootstrap draws add measurement noise to data that already carry it, so every draw holds
+/// the noise twice: both Σz² of the held-out gap grow by about the number of held-out cells, and
+/// the draws' gap reduction lies below the estimate by a shift that is not sampling spread. The
+/// spread of the draws around their median is kept and moved onto the estimate; a reduction is
+/// at most 1, so the upper end is clamped there.
+fn centred_interval(boot: &mut [f64], estimate: f64) -> (f64, f64) {
+    let shift = percentile(boot, 0.5) - estimate;
+    let lo = percentile(boot, 0.05) - shift;
+    let hi = percentile(boot, 0.95) - shift;
+    (lo.min(estimate), hi.max(estimate).min(1.0))
+}
+
 /// Runs the diagnosis.
 pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, DiagnoseError> {
     let n = input.cells.len();
@@ -506,11 +520,11 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
                 1.0 - be / b0.max(1e-300)
             })
             .collect();
-        let gr_interval = (percentile(&mut boot, 0.05), percentile(&mut boot, 0.95));
+        let gap_reduction = 1.0 - ge / g0.max(1e-300);
+        let gr_interval = centred_interval(&mut boot, gap_reduction);
         let change: Vec<f64> = (0..n).map(|c| (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
         let signature = cosine(&r_base, &change);
         let delta_g = g0 - ge;
-        let gap_reduction = 1.0 - ge / g0.max(1e-300);
         let explains = gap && delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
         scores.push(CandidateScore {
             name: cr.name.clone(),
@@ -663,6 +677,29 @@ mod tests {
         assert!(a.signature > 0.9);
         let b = d.candidates.iter().find(|c| c.name == "b").unwrap();
         assert!(!b.explains);
+    }
+
+    #[test]
+    fn the_gap_reduction_interval_brackets_its_estimate() {
+        // Noise large enough that the twice-noisy draws fall clearly below the estimate.
+        for seed in 0..4 {
+            let (mut input, model) = library(0.05, 40 + seed);
+            measure(&mut input, &model, 1.0, 0.0, 0.05, 60 + seed);
+            let d = diagnose(&input, &DiagnoseOptions { bootstrap: 100, ..Default::default() }).unwrap();
+            let a = d.candidates.iter().find(|c| c.name == "a").unwrap();
+            let (lo, hi) = a.gap_reduction_interval;
+            assert!(lo <= a.gap_reduction && a.gap_reduction <= hi, "GR {} outside [{lo}, {hi}]", a.gap_reduction);
+            assert!(hi - lo > 0.0 && hi <= 1.0, "[{lo}, {hi}]");
+        }
+    }
+
+    #[test]
+    fn centred_interval_moves_the_spread_onto_the_estimate() {
+        let mut boot: Vec<f64> = (0..101).map(|k| 0.4 + 0.002 * k as f64).collect();
+        let (lo, hi) = centred_interval(&mut boot, 0.66);
+        assert!((lo - (0.66 - 0.09)).abs() < 1e-9 && (hi - (0.66 + 0.09)).abs() < 1e-9, "[{lo}, {hi}]");
+        let (_, hi) = centred_interval(&mut boot, 0.95);
+        assert_eq!(hi, 1.0);
     }
 
     #[test]
