@@ -182,6 +182,24 @@ fn a_snapshot_shows_the_api_on_top_and_at_the_wall() {
     assert!(get("snap.wall") > 0.5);
     assert!((get("snap.axis") + 1.0).abs() < 1e-12);
     assert!(get("snap.bed_height") > 0.07);
+    // 2,400 particles where the model holds fewer parcels: their counting noise is inside the
+    // model's replicate spread, and the measurement adds none.
+    assert!(snap.position.len() as f64 > ctx.parcel_count());
+    assert!(f.iter().filter(|x| x.region.is_some()).all(|x| x.sigma == 0.0), "{f:?}");
+    // Every sixth particle: now coarser than the parcels, and the measurement adds the binomial
+    // noise beyond the model's.
+    let keep: Vec<usize> = (0..snap.position.len()).step_by(6).collect();
+    let coarse = Snapshot {
+        id: keep.iter().map(|&k| snap.id[k]).collect(),
+        api: keep.iter().map(|&k| snap.api[k]).collect(),
+        position: keep.iter().map(|&k| snap.position[k]).collect(),
+        radius: None,
+    };
+    let g = snapshot_features("snap", &coarse, &ctx, &mut a, true);
+    let slab = g.iter().find(|x| x.name == "snap.slab4").unwrap();
+    assert!(slab.sigma > 0.0, "{g:?}");
+    let off = snapshot_features("snap", &coarse, &ctx, &mut a, false);
+    assert!(off.iter().all(|x| x.sigma == 0.0));
 }
 
 #[test]

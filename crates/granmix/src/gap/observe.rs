@@ -4,9 +4,9 @@
 //! concentrations, scalars, series, particle positions), so a simulation is measured exactly as
 //! the experiment was: the same number of samples of the same mass, the same slabs and cells,
 //! the same time windows. What differs is the noise a measurement carries beyond the batch's own
-//! variation (assay, the counting noise of the real particles in a sample, a sensor's σ): it goes
-//! into the feature's `sigma`; the batch-to-batch variation comes from the replicate seeds of the
-//! model. Variances are compared as excess variances over each side's own random-mixture floor,
+//! variation (assay, a sensor's σ, and the counting noise of its particles where they are coarser
+//! than the model's parcels): it goes into the feature's `sigma`; the batch-to-batch variation,
+//! the parcels' own counting noise included, comes from the replicate seeds of the model. Variances are compared as excess variances over each side's own random-mixture floor,
 //! so the far fewer parcels in a coarse-grained sample are not blamed on the physics.
 
 use super::dataset::{ConditionData, Quantity, Reading, SampleOrder, Snapshot};
@@ -70,6 +70,18 @@ pub struct Context {
 }
 
 impl Context {
+    /// Mass of one parcel of the model: (API, excipient) [kg].
+    pub fn parcel_masses(&self) -> (f64, f64) {
+        let m = |d: f64, rho: f64| rho * PI / 6.0 * d * d * d;
+        (m(self.parcel_diameters.0, self.densities.0), m(self.parcel_diameters.1, self.densities.1))
+    }
+
+    /// Parcels in the model's fill [-].
+    pub fn parcel_count(&self) -> f64 {
+        let (ma, me) = self.parcel_masses();
+        self.fill_mass * (self.api_fraction / ma + (1.0 - self.api_fraction) / me)
+    }
+
     /// The context of a scenario and its plan.
     pub fn new(scenario: &Scenario, plan: &Plan) -> Self {
         let s = scenario.fill.coarse_graining;
@@ -217,7 +229,15 @@ pub fn snapshot_features(
         if count < 5 || p <= 0.0 {
             return None;
         }
-        let sigma = if counting_noise { (p * (1.0 - p) / count as f64).sqrt() / p } else { 0.0 };
+        // Counting noise beyond the model's own: the model holds about `count · N_model / n`
+        // parcels where the snapshot holds `count` particles, and its replicate spread already
+        // carries their binomial noise.
+        let sigma = if counting_noise {
+            let count_model = count as f64 * ctx.parcel_count() / n as f64;
+            (p * (1.0 - p) * (1.0 / count as f64 - 1.0 / count_model)).max(0.0).sqrt() / p
+        } else {
+            0.0
+        };
         Some((a / m / p - 1.0, sigma))
     };
     let names = ["bottom", "lower middle", "upper middle", "top layer"];
@@ -268,7 +288,14 @@ pub fn measured_features(c: &ConditionData, ctx: &Context, analyzer: &mut Analyz
     if let Some((spec, values)) = &c.samples {
         let mass = spec.sample_mass.unwrap_or(ctx.fill_mass / values.len() as f64);
         let (ma, me) = spec.particle_masses.unwrap_or(ctx.real_masses);
-        let counting = random_mixture_variance(p, mass, SpeciesMass::uniform(ma), SpeciesMass::uniform(me));
+        // The model's replicate spread already holds the counting noise of its own parcels, so
+        // the measurement adds only what its particles count beyond that: nothing for particles
+        // as fine as the parcels or finer (a twin of the model, the real powder), the
+        // difference for coarser ones.
+        let (pa, pe) = ctx.parcel_masses();
+        let counting = (random_mixture_variance(p, mass, SpeciesMass::uniform(ma), SpeciesMass::uniform(me))
+            - random_mixture_variance(p, mass, SpeciesMass::uniform(pa), SpeciesMass::uniform(pe)))
+        .max(0.0);
         let noise = SampleNoise { assay_rsd: spec.assay_rsd, counting_variance: counting };
         out.extend(sample_features(values, spec.order, p, 0.0, Some(noise)));
     }
