@@ -994,11 +994,16 @@ impl Scenario {
                 ));
             }
         }
+        // The pair table the run will use; building it validates every interaction.
+        let mut builder = PairTableBuilder::new(vec![excipient.material(), api.material(), wall]);
+        for (a, b, i, _) in pairs {
+            builder = builder.pair(a, b, i);
+        }
+        let table = builder.build().map_err(|e| err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")))?;
         // SJKR against Hertz: a resting contact settles where the Hertz repulsion catches up with
         // the attraction `k_c A(δ)` (docs/physics.md §3). Where the attraction wins at every
         // overlap up to the smaller radius, parcels sink into each other and are shot out, so such
         // a law is refused before it runs.
-        let materials = [excipient.material(), api.material(), wall];
         let radius = |m: MaterialId| match m {
             EXCIPIENT => Some(0.5 * excipient.diameter),
             API => Some(0.5 * api.diameter),
@@ -1010,10 +1015,7 @@ impl Scenario {
             if k_c == 0.0 {
                 continue;
             }
-            let (ma, mb) = (materials[a.0 as usize], materials[b.0 as usize]);
-            let e_star = 1.0
-                / ((1.0 - ma.poisson_ratio.powi(2)) / ma.youngs_modulus
-                    + (1.0 - mb.poisson_ratio.powi(2)) / mb.youngs_modulus);
+            let e_star = table.get(*a, *b).effective_youngs_modulus;
             if resting_overlap(e_star, k_c, ri, rj).is_some() {
                 continue;
             }
@@ -1052,12 +1054,6 @@ impl Scenario {
                 ),
             ));
         }
-        // The pair table the run will use; building it validates every interaction.
-        let mut builder = PairTableBuilder::new(materials.to_vec());
-        for (a, b, i, _) in pairs {
-            builder = builder.pair(a, b, i);
-        }
-        let table = builder.build().map_err(|e| err("materials", format!("{e} (0 = excipient, 1 = API, 2 = wall)")))?;
         let api_mass = f.total_mass * f.api_fraction;
         let sizes = (
             SizeDistribution::new(excipient.diameter, m.excipient.size_spread),

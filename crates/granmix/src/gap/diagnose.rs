@@ -13,7 +13,8 @@
 //!   levels. Its magnitude is fitted (least Σz²) on the conditions of all groups but one and
 //!   scored on the withheld group, for every group in turn: the held-out χ² reduction `ΔG`, the
 //!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
-//!   measurements (the draws' spread, centred on the estimate: see `centred_interval`). A candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
+//!   measurements (the draws' spread, centred on the estimate: see `centred_interval`). A
+//!   candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
 //!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
 
 use super::export::Noise;

@@ -88,7 +88,6 @@ pub fn condition_from_run(
         let file = format!("{name}_samples.csv");
         write_samples(&out.join(&file), &noisy)?;
         let ctx = run.context();
-        let parcel = |d: f64, rho: f64| rho * std::f64::consts::PI / 6.0 * d * d * d;
         measured.samples = Some(SamplesSpec {
             file: file.into(),
             sample_mass: run.scenario.analysis.sample_mass,
@@ -97,10 +96,7 @@ pub fn condition_from_run(
                 SamplingSource::BedLayers => SampleOrder::BedLayers,
             },
             assay_rsd: noise.assay_rsd,
-            particle_masses: Some((
-                parcel(ctx.parcel_diameters.0, ctx.densities.0),
-                parcel(ctx.parcel_diameters.1, ctx.densities.1),
-            )),
+            particle_masses: Some(ctx.parcel_masses()),
         });
         let _ = s;
     }

@@ -6,7 +6,8 @@
 //! the same time windows. What differs is the noise a measurement carries beyond the batch's own
 //! variation (assay, a sensor's σ, and the counting noise of its particles where they are coarser
 //! than the model's parcels): it goes into the feature's `sigma`; the batch-to-batch variation,
-//! the parcels' own counting noise included, comes from the replicate seeds of the model. Variances are compared as excess variances over each side's own random-mixture floor,
+//! the parcels' own counting noise included, comes from the replicate seeds of the model.
+//! Variances are compared as excess variances over each side's own random-mixture floor,
 //! so the far fewer parcels in a coarse-grained sample are not blamed on the physics.
 
 use super::dataset::{ConditionData, Quantity, Reading, SampleOrder, Snapshot};
