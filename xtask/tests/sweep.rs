@@ -125,6 +125,13 @@ fn cache_hit_and_a_crashed_point() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Whether the process `pid` still runs (a zombie does not).
+fn process_alive(pid: &str) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+        stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().next()).is_some_and(|s| s != "Z" && s != "X")
+    })
+}
+
 #[test]
 fn a_killed_sweep_resumes_its_half_finished_point() {
     let granmix = granmix();
@@ -168,6 +175,15 @@ fn a_killed_sweep_resumes_its_half_finished_point() {
     let killed = Command::new("kill").args(["-s", "KILL", "--", &format!("-{pgid}")]).status().unwrap();
     assert!(killed.success());
     let _ = child.wait();
+    // The run itself was a grandchild: SIGKILL reaches it at once, but it may take a moment to
+    // die. Until it has, its lock is live and the next sweep rightly refuses the point.
+    let lock = run_dir.with_extension("lock");
+    let run_pid = std::fs::read_to_string(&lock).unwrap_or_default().trim().to_string();
+    let waited = Instant::now();
+    while !run_pid.is_empty() && process_alive(&run_pid) {
+        assert!(waited.elapsed() < Duration::from_secs(60), "the killed run {run_pid} did not end");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     assert!(!run_dir.join("summary.json").exists(), "killed before the end");
     let out = sweep(&s, &dir, &granmix);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

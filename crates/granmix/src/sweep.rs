@@ -229,10 +229,9 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
             let log_path = cache.join(format!("{}.log", pt.key));
             let lock = cache.join(format!("{}.lock", pt.key));
             if let Err(pid) = take_lock(&lock) {
-                results[i].status = PointStatus::Failed(format!(
-                    "another process (pid {pid}) is running this point in {}",
-                    dir.display()
-                ));
+                let e = format!("another process (pid {pid}) is running this point in {}", dir.display());
+                eprintln!("point {} ({}) not started: {e}", pt.index, pt.label());
+                results[i].status = PointStatus::Failed(e);
                 failed += 1;
                 continue;
             }
