@@ -207,3 +207,91 @@ fn generated_mixer_keeps_every_particle_at_400_rpm() {
     assert_eq!(worst, 0);
     assert!(w.tool_loads[4].power > 0.0);
 }
+
+/// A step looks only at the triangles kept near each particle since the last list build. Those
+/// lists must hold every triangle a particle can touch before the next build: kept lists and
+/// lists built afresh at every step give the same run, bit for bit.
+#[test]
+fn kept_candidate_lists_give_the_contacts_of_fresh_ones_bit_for_bit() {
+    let spinning = |w: &mut World| {
+        let (origin, axis) = w.tools[1].motion.axis();
+        w.tools[1].motion = Motion::Rotation { origin, axis, schedule: SpeedSchedule::constant(400.0) };
+    };
+    let mut kept = stirred(400.0);
+    spinning(&mut kept);
+    let mut fresh = kept.clone();
+    let params = StepParams::from_rayleigh(&kept.particles, &kept.materials, 0.2);
+    let steps = 1500;
+    let mut pipe = Pipeline::new();
+    pipe.run(&mut kept, &params, steps).unwrap();
+    let mut pipe_fresh = Pipeline::new();
+    for _ in 0..steps {
+        fresh.contacts.mesh_candidates.invalidate();
+        pipe_fresh.run(&mut fresh, &params, 1).unwrap();
+    }
+    let (t, tf) = (pipe.timers, pipe_fresh.timers);
+    eprintln!(
+        "{} particles, {steps} steps: {} neighbour rebuilds, {} list builds kept, {} fresh; paddle contacts {}",
+        kept.particles.len(),
+        t.rebuilds,
+        t.mesh_list_builds,
+        tf.mesh_list_builds,
+        kept.tool_loads[1].contacts
+    );
+    assert!(t.mesh_list_builds < steps / 4, "the lists were kept between builds");
+    assert!(tf.mesh_list_builds >= steps, "fresh lists at every step");
+    assert!(kept.tool_loads[0].contacts > 100 && kept.tool_loads[1].contacts > 10, "{:?}", kept.tool_loads);
+    assert_eq!(kept.particles.position, fresh.particles.position);
+    assert_eq!(kept.particles.velocity, fresh.particles.velocity);
+    assert_eq!(kept.particles.omega, fresh.particles.omega);
+    assert_eq!(kept.tool_loads, fresh.tool_loads);
+    assert_eq!(kept.contacts.mesh_slots, fresh.contacts.mesh_slots);
+}
+
+/// Particles at rest, without gravity, in the path of a turning blade: nothing moves them until
+/// the blade comes, so no neighbour rebuild renews the lists and the tool's own motion must.
+#[test]
+fn a_turning_blade_renews_the_lists_of_particles_at_rest() {
+    let mut particles = ParticleSet::new();
+    // Clear of the blades (along x at t = 0), which turn towards them.
+    for k in 0..16 {
+        let a = 0.45 + (k % 8) as f64 * 0.3 + if k < 8 { 0.0 } else { std::f64::consts::PI };
+        for rho in [0.012, 0.018] {
+            let x = DVec3::new(rho * a.cos(), rho * a.sin(), 0.5 * (BLADE_Z.0 + BLADE_Z.1));
+            particles.push(sphere(x, DVec3::ZERO, R, MATERIAL.density));
+        }
+    }
+    let it = Interaction { restitution: 0.3, friction: 0.5, rolling_friction: 0.1, cohesion_energy_density: 0.0 };
+    let mut kept = World::new(particles, vec![], table(it), ContactLaw::paper());
+    kept.gravity = DVec3::ZERO;
+    let vessel = shapes::cylinder_vessel(VESSEL_R, VESSEL_H, 48, true, true);
+    kept.add_tool(Tool::new("vessel", vessel, Motion::Fixed, MaterialId(1), 3e-3));
+    let paddle = shapes::paddle(TIP, BLADE_T, BLADE_Z.0, BLADE_Z.1, SHAFT, VESSEL_H - 1e-4);
+    let spin = Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: SpeedSchedule::constant(400.0) };
+    kept.add_tool(Tool::new("paddle", paddle, spin, MaterialId(1), 3e-3));
+    let mut fresh = kept.clone();
+    let params = StepParams::from_rayleigh(&kept.particles, &kept.materials, 0.2);
+    // A fifth of a turn: the blades reach the first particles after a fourteenth.
+    let steps = (0.2 * 0.15 / params.dt) as u64 / 10 * 10;
+    let mut pipe = Pipeline::new();
+    let mut most = 0;
+    for _ in 0..steps / 10 {
+        pipe.run(&mut kept, &params, 10).unwrap();
+        most = most.max(kept.tool_loads[1].contacts);
+    }
+    let mut pipe_fresh = Pipeline::new();
+    for _ in 0..steps {
+        fresh.contacts.mesh_candidates.invalidate();
+        pipe_fresh.run(&mut fresh, &params, 1).unwrap();
+    }
+    let t = pipe.timers;
+    eprintln!(
+        "{steps} steps: {} neighbour rebuilds, {} list builds; most blade contacts {most}",
+        t.rebuilds, t.mesh_list_builds
+    );
+    assert!(most > 0, "the blade reached the particles");
+    assert!(t.mesh_list_builds > t.rebuilds + 5, "the blade's motion renewed the lists");
+    assert_eq!(kept.particles.position, fresh.particles.position);
+    assert_eq!(kept.particles.velocity, fresh.particles.velocity);
+    assert_eq!(kept.tool_loads, fresh.tool_loads);
+}

@@ -3,7 +3,7 @@
 //! reordering: before a rebuild every active contact is stored under its pair of persistent
 //! [`ParticleId`]s, and each new pair looks its state up again.
 
-use crate::mesh_walls::{MeshSlot, MESH_SLOTS};
+use crate::mesh_walls::{MeshCandidates, MeshSlot, MESH_SLOTS};
 use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
 use crate::world::RemovedParticle;
@@ -62,6 +62,13 @@ pub struct ContactState {
     pub mesh_slots: Vec<MeshSlot>,
     /// `(particle, plane)` pairs closer than `R + skin` at the last build, sorted.
     pub wall_candidates: Vec<(u32, u32)>,
+    /// Candidate tool triangles of each particle (derived, never saved).
+    #[serde(skip)]
+    pub mesh_candidates: MeshCandidates,
+    /// Per particle, a bit per tool slot in use (derived from `mesh_slots`, never saved; empty
+    /// when out of date).
+    #[serde(skip)]
+    pub mesh_slots_in_use: Vec<u8>,
     #[serde(skip)]
     carried: Vec<CarriedContact>,
     #[serde(skip)]
@@ -85,7 +92,9 @@ impl ContactState {
             pair_histories: self.pair_history.capacity() * history + self.pair_touching.capacity(),
             wall_histories: self.wall_history.capacity() * history
                 + self.mesh_slots.capacity() * size_of::<MeshSlot>()
-                + self.wall_candidates.capacity() * size_of::<(u32, u32)>(),
+                + self.wall_candidates.capacity() * size_of::<(u32, u32)>()
+                + self.mesh_candidates.memory_bytes()
+                + self.mesh_slots_in_use.capacity(),
             scratch: self.carried.capacity() * size_of::<CarriedContact>()
                 + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
                 + self.wall_scratch.capacity() * history
@@ -143,6 +152,8 @@ impl ContactState {
         removed: &mut Vec<RemovedParticle>,
     ) {
         self.set_plane_count(planes.len(), particles.len());
+        self.mesh_candidates.invalidate();
+        self.mesh_slots_in_use.clear();
         let mut carried = std::mem::take(&mut self.carried);
         collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
 

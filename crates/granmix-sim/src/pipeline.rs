@@ -28,8 +28,13 @@ pub struct StageTimers {
     pub mesh_forces: Duration,
     /// Air drag (zero when it is off).
     pub drag_forces: Duration,
+    /// Of `neighbors`, the builds of the tool candidate lists.
+    pub mesh_lists: Duration,
     /// Number of neighbour-list builds.
     pub rebuilds: u64,
+    /// Number of tool candidate-list builds (every neighbour rebuild, and whenever a tool moved
+    /// more than the lists allow).
+    pub mesh_list_builds: u64,
     /// Number of steps timed.
     pub steps: u64,
 }
@@ -322,11 +327,28 @@ impl Pipeline {
             dt,
         );
         let t2 = Instant::now();
+        let mut t2 = t2;
         if !world.tools.is_empty() {
             mesh_walls::tool_poses(&world.tools, time, &mut self.poses);
+            let c = &mut world.contacts;
+            let builds = c.mesh_candidates.builds();
+            c.mesh_candidates.update(
+                &world.particles,
+                c.list.reference_positions(),
+                &world.tools,
+                &self.poses,
+                params.skin,
+            );
+            self.timers.mesh_list_builds += c.mesh_candidates.builds() - builds;
+            let t = Instant::now();
+            self.timers.neighbors += t - t2;
+            self.timers.mesh_lists += t - t2;
+            t2 = t;
             mesh_walls::mesh_forces(
                 &mut world.particles,
                 &mut world.contacts.mesh_slots,
+                &mut world.contacts.mesh_slots_in_use,
+                &world.contacts.mesh_candidates,
                 &world.tools,
                 &self.poses,
                 time,

@@ -76,6 +76,31 @@ impl TriangleGrid {
         self.margin
     }
 
+    /// Calls `f` with the triangle list of every cell that overlaps the box `lo..hi` (body
+    /// frame [m]; cells outside the grid hold nothing). A triangle may come in several lists.
+    pub fn for_each_cell_list(&self, lo: DVec3, hi: DVec3, mut f: impl FnMut(&[u32])) {
+        let a = ((lo - self.origin) * self.inv_cell).floor();
+        let b = ((hi - self.origin) * self.inv_cell).floor();
+        let clamp = |v: f64, d: usize| v.clamp(0.0, d as f64 - 1.0) as usize;
+        if b.x < 0.0 || b.y < 0.0 || b.z < 0.0 {
+            return;
+        }
+        if a.x >= self.dims[0] as f64 || a.y >= self.dims[1] as f64 || a.z >= self.dims[2] as f64 {
+            return;
+        }
+        let (x0, x1) = (clamp(a.x, self.dims[0]), clamp(b.x, self.dims[0]));
+        let (y0, y1) = (clamp(a.y, self.dims[1]), clamp(b.y, self.dims[1]));
+        let (z0, z1) = (clamp(a.z, self.dims[2]), clamp(b.z, self.dims[2]));
+        for z in z0..=z1 {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = x + self.dims[0] * (y + self.dims[1] * z);
+                    f(&self.items[self.start[c] as usize..self.start[c + 1] as usize]);
+                }
+            }
+        }
+    }
+
     /// Candidate triangles near body-frame point `p` (sorted by index; empty outside the grid).
     #[inline]
     pub fn candidates(&self, p: DVec3) -> &[u32] {

@@ -113,6 +113,16 @@ pub struct Tool {
     grid: TriangleGrid,
 }
 
+/// A world point in the tool's body frame (the point itself for a tool at rest in its body pose).
+#[inline]
+fn body_point(x: DVec3, pose: &Pose) -> DVec3 {
+    if pose.omega == DVec3::ZERO && pose.angle == 0.0 {
+        x
+    } else {
+        pose.to_body(x)
+    }
+}
+
 fn forever() -> f64 {
     f64::INFINITY
 }
@@ -223,8 +233,78 @@ impl Tool {
         pose: &Pose,
         out: &mut [MeshContact; MAX_CONTACTS_PER_TOOL],
     ) -> usize {
-        let xb = if pose.omega == DVec3::ZERO && pose.angle == 0.0 { x } else { pose.to_body(x) };
-        let cands = self.grid.candidates(xb);
+        let xb = body_point(x, pose);
+        self.contacts_in_body(xb, radius, pose, self.grid.candidates(xb), out)
+    }
+
+    /// [`Tool::contacts`] among the triangles `candidates` only (ascending indices, as
+    /// [`Tool::triangles_near`] lists them). The result is the same as `contacts` whenever
+    /// `candidates` holds every triangle closer than `radius` to the sphere's centre.
+    pub fn contacts_among(
+        &self,
+        x: DVec3,
+        radius: f64,
+        pose: &Pose,
+        candidates: &[u32],
+        out: &mut [MeshContact; MAX_CONTACTS_PER_TOOL],
+    ) -> usize {
+        if candidates.is_empty() {
+            return 0;
+        }
+        self.contacts_in_body(body_point(x, pose), radius, pose, candidates, out)
+    }
+
+    /// Appends to `out`, in ascending order, every triangle closer than `reach` [m] to the
+    /// world point `x` [m] with the tool at `pose`: the candidate list a particle keeps while it
+    /// and the tool together move less than `reach` minus its radius.
+    pub fn triangles_near(&self, x: DVec3, reach: f64, pose: &Pose, out: &mut Vec<u32>) {
+        let xb = body_point(x, pose);
+        let from = out.len();
+        let mut add = |cands: &[u32]| {
+            for &t in cands {
+                let [a, b, c] = self.mesh.corners(t as usize);
+                let (q, _) = closest_point_triangle(xb, a, b, c);
+                if (xb - q).length_squared() < reach * reach {
+                    out.push(t);
+                }
+            }
+        };
+        let extra = reach - self.grid.margin();
+        if extra <= 0.0 {
+            add(self.grid.candidates(xb));
+            return;
+        }
+        // Every triangle within `reach` of `xb` is within the grid's margin of some point within
+        // `extra` of it, so the cells over that ball list it.
+        self.grid.for_each_cell_list(xb - DVec3::splat(extra), xb + DVec3::splat(extra), |c| add(c));
+        out[from..].sort_unstable();
+        let mut w = from;
+        for r in from..out.len() {
+            if w == from || out[r] != out[w - 1] {
+                out[w] = out[r];
+                w += 1;
+            }
+        }
+        out.truncate(w);
+    }
+
+    /// Largest distance [m] any point of the mesh moves between the poses `a` and `b` (a rigid
+    /// motion moves each triangle's points by at most what it moves its corners).
+    pub fn largest_displacement(&self, a: &Pose, b: &Pose) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        self.mesh.vertices.iter().map(|&v| (a.to_world(v) - b.to_world(v)).length_squared()).fold(0.0, f64::max).sqrt()
+    }
+
+    fn contacts_in_body(
+        &self,
+        xb: DVec3,
+        radius: f64,
+        pose: &Pose,
+        cands: &[u32],
+        out: &mut [MeshContact; MAX_CONTACTS_PER_TOOL],
+    ) -> usize {
         if cands.is_empty() {
             return 0;
         }
@@ -357,6 +437,56 @@ mod tests {
         let mut out = [MeshContact::NONE; MAX_CONTACTS_PER_TOOL];
         let n = tool.contacts(x, r, &Pose::IDENTITY, &mut out);
         out[..n].to_vec()
+    }
+
+    #[test]
+    fn the_triangles_near_a_point_are_those_a_full_search_finds_in_ascending_order() {
+        let motion = Motion::Rotation {
+            origin: DVec3::new(0.01, 0.0, 0.0),
+            axis: DVec3::Z,
+            schedule: crate::SpeedSchedule::constant(400.0),
+        };
+        let blade = crate::shapes::paddle(0.05, 0.006, 0.008, 0.028, 0.004, 0.12);
+        let margin = 3.0e-3;
+        let tool = Tool::new("paddle", blade, motion, MaterialId(0), margin);
+        let pose = tool.motion.pose(0.013);
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut found = 0;
+        for k in 0..4000 {
+            let x = DVec3::new(0.12 * next() - 0.06, 0.12 * next() - 0.06, 0.13 * next());
+            // Reaches inside and beyond the grid's margin.
+            let reach = [0.5, 1.0, 1.7, 3.0][k % 4] * margin;
+            let mut near = Vec::new();
+            tool.triangles_near(x, reach, &pose, &mut near);
+            let xb = pose.to_body(x);
+            let all: Vec<u32> = (0..tool.mesh.triangles.len() as u32)
+                .filter(|&t| {
+                    let [a, b, c] = tool.mesh.corners(t as usize);
+                    (xb - closest_point_triangle(xb, a, b, c).0).length() < reach
+                })
+                .collect();
+            assert_eq!(near, all, "at {x:?}, reach {reach}");
+            found += near.len();
+        }
+        assert!(found > 100, "the points came near the blade ({found} triangles found)");
+    }
+
+    #[test]
+    fn the_largest_displacement_of_a_turned_tool_is_the_chord_of_its_farthest_corner() {
+        let motion =
+            Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: crate::SpeedSchedule::constant(60.0) };
+        let tool = Tool::new("floor", floor(4), motion, MaterialId(0), 0.1);
+        let far = tool.mesh.vertices.iter().map(|v| v.truncate().length()).fold(0.0, f64::max);
+        let (a, b) = (tool.motion.pose(0.0), tool.motion.pose(0.1));
+        let chord = 2.0 * far * (0.5 * b.angle).sin();
+        assert!((tool.largest_displacement(&a, &b) - chord).abs() < 1e-12 * far);
+        assert_eq!(tool.largest_displacement(&a, &a), 0.0);
     }
 
     #[test]

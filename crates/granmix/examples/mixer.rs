@@ -110,6 +110,8 @@ fn run(dir: &Path, steps: u64, json: bool) {
     report["neighbor_frac"] = share(tm.neighbors).into();
     report["integrate_frac"] = share(tm.integrate).into();
     report["rebuilds"] = tm.rebuilds.into();
+    report["mesh_list_builds"] = tm.mesh_list_builds.into();
+    report["mesh_list_frac"] = share(tm.mesh_lists).into();
     report["ke_series"] = ke.into();
     report["engine_bytes"] = memory.total().into();
     report["engine_memory"] = serde_json::to_value(memory).expect("a struct of numbers serialises");

@@ -55,6 +55,8 @@ fn main() {
             "neighbor_frac": tm.neighbors.as_secs_f64() / total,
             "integrate_frac": tm.integrate.as_secs_f64() / total,
             "rebuilds": tm.rebuilds,
+            "mesh_list_builds": tm.mesh_list_builds,
+            "mesh_list_frac": tm.mesh_lists.as_secs_f64() / total,
             "settled_zmax": settled_zmax,
             "ke": ke,
             "paddle_torque": torque,
