@@ -33,6 +33,17 @@ fn the_liggghts_model_and_its_datasets_load_and_plan() {
             assert!(c.samples.is_some() && c.series.len() == 1);
         }
     }
+    // The whole library, asked for by default, keeps what a positions fill at s = 1 can take and
+    // says why it leaves the rest out.
+    let model = Scenario::load(&file).unwrap();
+    let d = Dataset::load(&data("rolling")).unwrap();
+    let (kept, left) = granmix::gap::applicable(&model, &file, &d, &granmix::gap::effects::library());
+    let names: Vec<&str> = kept.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["cohesion", "wall_adhesion", "rolling_resistance", "air_drag"]);
+    let left: Vec<(&str, &str)> = left.iter().map(|(c, w)| (c.as_str(), w.as_str())).collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+    assert!(left[0].0 == "size_distribution" && left[0].1.contains("a positions fill takes its sizes from its file"));
+    assert!(left[1].0 == "coarse_graining" && left[1].1.contains("at least 1"));
 }
 
 /// A small layered lattice (CSV) inside the generated chamber at scale 1, and its masses.

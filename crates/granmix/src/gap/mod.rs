@@ -316,12 +316,34 @@ pub struct GapResult {
     pub model: String,
     /// The candidates tried.
     pub candidates: Vec<Candidate>,
+    /// Candidates of the default library that the model cannot take, with the reason (e.g. a
+    /// size spread on a fill read from a positions file).
+    #[serde(default)]
+    pub left_out: Vec<(String, String)>,
     /// What the library ran.
     pub library: LibraryUse,
     /// The input of the statistics.
     pub input: GapInput,
     /// The diagnosis.
     pub diagnosis: diagnose::Diagnosis,
+}
+
+/// Splits `candidates` into those the model can take on every condition of `data` and those it
+/// cannot, each with the reason its scenario fails (e.g. a size spread on a positions fill).
+pub fn applicable(
+    model: &Scenario,
+    model_path: &Path,
+    data: &Dataset,
+    candidates: &[Candidate],
+) -> (Vec<Candidate>, Vec<(String, String)>) {
+    let (mut kept, mut left_out) = (Vec::new(), Vec::new());
+    for c in candidates {
+        match library_study("applicable", model, model_path, data, std::slice::from_ref(c), 2) {
+            Ok(_) => kept.push(c.clone()),
+            Err(e) => left_out.push((c.name.clone(), e)),
+        }
+    }
+    (kept, left_out)
 }
 
 /// Runs a diagnosis end to end with the library's candidates named in `opt.candidates`.
@@ -332,11 +354,24 @@ pub fn run_gap(opt: &GapOptions) -> crate::Result<Option<GapResult>> {
 
 /// Runs a diagnosis end to end with the given candidates: the library (through the cache), the
 /// measurement, the statistics, the report. `None` for a dry run.
+///
+/// With no candidates named (`opt.candidates` empty: the whole library), a candidate the model
+/// cannot take (its scenario fails the checks, e.g. a size spread on a positions fill) is left
+/// out with its reason; a candidate named on purpose fails the run instead.
 pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> crate::Result<Option<GapResult>> {
     use crate::Error;
     let data = Dataset::load(&opt.data)?;
     let model = Scenario::load(&opt.model)?;
     let name = format!("gap-{}", data.spec.name);
+    let (kept, left_out) = if opt.candidates.is_empty() {
+        applicable(&model, &opt.model, &data, candidates)
+    } else {
+        (candidates.to_vec(), Vec::new())
+    };
+    for (c, why) in &left_out {
+        eprintln!("gap {}: candidate {c} left out: {why}", data.spec.name);
+    }
+    let candidates = &kept[..];
     let study = library_study(&name, &model, &opt.model, &data, candidates, opt.replicates).map_err(Error::run)?;
     let cost: f64 = study.estimated_seconds();
     eprintln!(
@@ -358,6 +393,7 @@ pub fn run_gap_with(opt: &GapOptions, candidates: &[Candidate]) -> crate::Result
         dataset: data.spec.name.clone(),
         model: opt.model.display().to_string(),
         candidates: candidates.to_vec(),
+        left_out,
         library,
         input,
         diagnosis,

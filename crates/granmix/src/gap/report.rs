@@ -281,6 +281,9 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             c.neutral
         );
     }
+    for (name, why) in &r.left_out {
+        let _ = writeln!(md, "- **{name}**: left out, the model cannot take it: {why}");
+    }
     crate::io::atomic::write(&out.join("report.md"), md).map_err(|e| e.to_string())?;
     Ok(())
 }
