@@ -58,7 +58,8 @@ pub struct ContactState {
     pub wall_history: Vec<ContactHistory>,
     /// Number of plane walls the wall history is laid out for.
     pub n_planes: usize,
-    /// Tool contact histories of particle `i` at `i * MESH_SLOTS ..`.
+    /// Tool contact histories of particle `i` at `i * MESH_SLOTS ..`; empty until the first
+    /// force evaluation with a tool (a world without tools holds none).
     pub mesh_slots: Vec<MeshSlot>,
     /// `(particle, plane)` pairs closer than `R + skin` at the last build, sorted.
     pub wall_candidates: Vec<(u32, u32)>,
@@ -202,12 +203,17 @@ impl ContactState {
                 std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
             }
             // Particles inserted since the last build sit at the end, with no tool contacts yet.
-            self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
-            permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
+            // A world without tools holds no tool slots at all.
+            if !self.mesh_slots.is_empty() {
+                self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+                permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
+            }
             grid.bin(&particles.position, cell);
         }
         let n = particles.len();
-        self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+        if !self.mesh_slots.is_empty() {
+            self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+        }
         // The remaining particles are in the cell order of the grid binned before the removal;
         // the grid binned after it spans a smaller box, so its cells can order them differently
         // and the build may not rely on cell order (it would skip pairs whose later particle

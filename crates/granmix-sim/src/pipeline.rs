@@ -3,7 +3,7 @@
 use crate::drag::AirGrid;
 use crate::forces;
 use crate::integrate;
-use crate::mesh_walls::{self, ToolLoad};
+use crate::mesh_walls::{self, MeshSlot, ToolLoad, MESH_SLOTS};
 use crate::params::{check_time_step, StepParams, TimeStepTooLarge};
 use crate::particles::{ParticleId, PermuteScratch};
 use crate::world::World;
@@ -331,6 +331,14 @@ impl Pipeline {
         if !world.tools.is_empty() {
             mesh_walls::tool_poses(&world.tools, time, &mut self.poses);
             let c = &mut world.contacts;
+            let n = world.particles.len();
+            if c.mesh_slots.len() != n * MESH_SLOTS {
+                // The first force evaluation with tools: every particle starts with free slots.
+                debug_assert!(c.mesh_slots.is_empty());
+                c.mesh_slots.clear();
+                c.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+                c.mesh_slots_in_use.clear();
+            }
             let builds = c.mesh_candidates.builds();
             c.mesh_candidates.update(
                 &world.particles,
