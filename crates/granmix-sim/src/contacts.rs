@@ -10,6 +10,7 @@ use crate::world::RemovedParticle;
 use granmix_contact::ContactHistory;
 use granmix_grid::{CellGrid, NeighborList, NonFiniteParticle};
 use serde::{Deserialize, Serialize};
+use std::time::{Duration, Instant};
 
 /// A contact history keyed by the persistent ids of its pair, in canonical orientation (`a < b`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,6 +46,21 @@ impl MemoryUse {
     }
 }
 
+/// Wall-clock time of the parts of the neighbour rebuilds, summed over rebuilds.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RebuildTimes {
+    /// Collecting the touching pairs' histories by id.
+    pub collect: Duration,
+    /// Binning, ordering and permuting the particles and their wall and tool histories.
+    pub sort: Duration,
+    /// Building the Verlet list.
+    pub list: Duration,
+    /// Finding the plane-wall candidates.
+    pub walls: Duration,
+    /// Carrying the pair histories over into the new list.
+    pub carry: Duration,
+}
+
 /// Neighbour list plus contact histories.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct ContactState {
@@ -66,6 +82,9 @@ pub struct ContactState {
     /// Candidate tool triangles of each particle (derived, never saved).
     #[serde(skip)]
     pub mesh_candidates: MeshCandidates,
+    /// Wall-clock time of the rebuilds' parts, summed (not saved).
+    #[serde(skip)]
+    pub rebuild_times: RebuildTimes,
     /// Per particle, a bit per tool slot in use (derived from `mesh_slots`, never saved; empty
     /// when out of date).
     #[serde(skip)]
@@ -156,7 +175,10 @@ impl ContactState {
         self.mesh_candidates.invalidate();
         self.mesh_slots_in_use.clear();
         let mut carried = std::mem::take(&mut self.carried);
+        let t0 = Instant::now();
         collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
+        let t1 = Instant::now();
+        self.rebuild_times.collect += t1 - t0;
 
         let n = particles.len();
         let mut removed_any = false;
@@ -219,7 +241,11 @@ impl ContactState {
         // and the build may not rely on cell order (it would skip pairs whose later particle
         // lies in an earlier cell).
         let sorted_by_cell = n > 0 && order.is_none() && !removed_any;
+        let t2 = Instant::now();
+        self.rebuild_times.sort += t2 - t1;
         self.list.build_with(grid, &particles.position, &particles.radius, skin, sorted_by_cell);
+        let t3 = Instant::now();
+        self.rebuild_times.list += t3 - t2;
         self.wall_candidates.clear();
         for (i, (x, r)) in particles.position.iter().zip(&particles.radius).enumerate() {
             for (w, plane) in planes.iter().enumerate() {
@@ -229,6 +255,8 @@ impl ContactState {
             }
         }
 
+        let t4 = Instant::now();
+        self.rebuild_times.walls += t4 - t3;
         self.pair_history.clear();
         self.pair_history.resize(self.list.pair_count(), ContactHistory::ZERO);
         self.pair_touching.clear();
@@ -257,6 +285,7 @@ impl ContactState {
             }
         }
         self.carried = carried;
+        self.rebuild_times.carry += t4.elapsed();
     }
 
     /// Keeps the wall-history layout consistent with the number of planes.

@@ -25,9 +25,9 @@ mod pipeline;
 mod walls;
 mod world;
 
-pub use contacts::{CarriedContact, ContactState, MemoryUse};
+pub use contacts::{CarriedContact, ContactState, MemoryUse, RebuildTimes};
 pub use drag::{AirDrag, AIR_VISCOSITY, CARRIED_SOLIDS_FRACTION, MAX_AIR_CELLS};
-pub use mesh_walls::{MeshSlot, ToolLoad, MESH_SLOTS};
+pub use mesh_walls::{MeshCandidates, MeshSlot, ToolLoad, MESH_SLOTS};
 pub use params::{check_time_step, min_rayleigh_time, StepParams, TimeStepTooLarge, DEFAULT_RAYLEIGH_FRACTION};
 pub use particles::{ParticleId, ParticleInit, ParticleSet, PermuteScratch};
 pub use pipeline::{Pipeline, StageTimers, StepError};

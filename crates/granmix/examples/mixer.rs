@@ -112,6 +112,14 @@ fn run(dir: &Path, steps: u64, json: bool) {
     report["rebuilds"] = tm.rebuilds.into();
     report["mesh_list_builds"] = tm.mesh_list_builds.into();
     report["mesh_list_frac"] = share(tm.mesh_lists).into();
+    let rt = world.contacts.rebuild_times;
+    report["rebuild_parts_frac"] = serde_json::json!({
+        "collect": share(rt.collect),
+        "sort": share(rt.sort),
+        "list": share(rt.list),
+        "walls": share(rt.walls),
+        "carry": share(rt.carry),
+    });
     report["ke_series"] = ke.into();
     report["engine_bytes"] = memory.total().into();
     report["engine_memory"] = serde_json::to_value(memory).expect("a struct of numbers serialises");
