@@ -21,6 +21,8 @@ pub struct CellGrid {
     cell_of: Vec<u32>,
     /// Fill cursors of the counting sort (kept to avoid reallocating).
     cursor: Vec<u32>,
+    /// The particles were in cell order when binned (`sorted` is the identity).
+    in_order: bool,
 }
 
 impl CellGrid {
@@ -59,6 +61,19 @@ impl CellGrid {
     /// Particle indices in cell order (x fastest, then y, then z; stable within a cell).
     pub fn cell_order(&self) -> &[u32] {
         &self.sorted
+    }
+
+    /// `true` when the particles binned last were already in cell order: cell `c` then holds
+    /// exactly the particles `cell_span(c)`.
+    pub fn in_cell_order(&self) -> bool {
+        self.in_order
+    }
+
+    /// Positions in [`CellGrid::cell_order`] of the particles of cells `first..=last` (one
+    /// contiguous span, as cells are stored in index order).
+    #[inline]
+    pub fn cell_span(&self, first: usize, last: usize) -> std::ops::Range<usize> {
+        self.cell_start[first] as usize..self.cell_start[last + 1] as usize
     }
 
     /// Integer coordinates of cell `c`.
@@ -120,11 +135,14 @@ impl CellGrid {
         // Walk particles in index order and place each at the next free slot of its cell (stable).
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.cell_start[..ncells]);
+        let mut in_order = true;
         for (i, &c) in self.cell_of.iter().enumerate() {
             let slot = &mut self.cursor[c as usize];
+            in_order &= *slot as usize == i;
             self.sorted[*slot as usize] = i as u32;
             *slot += 1;
         }
+        self.in_order = in_order;
     }
 
     /// Cell containing `p`, clamped to the grid (so a stray particle lands in a border cell; pairs

@@ -76,9 +76,42 @@ impl NeighborList {
         let nblocks = n.div_ceil(BLOCK);
         self.blocks.resize_with(nblocks, Default::default);
         let dims = grid.dims();
+        // Particles in cell order: each row of three neighbouring cells along x is one
+        // contiguous run of particle indices, read straight from the arrays.
+        let contiguous = sorted_by_cell && grid.in_cell_order();
         self.blocks.par_iter_mut().enumerate().for_each(|(b, (counts, nbrs))| {
             counts.clear();
             nbrs.clear();
+            if contiguous {
+                for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                    let before = nbrs.len();
+                    let own = grid.cell_of(i);
+                    let [cx, cy, cz] = grid.cell_coords(own);
+                    let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
+                    let xi = positions[i];
+                    let ri = radii[i];
+                    for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                        for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                            let last = grid.cell_index(x1, y, z);
+                            // Every j > i lies in the own cell or a later one.
+                            if last < own {
+                                continue;
+                            }
+                            let span = grid.cell_span(grid.cell_index(x0, y, z), last);
+                            for j in span.start.max(i + 1)..span.end {
+                                let cut = ri + radii[j] + skin;
+                                if (xi - positions[j]).length_squared() < cut * cut {
+                                    nbrs.push(j as u32);
+                                }
+                            }
+                        }
+                    }
+                    // Rows come in cell order, so the list is sorted already.
+                    debug_assert!(nbrs[before..].windows(2).all(|w| w[0] < w[1]));
+                    counts.push((nbrs.len() - before) as u32);
+                }
+                return;
+            }
             for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
                 let before = nbrs.len();
                 let own = grid.cell_of(i);
