@@ -327,7 +327,8 @@ impl Pipeline {
             dt,
         );
         let t2 = Instant::now();
-        let mut t2 = t2;
+        // Start of the contact evaluation proper, after the candidate lists.
+        let mut mesh_from = t2;
         if !world.tools.is_empty() {
             mesh_walls::tool_poses(&world.tools, time, &mut self.poses);
             let c = &mut world.contacts;
@@ -348,10 +349,9 @@ impl Pipeline {
                 params.skin,
             );
             self.timers.mesh_list_builds += c.mesh_candidates.builds() - builds;
-            let t = Instant::now();
-            self.timers.neighbors += t - t2;
-            self.timers.mesh_lists += t - t2;
-            t2 = t;
+            mesh_from = Instant::now();
+            self.timers.neighbors += mesh_from - t2;
+            self.timers.mesh_lists += mesh_from - t2;
             mesh_walls::mesh_forces(
                 &mut world.particles,
                 &mut world.contacts.mesh_slots,
@@ -370,7 +370,7 @@ impl Pipeline {
         let t3 = Instant::now();
         self.timers.pair_forces += t1 - t0;
         self.timers.wall_forces += t2 - t1;
-        self.timers.mesh_forces += t3 - t2;
+        self.timers.mesh_forces += t3 - mesh_from;
         if let Some(drag) = &params.air_drag {
             if !self.air.fits(world.particles.len(), drag) {
                 // A fresh pipeline on a world whose forces are valid: the grid's cells are
