@@ -11,7 +11,9 @@
 //!
 //! * paddle torque about z (magnitude), mean and standard deviation over 0.05–0.2 s [N m];
 //! * translational kinetic energy, mean over that window [J];
-//! * contacts per particle (particle–particle), mean over that window [-];
+//! * contacts per particle (particle–particle overlaps; LIGGGHTS's counted from its dumped
+//!   positions, every 10 ms, since its `contact/atom/gran` counts more than the overlaps), mean
+//!   over that window [-];
 //! * mean particle height at the end [m] and the bed height (95 % of the volume below) [m];
 //! * the cell mixing degree at 0.1 and 0.2 s (the model's analysis cells) [-];
 //! * the vertical API profile at 0.2 s: the API share of four equal-height slabs over the bed's
@@ -216,6 +218,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     let mut l_table: Table = Vec::new();
     let (mut g_series, mut l_series) = (Vec::new(), Vec::new());
     let (mut g_spectra, mut l_spectra) = (Vec::new(), Vec::new());
+    let (mut g_contacts, mut l_contacts) = (Vec::new(), Vec::new());
     for k in 0..p.members {
         let g = granmix_member(&p.work.join(format!("granmix_{k}/run")), &ctx, &mut analyzer)?;
         let l = liggghts_member(&p.work.join(format!("liggghts_{k}")), &ctx, &mut analyzer)?;
@@ -225,6 +228,8 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         l_series.push(l.1);
         g_spectra.push(g.2);
         l_spectra.push(l.2);
+        g_contacts.push(g.3);
+        l_contacts.push(l.3);
     }
     let comparisons = compare(&g_table, &l_table)?;
     std::fs::create_dir_all(&p.out).map_err(io)?;
@@ -249,12 +254,16 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         // Per member: (time since mixing began [s], |paddle torque| [N m], kinetic energy [J]).
         "granmix_series": g_series,
         "liggghts_series": l_series,
+        // Per member: (time since mixing began [s], overlapping pairs per particle × 2 [-]) every
+        // 10 ms (LIGGGHTS's from its dumped positions).
+        "granmix_contacts": g_contacts,
+        "liggghts_contacts": l_contacts,
     });
     granmix_io::documents::write_json(&p.out.join("ensemble.json"), &json)?;
-    granmix_io::atomic::write(&p.out.join("report.md"), report(p, &comparisons))?;
+    granmix_io::atomic::write(&p.out.join("report.md"), report(p, &comparisons, &l_table))?;
     let n = comparisons.iter().filter(|c| c.significant).count();
     eprintln!("[ensemble] {n} of {} observables differ at the Holm-corrected 5 % level", comparisons.len());
-    println!("{}", report(p, &comparisons));
+    println!("{}", report(p, &comparisons, &l_table));
     Ok(())
 }
 
@@ -364,8 +373,9 @@ fn snapshot_observables(
 }
 
 /// A member's observables, its torque and kinetic-energy series `(t [s], torque [N m], KE [J])`
-/// every 10 ms, and its torque amplitude spectrum `(f [Hz], amplitude [N m])` over the window.
-type Member = (Vec<(String, f64)>, Vec<(f64, f64, f64)>, Vec<(f64, f64)>);
+/// every 10 ms, its torque amplitude spectrum `(f [Hz], amplitude [N m])` over the window, and
+/// its contacts per particle `(t [s], 2 × overlapping pairs / particles)` every 10 ms of mixing.
+type Member = (Vec<(String, f64)>, Vec<(f64, f64, f64)>, Vec<(f64, f64)>, Vec<(f64, f64)>);
 
 /// The one-sided spectrum of the torque `(t [s], torque [N m])` sampled every
 /// [`SPECTRUM_EVERY`] inside the averaging window: the mean removed, a Hann window, and scaled so
@@ -481,7 +491,59 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmi
         snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
-    Ok(finish(&torque, &fine, &ke, &cn, &snaps, ctx, analyzer))
+    // The contacts per particle are counted as granmix counts them, from the overlaps of the
+    // dumped positions (a frame every 10 ms): LIGGGHTS's `contact/atom/gran` also counts every
+    // neighbour pair flagged in its contact history, and in a flowing bed some of those no longer
+    // overlap (docs/validation.md). Its own figure is kept beside.
+    let frames = granmix::io::dump::read_dump(&dir.join("dump.mix")).map_err(|e| e.to_string())?;
+    let mut touching = Vec::new();
+    for f in frames.iter().filter(|f| f.step > SETTLE_STEPS) {
+        let t = (f.step - SETTLE_STEPS) as f64 * DT;
+        let radius = f.radius.as_ref().ok_or_else(|| format!("{}: the dump has no radius", dir.display()))?;
+        touching.push((t, 2.0 * touching_pairs(&f.position, radius) as f64 / f.position.len().max(1) as f64));
+    }
+    if touching.iter().filter(|(t, _)| *t >= WINDOW.0 - 1e-9 && *t <= WINDOW.1 + 1e-9).count() < 2 {
+        return Err(format!("{}: fewer than two dump frames in the averaging window", dir.display()).into());
+    }
+    let mut m = finish(&torque, &fine, &ke, &touching, &snaps, ctx, analyzer);
+    m.0.push((COMPUTE_CONTACTS.to_string(), window_stats(&cn).0));
+    Ok(m)
+}
+
+/// LIGGGHTS's own contacts per particle (`compute contact/atom/gran`), a LIGGGHTS-only entry of
+/// its table: no granmix member has it, so it is reported, not compared.
+const COMPUTE_CONTACTS: &str = "contacts per particle (LIGGGHTS contact/atom/gran)";
+
+/// Pairs of spheres that overlap, `|x_i − x_j| < r_i + r_j` (granmix's count, `World::contact_count`).
+fn touching_pairs(position: &[glam::DVec3], radius: &[f64]) -> usize {
+    let largest = radius.iter().copied().fold(0.0f64, f64::max);
+    if position.len() < 2 || largest <= 0.0 {
+        return 0;
+    }
+    let h = 2.0 * largest;
+    let cell = |x: glam::DVec3| ((x.x / h).floor() as i64, (x.y / h).floor() as i64, (x.z / h).floor() as i64);
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (i, &x) in position.iter().enumerate() {
+        grid.entry(cell(x)).or_default().push(i);
+    }
+    let mut n = 0;
+    for (i, &x) in position.iter().enumerate() {
+        let (cx, cy, cz) = cell(x);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    let Some(members) = grid.get(&(cx + dx, cy + dy, cz + dz)) else { continue };
+                    for &j in members.iter().filter(|&&j| j > i) {
+                        let rs = radius[i] + radius[j];
+                        if (x - position[j]).length_squared() < rs * rs {
+                            n += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    n
 }
 
 /// A member from its torque (every 10 ms, and every 1 ms for the spectrum), kinetic-energy and
@@ -498,7 +560,7 @@ fn finish(
     let spectrum = torque_spectrum(fine);
     let mut obs = member(window_stats(torque), window_stats(ke).0, window_stats(cn).0, band_rms(&spectrum));
     obs.extend(snapshot_observables(snaps, ctx, analyzer));
-    (obs, series_of(torque, ke), spectrum)
+    (obs, series_of(torque, ke), spectrum, cn.iter().filter(|r| r.0 > 1e-9).copied().collect())
 }
 
 fn member(torque: (f64, f64), ke: f64, cn: f64, bands: Vec<(String, f64)>) -> Vec<(String, f64)> {
@@ -558,7 +620,7 @@ fn compare(g: &Table, l: &Table) -> granmix::Result<Vec<Comparison>> {
     Ok(out)
 }
 
-fn report(p: &Params, c: &[Comparison]) -> String {
+fn report(p: &Params, c: &[Comparison], liggghts: &Table) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Stirred parity with LIGGGHTS as ensembles\n");
     let (flag, case) = match p.case {
@@ -612,6 +674,20 @@ fn report(p: &Params, c: &[Comparison]) -> String {
             if x.significant { "**yes**" } else { "no" }
         );
     }
+    let own = liggghts.iter().find(|(n, _)| n == COMPUTE_CONTACTS).map(|(_, v)| mean_sd(v));
+    let overlaps = c.iter().find(|x| x.name == "contacts per particle");
+    if let (Some((m, sd)), Some(x)) = (own, overlaps) {
+        let _ = writeln!(
+            s,
+            "\nThe contacts per particle are the overlapping pairs in both codes, LIGGGHTS's counted from its dumped \
+             positions. LIGGGHTS's own `compute contact/atom/gran` gives {} ± {} over the same window ({:+.1} % on its \
+             overlaps): besides the overlaps it counts every neighbour pair flagged in its contact history, and in a \
+             flowing bed some flagged pairs no longer overlap (at rest the two counts agree).",
+            g4(m),
+            g4(sd),
+            100.0 * (m / x.liggghts.0 - 1.0)
+        );
+    }
     let _ = writeln!(
         s,
         "\n![Paddle torque spectrum of both codes](torque_spectrum.png)\n\n*The members' mean torque amplitude spectrum \
@@ -632,6 +708,26 @@ fn g4(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_touching_pairs_are_those_a_full_search_finds() {
+        let mut state = 7u64;
+        let mut u = || uniform(&mut state);
+        let n = 600;
+        let position: Vec<glam::DVec3> =
+            (0..n).map(|_| 0.03 * glam::DVec3::new(u(), u(), u()) - glam::DVec3::splat(0.01)).collect();
+        let radius: Vec<f64> = (0..n).map(|k| if k % 3 == 0 { 0.002 } else { 0.001 }).collect();
+        let mut brute = 0;
+        for i in 0..n {
+            for j in i + 1..n {
+                let rs = radius[i] + radius[j];
+                brute += usize::from((position[i] - position[j]).length_squared() < rs * rs);
+            }
+        }
+        assert!(brute > 100, "the case must have contacts: {brute}");
+        assert_eq!(touching_pairs(&position, &radius), brute);
+        assert_eq!(touching_pairs(&position[..1], &radius[..1]), 0);
+    }
 
     /// A torque of mean 0.2 N m with a 13.3 Hz oscillation of amplitude 0.05 N m and a 200 Hz one
     /// of 0.01 N m, sampled every 1 ms over the window.
