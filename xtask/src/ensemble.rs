@@ -69,12 +69,25 @@ pub struct Params {
     pub out: PathBuf,
     /// Working folder of both codes' runs.
     pub work: PathBuf,
-    /// granmix runs at once [-].
+    /// Runs at once, of either code (one thread or one rank each) [-].
     pub jobs: usize,
     /// Rolling friction μ_r of every pair in both codes, instead of the model's [-]: `Some(0.0)`
     /// takes EPSD2 out of the comparison, and with it both of granmix's deliberate departures from
     /// LIGGGHTS (docs/validation.md).
     pub rolling: Option<f64>,
+    /// granmix's members take LIGGGHTS's rolling rate against a wall (`contact_law.wall_rolling:
+    /// "liggghts"`, the wall's spin ignored) instead of `ω_i − ω_wall`; they run in their own
+    /// folders (`granmix_liggghts_walls_K`), beside the default members, against the same
+    /// LIGGGHTS members.
+    pub liggghts_walls: bool,
+}
+
+impl Params {
+    /// The folder of granmix member `k`.
+    fn granmix_dir(&self, k: usize) -> PathBuf {
+        let tag = if self.liggghts_walls { "granmix_liggghts_walls" } else { "granmix" };
+        self.work.join(format!("{tag}_{k}"))
+    }
 }
 
 /// Mixing window over which time series are averaged [s] (from the start of mixing).
@@ -111,6 +124,12 @@ pub struct Comparison {
     pub significant: bool,
 }
 
+/// One run of the pool: a LIGGGHTS member (its folder and input) or a granmix member (its folder).
+enum Job {
+    Liggghts(PathBuf, String),
+    Granmix(PathBuf),
+}
+
 /// Runs both ensembles (runs already finished are kept) and writes the comparison.
 pub fn run(p: &Params) -> granmix::Result<()> {
     let root = crate::project_root();
@@ -130,7 +149,8 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     }
     let bed = granmix::io::positions::read_positions(&data.join("bed.data"))?;
     crate::liggghts::Liggghts::prepare(&p.work)?;
-    // LIGGGHTS members: one jittered lattice each.
+    // LIGGGHTS members: one jittered lattice each; they run in the pool below, beside granmix's.
+    let mut liggghts_jobs = Vec::new();
     for k in 0..p.members {
         let dir = p.work.join(format!("liggghts_{k}"));
         std::fs::create_dir_all(&dir).map_err(io)?;
@@ -149,12 +169,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         if !kept {
             granmix::io::positions::write_data(&data_file, &jittered, &density, lo, hi, 3)?;
         }
-        if kept {
-            eprintln!("[ensemble] LIGGGHTS member {}/{}: checking the kept run…", k + 1, p.members);
-        } else {
-            eprintln!("[ensemble] LIGGGHTS member {}/{}…", k + 1, p.members);
-        }
-        run_once(&dir, "in.ens", &text)?;
+        liggghts_jobs.push((dir, text));
     }
     // granmix members: the model at the speed, one seed each (the seed draws the jitter).
     let model = Scenario::load(&model_file)?;
@@ -164,7 +179,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     }
     let mut todo = Vec::new();
     for k in 0..p.members {
-        let dir = p.work.join(format!("granmix_{k}"));
+        let dir = p.granmix_dir(k);
         std::fs::create_dir_all(&dir).map_err(io)?;
         let mut s = model.with_absolute_paths(&model_file);
         s.name = format!("ensemble-{k}");
@@ -173,6 +188,9 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         // The paddle's loads every 1 ms for the torque spectrum (LIGGGHTS: a thermo row every
         // 100 steps).
         s.output.loads_every = Some(SPECTRUM_EVERY);
+        if p.liggghts_walls {
+            s.contact_law.wall_rolling = "liggghts".into();
+        }
         if let Some(mu_r) = p.rolling {
             set_rolling_friction(&mut s, mu_r);
         }
@@ -186,29 +204,47 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         let _ = std::fs::remove_dir_all(dir.join("run"));
         todo.push(dir);
     }
-    let queue = std::sync::Mutex::new(todo);
+    // One pool of single-threaded runs of both codes (LIGGGHTS on one rank), the longer LIGGGHTS
+    // runs taken first. A kept LIGGGHTS run is checked and not run again.
+    let mut jobs: Vec<Job> = todo.into_iter().map(Job::Granmix).collect();
+    jobs.extend(liggghts_jobs.into_iter().map(|(dir, text)| Job::Liggghts(dir, text)));
+    let queue = std::sync::Mutex::new(jobs);
     let failed = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..p.jobs.max(1) {
             scope.spawn(|| loop {
-                let Some(dir) = queue.lock().expect("queue").pop() else { break };
-                eprintln!("[ensemble] granmix {}…", dir.display());
-                let ok = Command::new(&exe)
-                    .args(["run", "scenario.ron", "--out", "run", "--threads", "1"])
-                    .current_dir(&dir)
-                    .stdout(std::process::Stdio::null())
-                    .stderr(std::process::Stdio::null())
-                    .status()
-                    .is_ok_and(|s| s.success());
-                if !ok {
-                    failed.lock().expect("failed").push(dir.display().to_string());
+                let Some(job) = queue.lock().expect("queue").pop() else { break };
+                let outcome = match &job {
+                    Job::Liggghts(dir, text) => run_once(dir, "in.ens", text).map(|ran| {
+                        if ran {
+                            eprintln!("[ensemble] LIGGGHTS {} finished", dir.display());
+                        }
+                    }),
+                    Job::Granmix(dir) => {
+                        eprintln!("[ensemble] granmix {}…", dir.display());
+                        let ok = Command::new(&exe)
+                            .args(["run", "scenario.ron", "--out", "run", "--threads", "1"])
+                            .current_dir(dir)
+                            .stdout(std::process::Stdio::null())
+                            .stderr(std::process::Stdio::null())
+                            .status()
+                            .is_ok_and(|s| s.success());
+                        if ok {
+                            Ok(())
+                        } else {
+                            Err(format!("granmix failed in {}", dir.display()).into())
+                        }
+                    }
+                };
+                if let Err(e) = outcome {
+                    failed.lock().expect("failed").push(e.to_string());
                 }
             });
         }
     });
     let failed = failed.into_inner().expect("failed");
     if !failed.is_empty() {
-        return Err(format!("granmix runs failed: {}", failed.join(", ")).into());
+        return Err(format!("runs failed: {}", failed.join("; ")).into());
     }
     // Observables.
     let plan = model.plan(&model_file)?;
@@ -220,7 +256,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     let (mut g_spectra, mut l_spectra) = (Vec::new(), Vec::new());
     let (mut g_contacts, mut l_contacts) = (Vec::new(), Vec::new());
     for k in 0..p.members {
-        let g = granmix_member(&p.work.join(format!("granmix_{k}/run")), &ctx, &mut analyzer)?;
+        let g = granmix_member(&p.granmix_dir(k).join("run"), &ctx, &mut analyzer)?;
         let l = liggghts_member(&p.work.join(format!("liggghts_{k}")), &ctx, &mut analyzer)?;
         push(&mut g_table, g.0);
         push(&mut l_table, l.0);
@@ -635,7 +671,10 @@ fn report(p: &Params, c: &[Comparison], liggghts: &Table) -> String {
              under its paddle and lid; the top 40 % labelled as a tracer for the mixing observables)",
         ),
     };
-    let rolling = p.rolling.map_or(String::new(), |r| format!(" --rolling {r}"));
+    let mut rolling = p.rolling.map_or(String::new(), |r| format!(" --rolling {r}"));
+    if p.liggghts_walls {
+        rolling.push_str(" --liggghts-walls");
+    }
     let _ = writeln!(
         s,
         "`cargo xtask ensemble{flag} --members {} --rpm {}{rolling}`: {case}; paddle at rest 0.08 s, then 0.2 s at {} \
@@ -647,7 +686,13 @@ fn report(p: &Params, c: &[Comparison], liggghts: &Table) -> String {
         p.rpm,
         p.rpm,
         p.members,
-        p.rolling.map_or(String::new(), |r| format!(", rolling friction {r} on every pair in both codes")),
+        p.rolling.map_or(String::new(), |r| format!(", rolling friction {r} on every pair in both codes"))
+            + if p.liggghts_walls {
+                "; granmix with LIGGGHTS's rolling rate against a wall (`contact_law.wall_rolling: \"liggghts\"`, the \
+                 wall's spin ignored)"
+            } else {
+                ""
+            },
         WINDOW.0,
         WINDOW.1,
         (1.0 / (WINDOW.1 - WINDOW.0 + SPECTRUM_EVERY)).round(),

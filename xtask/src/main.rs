@@ -143,13 +143,17 @@ enum Command {
         /// Working folder of the runs.
         #[arg(long, default_value = "target/ensemble")]
         work: PathBuf,
-        /// granmix runs at once.
+        /// Runs at once, of either code (one thread or rank each).
         #[arg(long, default_value_t = 2)]
         jobs: usize,
         /// Rolling friction of every pair in both codes instead of the model's (0 takes EPSD2
         /// out of the comparison).
         #[arg(long)]
         rolling: Option<f64>,
+        /// granmix with LIGGGHTS's rolling rate against a wall (the wall's spin ignored), in its
+        /// own member folders, against the same LIGGGHTS members.
+        #[arg(long)]
+        liggghts_walls: bool,
     },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
     GapValidate {
@@ -190,10 +194,10 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
-        Command::Ensemble { case, members, rpm, out, work, jobs, rolling } => {
+        Command::Ensemble { case, members, rpm, out, work, jobs, rolling, liggghts_walls } => {
             let root = project_root();
             let (out, work) = (root.join(out), root.join(work));
-            ensemble::run(&ensemble::Params { case, members, rpm, out, work, jobs, rolling })
+            ensemble::run(&ensemble::Params { case, members, rpm, out, work, jobs, rolling, liggghts_walls })
         }
         Command::GapLiggghts { out, work } => {
             let root = project_root();
