@@ -88,6 +88,14 @@ fn the_contact_law_is_chosen_by_name() {
     assert_eq!(world_law(&off), ContactLaw::hertz_only());
     let rolling_off = format!(r#"{body} contact_law: (rolling: "off"))"#);
     assert_eq!(world_law(&rolling_off), ContactLaw { rolling: RollingModel::Off, ..ContactLaw::paper() });
+    let liggghts_walls = format!(r#"{body} contact_law: (wall_rolling: "liggghts"))"#);
+    assert_eq!(
+        world_law(&liggghts_walls),
+        ContactLaw { wall_rolling: granmix::contact::WallRollingRule::Liggghts, ..ContactLaw::paper() }
+    );
+    let bad_rule = format!(r#"{body} contact_law: (wall_rolling: "absolute"))"#);
+    let e = Scenario::parse(&bad_rule, f).unwrap().plan(f).unwrap_err().to_string();
+    assert!(e.contains("contact_law.wall_rolling: \"absolute\" is not a wall rolling rule; it must be one of \"relative\", \"liggghts\""), "{e}");
     let bad = format!(r#"{body} contact_law: (tangential: "coulomb"))"#);
     let e = Scenario::parse(&bad, f).unwrap().plan(f).unwrap_err().to_string();
     assert!(

@@ -80,12 +80,22 @@ pub struct Params {
     /// folders (`granmix_liggghts_walls_K`), beside the default members, against the same
     /// LIGGGHTS members.
     pub liggghts_walls: bool,
+    /// granmix's members update the stored EPSD2 torque as LIGGGHTS does, without projecting it
+    /// onto the tangent plane (`contact_law.rolling: "epsd2-unprojected"`); with
+    /// `liggghts_walls` both of granmix's deliberate departures are undone. Own folders too.
+    pub liggghts_epsd2: bool,
 }
 
 impl Params {
     /// The folder of granmix member `k`.
     fn granmix_dir(&self, k: usize) -> PathBuf {
-        let tag = if self.liggghts_walls { "granmix_liggghts_walls" } else { "granmix" };
+        let mut tag = String::from("granmix");
+        if self.liggghts_walls {
+            tag.push_str("_liggghts_walls");
+        }
+        if self.liggghts_epsd2 {
+            tag.push_str("_liggghts_epsd2");
+        }
         self.work.join(format!("{tag}_{k}"))
     }
 }
@@ -190,6 +200,9 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         s.output.loads_every = Some(SPECTRUM_EVERY);
         if p.liggghts_walls {
             s.contact_law.wall_rolling = "liggghts".into();
+        }
+        if p.liggghts_epsd2 {
+            s.contact_law.rolling = "epsd2-unprojected".into();
         }
         if let Some(mu_r) = p.rolling {
             set_rolling_friction(&mut s, mu_r);
@@ -675,6 +688,9 @@ fn report(p: &Params, c: &[Comparison], liggghts: &Table) -> String {
     if p.liggghts_walls {
         rolling.push_str(" --liggghts-walls");
     }
+    if p.liggghts_epsd2 {
+        rolling.push_str(" --liggghts-epsd2");
+    }
     let _ = writeln!(
         s,
         "`cargo xtask ensemble{flag} --members {} --rpm {}{rolling}`: {case}; paddle at rest 0.08 s, then 0.2 s at {} \
@@ -690,6 +706,12 @@ fn report(p: &Params, c: &[Comparison], liggghts: &Table) -> String {
             + if p.liggghts_walls {
                 "; granmix with LIGGGHTS's rolling rate against a wall (`contact_law.wall_rolling: \"liggghts\"`, the \
                  wall's spin ignored)"
+            } else {
+                ""
+            }
+            + if p.liggghts_epsd2 {
+                "; granmix with LIGGGHTS's EPSD2 update (`contact_law.rolling: \"epsd2-unprojected\"`, the stored \
+                 torque not projected onto the tangent plane)"
             } else {
                 ""
             },

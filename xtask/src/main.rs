@@ -154,6 +154,10 @@ enum Command {
         /// own member folders, against the same LIGGGHTS members.
         #[arg(long)]
         liggghts_walls: bool,
+        /// granmix with LIGGGHTS's EPSD2 update (the stored rolling torque not projected onto the
+        /// tangent plane), in its own member folders.
+        #[arg(long)]
+        liggghts_epsd2: bool,
     },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
     GapValidate {
@@ -194,10 +198,11 @@ fn main() {
         }
         Command::Report { study, from, out } => report::from_runs(&study, from, out),
         Command::Geometry { check } => geometry::run(check),
-        Command::Ensemble { case, members, rpm, out, work, jobs, rolling, liggghts_walls } => {
+        Command::Ensemble { case, members, rpm, out, work, jobs, rolling, liggghts_walls, liggghts_epsd2 } => {
             let root = project_root();
             let (out, work) = (root.join(out), root.join(work));
-            ensemble::run(&ensemble::Params { case, members, rpm, out, work, jobs, rolling, liggghts_walls })
+            let p = ensemble::Params { case, members, rpm, out, work, jobs, rolling, liggghts_walls, liggghts_epsd2 };
+            ensemble::run(&p)
         }
         Command::GapLiggghts { out, work } => {
             let root = project_root();

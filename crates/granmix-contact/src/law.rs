@@ -29,6 +29,12 @@ pub enum WallRollingRule {
     Liggghts,
 }
 
+impl WallRollingRule {
+    /// Each rule by the name a scenario gives it (`contact_law.wall_rolling`).
+    pub const NAMES: [(&'static str, WallRollingRule); 2] =
+        [("relative", WallRollingRule::Relative), ("liggghts", WallRollingRule::Liggghts)];
+}
+
 /// The contact law: one model per slot plus the switches LIGGGHTS exposes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactLaw {
@@ -203,7 +209,7 @@ pub fn evaluate_contact<L: Lane>(
     }
     match law.rolling {
         RollingModel::Off => {}
-        RollingModel::Epsd2 => {
+        RollingModel::Epsd2 | RollingModel::Epsd2Unprojected => {
             let rin = RollingInput {
                 normal: n,
                 relative_omega: kin.relative_omega,
@@ -212,7 +218,11 @@ pub fn evaluate_contact<L: Lane>(
                 rolling_friction: params.rolling_friction,
                 normal_force: limit_force,
             };
-            let mr = rolling::epsd2(&rin, &mut history.rolling_torque, dt);
+            let mr = if law.rolling == RollingModel::Epsd2 {
+                rolling::epsd2(&rin, &mut history.rolling_torque, dt)
+            } else {
+                rolling::epsd2_unprojected(&rin, &mut history.rolling_torque, dt)
+            };
             torque_i = torque_i - mr;
             torque_j = torque_j + mr;
         }

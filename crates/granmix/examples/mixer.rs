@@ -5,7 +5,10 @@
 //!   LIGGGHTS data file (`DIR/bed.data`: types 1 = lactose, 2 = API) and every part as STL in
 //!   metres (`DIR/meshes/NAME.stl`); prints a JSON line describing the state;
 //! * `mixer run DIR [steps] [--json]`: stirs the settled bed at 400 rpm for `steps` steps
-//!   (default 5,000), timed, and prints throughput, stage shares and the state after the window.
+//!   (default 5,000), timed, and prints throughput, stage shares and the state after the window;
+//! * `mixer speeds DIR [steps]`: the same stirring, not timed, recording after every step the
+//!   fastest particle (its speed, species and place): the fastest particle sets how often the
+//!   neighbour list is rebuilt (every `skin/2 / (v_max Δt)` steps). Prints a JSON line.
 //!
 //! Threads: `RAYON_NUM_THREADS`.
 
@@ -131,15 +134,61 @@ fn run(dir: &Path, steps: u64, json: bool) {
     }
 }
 
+fn speeds(dir: &Path, steps: u64) {
+    let mut world = read_checkpoint(&dir.join("settled.bin")).unwrap_or_else(|e| fail(e));
+    let params = MixerCase::study().step_params().unwrap_or_else(|e| fail(e));
+    let case = MixerCase::study();
+    let omega = case.rpm * std::f64::consts::TAU / 60.0;
+    let reach = world
+        .tool("stirrer")
+        .map_or(0.0, |t| t.mesh.vertices.iter().map(|v| v.truncate().length()).fold(0.0, f64::max));
+    let tip = omega * reach;
+    let mut pipe = Pipeline::new();
+    // Per step: (largest speed [m/s], whether that particle is API, its radius from the axis [m]
+    // and height [m]). Particles are reordered at rebuilds, so their species is taken at once.
+    let mut fastest: Vec<(f64, bool, f64, f64)> = Vec::new();
+    pipe.run_chunked(&mut world, &params, steps, 1, |w| {
+        let p = &w.particles;
+        let (i, v) =
+            p.velocity.iter().map(|v| v.length()).enumerate().fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+        fastest.push((v, p.material[i] == API, p.position[i].truncate().length(), p.position[i].z));
+    })
+    .unwrap_or_else(|e| fail(e));
+    let mut sorted: Vec<f64> = fastest.iter().map(|f| f.0).collect();
+    sorted.sort_by(f64::total_cmp);
+    let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];
+    let over_tip = fastest.iter().filter(|f| f.0 > tip).count();
+    let api_fastest = fastest.iter().filter(|f| f.1).count();
+    let top = fastest.iter().copied().fold((0.0, false, 0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    let report = serde_json::json!({
+        "steps": steps,
+        "dt": params.dt,
+        "skin": params.skin,
+        "tip_speed": tip,
+        "stirrer_reach": reach,
+        "rebuilds": pipe.timers.rebuilds,
+        "steps_per_rebuild": steps as f64 / pipe.timers.rebuilds.max(1) as f64,
+        // A rebuild every skin/2 / (v Δt) steps if the fastest particle kept speed v.
+        "implied_speed": 0.5 * params.skin / (params.dt * steps as f64 / pipe.timers.rebuilds.max(1) as f64),
+        "fastest_speed_quantiles": {"p10": q(0.1), "p50": q(0.5), "p90": q(0.9), "max": q(1.0)},
+        "mean_fastest_speed": sorted.iter().sum::<f64>() / sorted.len() as f64,
+        "steps_fastest_over_tip_speed": over_tip,
+        "steps_fastest_is_api": api_fastest,
+        "top": {"speed": top.0, "api": top.1, "radius": top.2, "height": top.3},
+    });
+    println!("{report}");
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: mixer prepare DIR [settle_steps] | mixer run DIR [steps] [--json]";
+    let usage = "usage: mixer prepare DIR [settle_steps] | mixer run DIR [steps] [--json] | mixer speeds DIR [steps]";
     let (Some(command), Some(dir)) = (args.first(), args.get(1)) else { fail(usage) };
     let dir = PathBuf::from(dir);
     let number = args.get(2).filter(|a| !a.starts_with("--")).map(|s| s.parse::<u64>().unwrap_or_else(|e| fail(e)));
     match command.as_str() {
         "prepare" => prepare(&dir, number),
         "run" => run(&dir, number.unwrap_or(5000), args.iter().any(|a| a == "--json")),
+        "speeds" => speeds(&dir, number.unwrap_or(3000)),
         _ => fail(usage),
     }
 }

@@ -15,7 +15,7 @@ use granmix_contact::cohesion::resting_overlap;
 use granmix_contact::timestep::rayleigh_time;
 use granmix_contact::{
     cohesion::CohesionModel, normal::NormalModel, rolling::RollingModel, tangential::TangentialModel, ContactLaw,
-    Interaction, Material, MaterialId, PairTable, PairTableBuilder,
+    Interaction, Material, MaterialId, PairTable, PairTableBuilder, WallRollingRule,
 };
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -500,7 +500,9 @@ impl LimitsSpec {
 }
 
 /// The contact law's model in each slot, by name (`docs/physics.md` §2): `normal: "hertz"`,
-/// `tangential: "mindlin" | "off"`, `cohesion: "sjkr" | "off"`, `rolling: "epsd2" | "off"`. The
+/// `tangential: "mindlin" | "off"`, `cohesion: "sjkr" | "off"`, `rolling: "epsd2" | "off"`, and
+/// the rolling rate against a wall, `wall_rolling: "relative" | "liggghts"` (`ω_i − ω_wall`, or
+/// LIGGGHTS's rule that ignores the wall's spin; docs/validation.md, "Known differences"). The
 /// default is the paper's law; the switches the names do not choose are the paper's
 /// ([`ContactLaw::paper`]).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -514,11 +516,19 @@ pub struct ContactLawSpec {
     pub cohesion: String,
     /// Rolling slot.
     pub rolling: String,
+    /// The rolling rate against a wall.
+    pub wall_rolling: String,
 }
 
 impl Default for ContactLawSpec {
     fn default() -> Self {
-        Self { normal: "hertz".into(), tangential: "mindlin".into(), cohesion: "sjkr".into(), rolling: "epsd2".into() }
+        Self {
+            normal: "hertz".into(),
+            tangential: "mindlin".into(),
+            cohesion: "sjkr".into(),
+            rolling: "epsd2".into(),
+            wall_rolling: "relative".into(),
+        }
     }
 }
 
@@ -529,22 +539,25 @@ impl ContactLawSpec {
 
     /// The law these names choose; an unknown name as `(field, message)`.
     pub fn law(&self) -> Result<ContactLaw, (&'static str, String)> {
-        fn pick<M: Copy>(slot: &'static str, name: &str, models: &[(&'static str, M)]) -> Result<M, String> {
+        fn pick<M: Copy>(what: &'static str, name: &str, models: &[(&'static str, M)]) -> Result<M, String> {
             match models.iter().find(|(n, _)| *n == name) {
                 Some((_, m)) => Ok(*m),
                 None => {
                     let allowed: Vec<String> = models.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                    Err(format!("\"{name}\" is not a {slot} model; it must be one of {}", allowed.join(", ")))
+                    Err(format!("\"{name}\" is not a {what}; it must be one of {}", allowed.join(", ")))
                 }
             }
         }
         Ok(ContactLaw {
-            normal: pick("normal", &self.normal, &NormalModel::NAMES).map_err(|m| ("contact_law.normal", m))?,
-            tangential: pick("tangential", &self.tangential, &TangentialModel::NAMES)
+            normal: pick("normal model", &self.normal, &NormalModel::NAMES).map_err(|m| ("contact_law.normal", m))?,
+            tangential: pick("tangential model", &self.tangential, &TangentialModel::NAMES)
                 .map_err(|m| ("contact_law.tangential", m))?,
-            cohesion: pick("cohesion", &self.cohesion, &CohesionModel::NAMES)
+            cohesion: pick("cohesion model", &self.cohesion, &CohesionModel::NAMES)
                 .map_err(|m| ("contact_law.cohesion", m))?,
-            rolling: pick("rolling", &self.rolling, &RollingModel::NAMES).map_err(|m| ("contact_law.rolling", m))?,
+            rolling: pick("rolling model", &self.rolling, &RollingModel::NAMES)
+                .map_err(|m| ("contact_law.rolling", m))?,
+            wall_rolling: pick("wall rolling rule", &self.wall_rolling, &WallRollingRule::NAMES)
+                .map_err(|m| ("contact_law.wall_rolling", m))?,
             ..ContactLaw::paper()
         })
     }

@@ -8,6 +8,8 @@
 //!   at `μ_r R* |F_n|`; the capped value is stored. (LIGGGHTS does not project: see
 //!   `docs/physics.md` §6 for why granmix does.)
 //! * Particle i receives `-M_r`, particle j `+M_r`.
+//!
+//! [`epsd2_unprojected`] is LIGGGHTS's update exactly (no projection), for comparisons with it.
 
 use super::RollingInput;
 use crate::lane::{Lane, Vec3Lane};
@@ -15,6 +17,20 @@ use crate::lane::{Lane, Vec3Lane};
 /// Updates the stored rolling torque `torque` [N m] and returns `M_r` [N m].
 #[inline(always)]
 pub fn epsd2<L: Lane>(input: &RollingInput<L>, torque: &mut L::Vec3, dt: f64) -> L::Vec3 {
+    update(input, torque, dt, true)
+}
+
+/// As [`epsd2`] without the projection onto the current tangent plane: the stored torque keeps
+/// whatever part of it the turning normal has come to lie along (LIGGGHTS 3.8,
+/// `rolling_model_epsd2.h`). For comparisons with LIGGGHTS only; on a blade that holds cohesive
+/// parcels this part spins them up without bound (`docs/physics.md` §6).
+#[inline(always)]
+pub fn epsd2_unprojected<L: Lane>(input: &RollingInput<L>, torque: &mut L::Vec3, dt: f64) -> L::Vec3 {
+    update(input, torque, dt, false)
+}
+
+#[inline(always)]
+fn update<L: Lane>(input: &RollingInput<L>, torque: &mut L::Vec3, dt: f64, project: bool) -> L::Vec3 {
     let n = input.normal;
     let w = input.relative_omega;
     let wt = w - n.scale(w.dot(n));
@@ -25,7 +41,7 @@ pub fn epsd2<L: Lane>(input: &RollingInput<L>, torque: &mut L::Vec3, dt: f64) ->
     // contact whose normal keeps turning (a parcel held on a rotating blade by cohesion) it
     // spins the sphere up about the normal without bound. Project it out, as the shear history
     // is projected.
-    let m = m - n.scale(m.dot(n));
+    let m = if project { m - n.scale(m.dot(n)) } else { m };
     let limit = input.normal_force.abs() * input.effective_radius * input.rolling_friction;
     let mag2 = m.dot(m);
     // Squares are compared, so a torque below the limit needs no square root.
@@ -86,5 +102,30 @@ mod tests {
             );
             assert!(out.length() <= 0.12 * 1e-3 * 2.0 * (1.0 + 1e-12));
         }
+    }
+
+    #[test]
+    fn the_unprojected_update_keeps_the_torsion_a_turning_normal_leaves() {
+        // The same blade as above. LIGGGHTS's update keeps the stored torque's part along the
+        // turned normal; a rolling rate that stays zero leaves the torque as it was (below the
+        // cap), where the projected update takes that part out.
+        let dt = 1e-5;
+        let stored = DVec3::new(1.0e-4, 0.0, 0.0);
+        let n = DVec3::new(0.1f64.sin(), 0.0, 0.1f64.cos());
+        let input = RollingInput {
+            normal: n,
+            relative_omega: DVec3::ZERO,
+            tangential_stiffness: 1e4,
+            effective_radius: 1e-3,
+            rolling_friction: 0.12,
+            normal_force: 2.0,
+        };
+        let (mut a, mut b) = (stored, stored);
+        let unprojected = epsd2_unprojected(&input, &mut a, dt);
+        let projected = epsd2(&input, &mut b, dt);
+        assert_eq!(unprojected, stored);
+        assert!((unprojected.dot(n) - 1.0e-4 * 0.1f64.sin()).abs() < 1e-18);
+        assert!(projected.dot(n).abs() < 1e-20);
+        assert!((projected - (stored - n * stored.dot(n))).length() < 1e-20);
     }
 }

@@ -1,11 +1,12 @@
 //! Rolling slot: a resisting torque against the relative rolling of the two surfaces.
 //!
-//! Models: [`epsd2`] (elastic-plastic spring) and `Off`.
+//! Models: [`epsd2`] (elastic-plastic spring), [`epsd2_unprojected`] (the same as LIGGGHTS
+//! updates it, for comparisons) and `Off`.
 
 mod epsd2;
 
 use crate::lane::Lane;
-pub use epsd2::epsd2;
+pub use epsd2::{epsd2, epsd2_unprojected};
 use serde::{Deserialize, Serialize};
 
 /// Which rolling-resistance model a [`crate::ContactLaw`] uses.
@@ -16,11 +17,18 @@ pub enum RollingModel {
     /// EPSD2 elastic-plastic spring ([`epsd2`]).
     #[default]
     Epsd2,
+    /// EPSD2 as LIGGGHTS updates it, the stored torque not projected onto the tangent plane
+    /// ([`epsd2_unprojected`]); for comparisons with LIGGGHTS.
+    Epsd2Unprojected,
 }
 
 impl RollingModel {
     /// Every model under the name a scenario gives it.
-    pub const NAMES: [(&'static str, RollingModel); 2] = [("epsd2", RollingModel::Epsd2), ("off", RollingModel::Off)];
+    pub const NAMES: [(&'static str, RollingModel); 3] = [
+        ("epsd2", RollingModel::Epsd2),
+        ("epsd2-unprojected", RollingModel::Epsd2Unprojected),
+        ("off", RollingModel::Off),
+    ];
 }
 
 /// Inputs of the rolling slot, on lanes ([`crate::lane`]).
