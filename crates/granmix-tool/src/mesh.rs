@@ -378,6 +378,19 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn overlapping_shells_count_twice_in_the_winding_number() {
+        let c = cube();
+        let mut two = c.clone();
+        let shift = DVec3::new(0.5, 0.0, 0.0);
+        let base = two.vertices.len() as u32;
+        two.vertices.extend(c.vertices.iter().map(|v| *v + shift));
+        two.triangles.extend(c.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        assert!((two.winding_number(DVec3::new(0.75, 0.5, 0.5)) - 2.0).abs() < 1e-9);
+        assert!((two.winding_number(DVec3::new(1.25, 0.5, 0.5)) - 1.0).abs() < 1e-9);
+        assert!(two.winding_number(DVec3::new(1.75, 0.5, 0.5)).abs() < 1e-9);
+    }
+
+    #[test]
     fn cube_is_closed_consistent_and_has_six_patches() {
         let m = cube();
         assert_eq!(m.vertices.len(), 8);

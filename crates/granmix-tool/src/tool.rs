@@ -288,6 +288,13 @@ impl Tool {
         out.truncate(w);
     }
 
+    /// `true` when the world point `x` [m] lies inside the tool's solid at `pose`: its mesh's
+    /// winding number about the point ([`TriMesh::winding_number`]) is above one half. Meaningful
+    /// for a tool whose mesh encloses a solid (a stirrer, a deflector), not for a vessel wall.
+    pub fn encloses(&self, x: DVec3, pose: &Pose) -> bool {
+        self.mesh.winding_number(body_point(x, pose)).abs() > 0.5
+    }
+
     /// Largest distance [m] any point of the mesh moves between the poses `a` and `b` (a rigid
     /// motion moves each triangle's points by at most what it moves its corners).
     pub fn largest_displacement(&self, a: &Pose, b: &Pose) -> f64 {

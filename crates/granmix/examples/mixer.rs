@@ -8,7 +8,9 @@
 //!   (default 5,000), timed, and prints throughput, stage shares and the state after the window;
 //! * `mixer speeds DIR [steps]`: the same stirring, not timed, recording after every step the
 //!   fastest particle (its speed, species and place): the fastest particle sets how often the
-//!   neighbour list is rebuilt (every `skin/2 / (v_max Δt)` steps). Prints a JSON line.
+//!   neighbour list is rebuilt (every `skin/2 / (v_max Δt)` steps). Prints a JSON line, and writes
+//!   `DIR/fastest.csv` (every step's fastest particle) and `DIR/fast.csv` (every 100 steps, each
+//!   particle faster than 5 m/s).
 //!
 //! Threads: `RAYON_NUM_THREADS`.
 
@@ -147,13 +149,32 @@ fn speeds(dir: &Path, steps: u64) {
     // Per step: (largest speed [m/s], whether that particle is API, its radius from the axis [m]
     // and height [m]). Particles are reordered at rebuilds, so their species is taken at once.
     let mut fastest: Vec<(f64, bool, f64, f64)> = Vec::new();
+    // Every 100 steps, each particle faster than 5 m/s: (step, speed, API, radius, height).
+    let mut fast: Vec<(usize, f64, bool, f64, f64)> = Vec::new();
     pipe.run_chunked(&mut world, &params, steps, 1, |w| {
         let p = &w.particles;
+        if (fastest.len() + 1) % 100 == 0 {
+            for (i, v) in p.velocity.iter().enumerate().filter(|(_, v)| v.length() > 5.0) {
+                let x = p.position[i];
+                fast.push((fastest.len() + 1, v.length(), p.material[i] == API, x.truncate().length(), x.z));
+            }
+        }
         let (i, v) =
             p.velocity.iter().map(|v| v.length()).enumerate().fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
         fastest.push((v, p.material[i] == API, p.position[i].truncate().length(), p.position[i].z));
     })
     .unwrap_or_else(|e| fail(e));
+    // Every step's fastest particle, for a closer look: DIR/fastest.csv.
+    let mut csv = String::from("step,speed_m_s,api,radius_m,height_m\n");
+    for (k, f) in fastest.iter().enumerate() {
+        csv.push_str(&format!("{},{},{},{},{}\n", k + 1, f.0, u8::from(f.1), f.2, f.3));
+    }
+    std::fs::write(dir.join("fastest.csv"), csv).unwrap_or_else(|e| fail(e));
+    let mut csv = String::from("step,speed_m_s,api,radius_m,height_m\n");
+    for f in &fast {
+        csv.push_str(&format!("{},{},{},{},{}\n", f.0, f.1, u8::from(f.2), f.3, f.4));
+    }
+    std::fs::write(dir.join("fast.csv"), csv).unwrap_or_else(|e| fail(e));
     let mut sorted: Vec<f64> = fastest.iter().map(|f| f.0).collect();
     sorted.sort_by(f64::total_cmp);
     let q = |f: f64| sorted[((sorted.len() - 1) as f64 * f).round() as usize];

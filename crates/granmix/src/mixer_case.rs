@@ -166,4 +166,19 @@ mod tests {
         assert_eq!(stirrer.motion.rpm((case.settle_steps as f64) * dt), 0.0);
         assert_eq!(stirrer.motion.rpm((case.settle_steps as f64 + 1.0) * dt), case.rpm);
     }
+
+    #[test]
+    fn no_parcel_is_placed_inside_the_paddle() {
+        // The lattice reaches the axis, where a 6.9 mm parcel fits inside the paddle's 12 mm
+        // shaft without touching its faces; such a parcel would be trapped in the solid.
+        let case = MixerCase { total_mass: 0.3, ..MixerCase::study() };
+        let (world, _) = case.build().unwrap();
+        let stirrer = world.tools.iter().find(|t| t.name == "stirrer").unwrap();
+        let pose = stirrer.motion.pose(world.time);
+        let inside = world.particles.position.iter().filter(|x| stirrer.encloses(**x, &pose)).count();
+        assert_eq!(inside, 0);
+        // The shaft's own axis is inside it.
+        assert!(stirrer.encloses(DVec3::new(0.0, 0.0, 0.0), &pose));
+        assert!(!stirrer.encloses(DVec3::new(0.03, 0.03, 0.15), &pose));
+    }
 }

@@ -828,7 +828,10 @@ pub(crate) fn clear_of_tools(world: &World, x: DVec3, radius: f64) -> bool {
         let solid = t.name == "stirrer" || t.name.starts_with("fixed_");
         let clearance = if solid { 2.5e-3 } else { 0.25e-3 };
         let reach = (radius + clearance).min(t.margin()).max(radius);
-        t.contacts(x, reach, &t.motion.pose(world.time), &mut out) == 0
+        let pose = t.motion.pose(world.time);
+        // A site clear of a solid tool's surface may still lie inside it (a parcel that fits
+        // inside a shaft): it would be trapped there, rattling against the inner faces.
+        t.contacts(x, reach, &pose, &mut out) == 0 && !(solid && t.encloses(x, &pose))
     })
 }
 
