@@ -153,7 +153,7 @@ fn speeds(dir: &Path, steps: u64) {
     let mut fast: Vec<(usize, f64, bool, f64, f64)> = Vec::new();
     pipe.run_chunked(&mut world, &params, steps, 1, |w| {
         let p = &w.particles;
-        if (fastest.len() + 1) % 100 == 0 {
+        if (fastest.len() + 1).is_multiple_of(100) {
             for (i, v) in p.velocity.iter().enumerate().filter(|(_, v)| v.length() > 5.0) {
                 let x = p.position[i];
                 fast.push((fastest.len() + 1, v.length(), p.material[i] == API, x.truncate().length(), x.z));
