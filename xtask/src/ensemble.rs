@@ -26,7 +26,7 @@
 use crate::gap_liggghts::{input_for, run_once, DT, MIX_STEPS, ROLLING_MODEL, SETTLE_STEPS, SNAPSHOTS};
 use granmix::analysis::Analyzer;
 use granmix::gap::dataset::Quantity;
-use granmix::gap::export::snapshot_from_dump;
+use granmix::gap::export::snapshot_from_frames;
 use granmix::gap::observe::{snapshot_features, Context, RunRecord};
 use granmix::io::tables::{read_table, LoadsRow, TimeSeriesRow};
 use granmix::scenario::{Scenario, ScheduleSpec};
@@ -534,17 +534,19 @@ fn liggghts_member(dir: &Path, ctx: &Context, analyzer: &mut Analyzer) -> granmi
     if torque.len() < 10 {
         return Err(format!("{}: {} thermo rows of mixing; the run is incomplete", dir.display(), torque.len()).into());
     }
+    // One read of the dump for the snapshots and the contact frames.
+    let dump = dir.join("dump.mix");
+    let frames = granmix::io::dump::read_dump(&dump).map_err(|e| e.to_string())?;
     let mut snaps = Vec::new();
     for t in SNAPSHOTS {
         let step = SETTLE_STEPS + (t / DT).round() as u64;
-        snaps.push((t, snapshot_from_dump(&dir.join("dump.mix"), Some(step), &[2], 1.0)?));
+        snaps.push((t, snapshot_from_frames(&frames, &dump, Some(step), &[2], 1.0)?));
     }
     let _ = MIX_STEPS;
     // The contacts per particle are counted as granmix counts them, from the overlaps of the
     // dumped positions (a frame every 10 ms): LIGGGHTS's `contact/atom/gran` also counts every
     // neighbour pair flagged in its contact history, and in a flowing bed some of those no longer
     // overlap (docs/validation.md). Its own figure is kept beside.
-    let frames = granmix::io::dump::read_dump(&dir.join("dump.mix")).map_err(|e| e.to_string())?;
     let mut touching = Vec::new();
     for f in frames.iter().filter(|f| f.step > SETTLE_STEPS) {
         let t = (f.step - SETTLE_STEPS) as f64 * DT;

@@ -148,6 +148,18 @@ pub fn snapshot_from_dump(
     length_unit: f64,
 ) -> Result<Snapshot, String> {
     let frames = crate::io::dump::read_dump(path).map_err(|e| e.to_string())?;
+    snapshot_from_frames(&frames, path, step, api_types, length_unit)
+}
+
+/// [`snapshot_from_dump`] on the frames of a dump already read from `path` (named in errors),
+/// for a caller that takes several snapshots, or other figures, from one dump.
+pub fn snapshot_from_frames(
+    frames: &[crate::io::dump::DumpFrame],
+    path: &Path,
+    step: Option<u64>,
+    api_types: &[i32],
+    length_unit: f64,
+) -> Result<Snapshot, String> {
     let frame = match step {
         // Another frame would be another time: a snapshot compared with a simulation at the
         // wrong time looks like a physics gap.
