@@ -354,8 +354,8 @@ impl Tool {
             if nf < MAX_CANDIDATES {
                 list[nf] = cand;
                 nf += 1;
-            } else if let Some(k) = (0..nf).max_by(|&i, &j| list[i].dist.total_cmp(&list[j].dist)) {
-                if cand.dist < list[k].dist {
+            } else if let Some(k) = (0..nf).max_by(|&i, &j| list[i].dist.abs().total_cmp(&list[j].dist.abs())) {
+                if cand.dist.abs() < list[k].dist.abs() {
                     list[k] = cand;
                 }
             }
@@ -363,20 +363,47 @@ impl Tool {
         if nf == 0 {
             return 0;
         }
-        let list = &mut list[..nf];
-        list.sort_unstable_by(|p, q| p.dist.total_cmp(&q.dist).then(p.tri.cmp(&q.tri)));
+        let mut list = &mut list[..nf];
+        // Ranked by unsigned distance: the geometrically closest feature first.
+        list.sort_unstable_by(|p, q| p.dist.abs().total_cmp(&q.dist.abs()).then(p.tri.cmp(&q.tri)));
+        // A pseudo-normal tells the side of a centre only at the mesh's closest point (Bærentzen
+        // & Aanæs): another triangle's closest point can lie on a feature facing away from the
+        // centre and read "behind" although the centre is outside, which would act as an overlap
+        // of nearly a diameter. When the closest feature says outside, such readings are dropped.
+        if self.sidedness == Sidedness::OneSided && list[0].dist >= 0.0 {
+            let mut w = 0;
+            for r in 0..list.len() {
+                if list[r].dist >= 0.0 {
+                    list[w] = list[r];
+                    w += 1;
+                }
+            }
+            list = &mut list[..w];
+        }
+        let nf = list.len();
         // Exclusion rules, in order of distance; `keep[k]` marks the accepted candidates.
         let mut keep = [false; MAX_CANDIDATES];
         for k in 0..nf {
             let cand = list[k];
             let tri = self.mesh.triangles[cand.tri as usize];
             let accepted = || (0..k).filter(|&q| keep[q]).map(|q| list[q]);
+            // An edge or vertex lies on the surfaces of the patches that meet there. When one of
+            // them already has a (closer) contact elsewhere, the edge point is a farther point of
+            // that same surface, not a second one: a parcel above a blade's broad face, near its
+            // narrow side, touches the broad face only. Two-sided tools, LIGGGHTS's treatment of
+            // a mesh, keep the triangle rule alone (LIGGGHTS gives a shared edge to one of its
+            // two triangles by their ids, so it too counts such an edge in about half the cases),
+            // which its stirred reference case validates.
+            let one_sided = self.sidedness == Sidedness::OneSided;
+            let patch = |t: u32| self.topology.patch[t as usize];
             keep[k] = match cand.feature {
                 Feature::Face => true,
                 Feature::Edge(e) => {
                     let nb = self.topology.neighbors[cand.tri as usize][e as usize];
                     !accepted().any(|a| {
-                        a.key == cand.key || (matches!(a.feature, Feature::Face) && (a.tri == nb || a.tri == cand.tri))
+                        a.key == cand.key
+                            || (matches!(a.feature, Feature::Face) && (a.tri == nb || a.tri == cand.tri))
+                            || (one_sided && nb != u32::MAX && patch(a.tri) == patch(nb))
                     })
                 }
                 Feature::Vertex(e) => {
@@ -389,6 +416,9 @@ impl Tool {
                                 Feature::Edge(_) => a.key.0 == v || a.key.1 == v,
                                 Feature::Vertex(_) => false,
                             }
+                            // Covers the two above: a face around the vertex and an edge through
+                            // it are on patches that meet there.
+                            || (one_sided && around.iter().any(|&t| patch(t) == patch(a.tri)))
                     })
                 }
             };
@@ -546,5 +576,28 @@ mod tests {
         let tool = Tool::new("corner", m, Motion::Fixed, MaterialId(0), 0.2);
         let c = contacts_at(&tool, DVec3::new(0.05, 0.3, 0.05), 0.08);
         assert_eq!(c.len(), 2, "{c:?}");
+    }
+
+    /// A parcel resting above a thin blade's broad face, near the narrow face beside it: the
+    /// narrow face's far triangle has its closest point on the diagonal, whose pseudo-normal faces
+    /// away, and would read "behind the surface" at nearly the radius (an overlap of almost a
+    /// diameter, which kicked parcels to 58 m/s in the mixer). Only the broad face may act.
+    #[test]
+    fn a_sphere_above_a_thin_blade_feels_only_the_face_it_rests_on() {
+        let (thickness, r, gap) = (0.004, 0.00345, 0.003);
+        let blade = crate::shapes::box_solid(DVec3::ZERO, DVec3::new(0.1, 0.5 * thickness, 0.02));
+        let tool = Tool::new("blade", blade, Motion::Fixed, MaterialId(0), 0.01);
+        let mut checked = 0;
+        for i in 0..=40 {
+            for j in 0..=40 {
+                let x = -0.0999 + 0.1998 * i as f64 / 40.0;
+                let z = -0.01999 + 0.03998 * j as f64 / 40.0;
+                let c = contacts_at(&tool, DVec3::new(x, 0.5 * thickness + gap, z), r);
+                assert_eq!(c.len(), 1, "at x {x} z {z}: {c:?}");
+                assert!((c[0].distance - gap).abs() < 1e-12 && (c[0].normal - DVec3::Y).length() < 1e-12, "{c:?}");
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, 41 * 41);
     }
 }

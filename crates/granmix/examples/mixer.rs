@@ -6,6 +6,9 @@
 //!   metres (`DIR/meshes/NAME.stl`); prints a JSON line describing the state;
 //! * `mixer run DIR [steps] [--json]`: stirs the settled bed at 400 rpm for `steps` steps
 //!   (default 5,000), timed, and prints throughput, stage shares and the state after the window;
+//! * `mixer kicks DIR [steps] [jump]`: the same stirring, printing every particle whose speed
+//!   grows by more than `jump` m/s (default 2) in one step, with its tool contacts and pair
+//!   overlaps before and after (the diagnosis of kicked parcels);
 //! * `mixer speeds DIR [steps]`: the same stirring, not timed, recording after every step the
 //!   fastest particle (its speed, species and place): the fastest particle sets how often the
 //!   neighbour list is rebuilt (every `skin/2 / (v_max Δt)` steps). Prints a JSON line, and writes
@@ -14,12 +17,14 @@
 //!
 //! Threads: `RAYON_NUM_THREADS`.
 
+use granmix::glam::DVec3;
 use granmix::io::checkpoint::{read_checkpoint, write_checkpoint};
 use granmix::io::positions::{write_data, Positions};
 use granmix::io::stl::{write_binary, LengthUnit};
 use granmix::mixer_case::MixerCase;
 use granmix::scenario::API;
 use granmix::sim::{Pipeline, World};
+use granmix::tool::{MeshContact, MAX_CONTACTS_PER_TOOL};
 use std::path::{Path, PathBuf};
 
 fn fail(e: impl std::fmt::Display) -> ! {
@@ -200,9 +205,108 @@ fn speeds(dir: &Path, steps: u64) {
     println!("{report}");
 }
 
+/// Mesh contacts of a sphere at `x` [m] of radius `r` [m] with every tool at time `t` [s], one
+/// line each: tool, patch, feature, signed distance over radius, normal.
+fn contact_lines(world: &World, x: DVec3, r: f64, t: f64) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut out = [MeshContact::NONE; MAX_CONTACTS_PER_TOOL];
+    for tool in &world.tools {
+        let pose = tool.motion.pose(t);
+        let n = tool.contacts(x, r, &pose, &mut out);
+        for c in &out[..n] {
+            lines.push(format!(
+                "{} patch {} tri {} {:?} d/r {:.3} n ({:.2} {:.2} {:.2}) wall v {:.2}",
+                tool.name,
+                c.patch,
+                c.triangle,
+                c.feature,
+                c.distance / r,
+                c.normal.x,
+                c.normal.y,
+                c.normal.z,
+                c.velocity.length()
+            ));
+        }
+    }
+    lines
+}
+
+/// Largest particle-particle overlap over the sum of radii of particle `i`, and its count.
+fn pair_overlaps(p: &granmix::sim::ParticleSet, i: usize) -> (f64, usize) {
+    let (mut worst, mut n) = (0.0f64, 0usize);
+    for j in 0..p.len() {
+        if j == i {
+            continue;
+        }
+        let rs = p.radius[i] + p.radius[j];
+        let d = (p.position[i] - p.position[j]).length();
+        if d < rs {
+            n += 1;
+            worst = worst.max((rs - d) / rs);
+        }
+    }
+    (worst, n)
+}
+
+/// `mixer kicks DIR [steps] [jump]`: every step, each particle whose speed grows by more than
+/// `jump` m/s (default 2) in one step, with its tool contacts and pair overlaps before and after.
+fn kicks(dir: &Path, steps: u64, jump: f64) {
+    let mut world = read_checkpoint(&dir.join("settled.bin")).unwrap_or_else(|e| fail(e));
+    let params = MixerCase::study().step_params().unwrap_or_else(|e| fail(e));
+    let mut pipe = Pipeline::new();
+    let cap = world.particles.id_capacity();
+    let mut before = world.clone();
+    let mut step = 0u64;
+    let mut events = 0usize;
+    let mut index_before = vec![usize::MAX; cap];
+    for _ in 0..steps {
+        for (i, id) in before.particles.id.iter().enumerate() {
+            index_before[id.0 as usize] = i;
+        }
+        pipe.run(&mut world, &params, 1).unwrap_or_else(|e| fail(e));
+        step += 1;
+        let p = &world.particles;
+        for i in 0..p.len() {
+            let j = index_before[p.id[i].0 as usize];
+            let q = &before.particles;
+            let (v0, v1) = (q.velocity[j].length(), p.velocity[i].length());
+            if v1 - v0 <= jump {
+                continue;
+            }
+            events += 1;
+            if events > 40 {
+                continue;
+            }
+            let x = p.position[i];
+            let phi = x.y.atan2(x.x).to_degrees();
+            println!(
+                "step {step} id {} api {} r_xy {:.4} z {:.4} phi {phi:.1} radius {:.5}: speed {v0:.2} -> {v1:.2} m/s, spin {:.0} -> {:.0} rad/s",
+                p.id[i].0,
+                p.material[i] == API,
+                x.truncate().length(),
+                x.z,
+                p.radius[i],
+                q.omega[j].length(),
+                p.omega[i].length()
+            );
+            let (w0, n0) = pair_overlaps(q, j);
+            let (w1, n1) = pair_overlaps(p, i);
+            println!("  pairs before: {n0}, largest overlap {w0:.4}; after: {n1}, {w1:.4}");
+            for l in contact_lines(&before, q.position[j], q.radius[j], before.time) {
+                println!("  before: {l}");
+            }
+            for l in contact_lines(&world, x, p.radius[i], world.time) {
+                println!("  after:  {l}");
+            }
+        }
+        before.clone_from(&world);
+    }
+    println!("{events} kicks above {jump} m/s in {steps} steps");
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: mixer prepare DIR [settle_steps] | mixer run DIR [steps] [--json] | mixer speeds DIR [steps]";
+    let usage = "usage: mixer prepare DIR [settle_steps] | mixer run DIR [steps] [--json] | mixer speeds DIR [steps] | mixer kicks DIR [steps] [jump]";
     let (Some(command), Some(dir)) = (args.first(), args.get(1)) else { fail(usage) };
     let dir = PathBuf::from(dir);
     let number = args.get(2).filter(|a| !a.starts_with("--")).map(|s| s.parse::<u64>().unwrap_or_else(|e| fail(e)));
@@ -210,6 +314,11 @@ fn main() {
         "prepare" => prepare(&dir, number),
         "run" => run(&dir, number.unwrap_or(5000), args.iter().any(|a| a == "--json")),
         "speeds" => speeds(&dir, number.unwrap_or(3000)),
+        "kicks" => kicks(
+            &dir,
+            number.unwrap_or(3000),
+            args.get(3).map_or(2.0, |s| s.parse::<f64>().unwrap_or_else(|e| fail(e))),
+        ),
         _ => fail(usage),
     }
 }
