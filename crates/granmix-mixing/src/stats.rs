@@ -39,6 +39,24 @@ pub fn normal_quantile(prob: f64) -> f64 {
     Normal::standard().inverse_cdf(prob)
 }
 
+/// The standard normal deviate with the same signed tail probability as Student's `t` with
+/// `dof` degrees of freedom (`statrs`): `z` with `Φ(−|z|) = T_dof(−|t|)`, signed as `t`. A
+/// statistic whose scale was estimated from few replicates is put on the normal scale this way;
+/// above 1000 degrees of freedom (and for an infinite `dof`) it is `t` itself, and where the
+/// tail probability underflows, `t` too (it is then beyond any threshold either way).
+pub fn t_as_normal_deviate(t: f64, dof: f64) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    if !t.is_finite() || !(dof < 1000.0) || t == 0.0 {
+        return t;
+    }
+    let Ok(dist) = StudentsT::new(0.0, 1.0, dof.max(1e-3)) else { return t };
+    let tail = dist.cdf(-t.abs());
+    if !(tail > 1e-300) {
+        return t;
+    }
+    -normal_quantile(tail) * t.signum()
+}
+
 /// Regularised lower incomplete gamma function `P(a, x)` (`statrs`); 0 for `x ≤ 0`.
 pub fn gamma_p(a: f64, x: f64) -> f64 {
     if x <= 0.0 {
@@ -140,5 +158,23 @@ mod tests {
             let x = chi2_quantile(p, dof);
             assert!((ChiSquared::new(dof).unwrap().cdf(x) - p).abs() < 1e-10, "{p} {dof}");
         }
+    }
+
+    #[test]
+    fn a_t_statistic_becomes_the_normal_deviate_of_its_tail() {
+        // One degree of freedom is the Cauchy distribution: P(T < −t) = 1/2 − atan(t)/π.
+        for t in [0.5f64, 2.0, 7.86, 103.0] {
+            let tail = 0.5 - t.atan() / std::f64::consts::PI;
+            let z = t_as_normal_deviate(-t, 1.0);
+            assert!(z < 0.0 && (normal_quantile(tail) - z).abs() < 1e-9, "t {t}: z {z}");
+        }
+        // z = −103 from a 1-dof variance is a 0.6 % tail, 2.7 normal standard deviations.
+        let z = t_as_normal_deviate(-103.0, 1.0);
+        assert!((z + 2.73).abs() < 0.01, "{z}");
+        // Many degrees of freedom: nearly the normal itself; 1000 and more: exactly.
+        assert!((t_as_normal_deviate(2.0, 500.0) - 2.0).abs() < 0.01);
+        assert_eq!(t_as_normal_deviate(2.0, 1000.0), 2.0);
+        assert_eq!(t_as_normal_deviate(2.0, f64::INFINITY), 2.0);
+        assert_eq!(t_as_normal_deviate(0.0, 1.0), 0.0);
     }
 }

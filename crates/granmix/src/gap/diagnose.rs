@@ -3,10 +3,13 @@
 //! (which effect causes it), and the gap before and after (how far it shrinks).
 //!
 //! Method (`docs/gap.md`, physics reference §D.5):
-//! * For condition c and feature f, `z = (y − μ) / sqrt(σ_meas² + σ_seed² (1 + 1/R))`: μ is the
+//! * For condition c and feature f, `t = (y − μ) / sqrt(σ_meas² + σ_seed² (1 + 1/R))`: μ is the
 //!   model's mean over R replicate seeds, σ_seed the seed-to-seed spread pooled over every library
 //!   variant of that condition (the model's stand-in for batch-to-batch variation), σ_meas the
-//!   measurement's own noise.
+//!   measurement's own noise. σ_seed is estimated, so t has Student's distribution with the
+//!   Welch–Satterthwaite degrees of freedom of the denominator; the residual `z` is the normal
+//!   deviate with the same tail probability (equal to t with a large library, much smaller than
+//!   t when two replicates happen to agree).
 //! * A gap exists where |z| > 2 after a Holm correction over all cells, or when Σz² is improbable
 //!   under χ² with as many degrees of freedom as cells (p < 0.05).
 //! * A candidate's response in its magnitude is the piecewise-linear surface through its library
@@ -18,7 +21,7 @@
 //!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
 
 use super::export::Noise;
-use crate::mixing::stats::gamma_p;
+use crate::mixing::stats::{gamma_p, t_as_normal_deviate};
 use serde::{Deserialize, Serialize};
 
 /// One feature of one condition: what was measured.
@@ -99,7 +102,14 @@ pub struct Residual {
     pub sigma_seed: f64,
     /// Combined σ.
     pub sigma: f64,
-    /// Standardised residual.
+    /// Degrees of freedom of σ (Welch–Satterthwaite: those of the pooled seed variance, more
+    /// where the measurement's known noise dominates; `None` without seed noise).
+    #[serde(default)]
+    pub dof: Option<f64>,
+    /// Standardised residual on the normal scale: `(y − μ) / σ` has Student's t distribution with
+    /// `dof` degrees of freedom and is reported as the normal deviate with the same tail
+    /// probability, so a seed variance from two replicates that agree by chance does not make
+    /// noise look like a large gap.
     pub z: f64,
     /// Two-sided p-value of |z|.
     pub p: f64,
@@ -232,6 +242,8 @@ struct Surfaces {
     /// Per candidate: sorted magnitudes with their mean vectors (the neutral one holds `base`).
     cand: Vec<Vec<(f64, Vec<f64>)>>,
     seed_var: Vec<f64>,
+    /// Degrees of freedom of each cell's pooled seed variance.
+    seed_dof: Vec<usize>,
     inv_r: f64,
 }
 
@@ -274,7 +286,16 @@ impl Surfaces {
             cand.push(levels);
         }
         let seed_var = (0..n).map(|c| ss[c] / dof[c].max(1) as f64).collect();
-        Ok(Self { base, cand, seed_var, inv_r: 1.0 / min_r as f64 })
+        Ok(Self { base, cand, seed_var, seed_dof: dof, inv_r: 1.0 / min_r as f64 })
+    }
+
+    /// Welch–Satterthwaite degrees of freedom of `sigma`: the measurement's σ is taken as known.
+    fn dof(&self, cells: &[Cell], c: usize) -> f64 {
+        let seed = self.seed_var[c] * (1.0 + self.inv_r);
+        if seed <= 0.0 {
+            return f64::INFINITY;
+        }
+        (cells[c].sigma_meas.powi(2) + seed).powi(2) / (seed * seed / self.seed_dof[c].max(1) as f64)
     }
 
     fn sigma(&self, cells: &[Cell], c: usize) -> f64 {
@@ -440,12 +461,14 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     // Where.
     let mut residuals: Vec<Residual> = (0..n)
         .map(|c| {
-            let z = (y[c] - s.base[c]) / sigma[c];
+            let dof = s.dof(&input.cells, c);
+            let z = t_as_normal_deviate((y[c] - s.base[c]) / sigma[c], dof);
             Residual {
                 cell: input.cells[c].clone(),
                 simulated: s.base[c],
                 sigma_seed: s.seed_var[c].sqrt(),
                 sigma: sigma[c],
+                dof: Some(dof).filter(|d| d.is_finite()),
                 z,
                 p: p_two_sided(z),
                 significant: false,
@@ -737,5 +760,49 @@ mod tests {
     fn holm_and_p_values() {
         assert!((p_two_sided(1.959964) - 0.05).abs() < 1e-4);
         assert!((p_two_sided(0.0) - 1.0).abs() < 1e-9);
+    }
+
+    /// Two base replicates that happen to agree give a tiny seed σ on one degree of freedom:
+    /// the residual is weighed by Student's t with that one degree of freedom, not by the normal
+    /// (t = −103 is a 0.6 % tail there, z = −2.7), while a seed variance pooled over a large
+    /// library keeps the plain t.
+    #[test]
+    fn a_seed_spread_from_two_replicates_is_not_taken_at_its_word() {
+        let cell = |c: usize, measured: f64| Cell {
+            condition: c,
+            feature: "rsd.excess_var".into(),
+            region: None,
+            window: None,
+            measured,
+            sigma_meas: 0.0,
+        };
+        let input = GapInput {
+            conditions: vec!["MPA".into(), "PA".into()],
+            groups: vec!["MPA".into(), "PA".into()],
+            cells: vec![cell(0, 0.0009), cell(1, 0.0003)],
+            // MPA's replicates agree to 0.0016, PA's spread 0.026.
+            base: vec![vec![0.2008 - 0.0011, 0.2532 - 0.0186], vec![0.2008 + 0.0011, 0.2532 + 0.0186]],
+            candidates: vec![],
+        };
+        let d = diagnose(&input, &DiagnoseOptions::default()).unwrap();
+        let mpa = d.r#where.residuals.iter().find(|r| r.cell.condition == 0).unwrap();
+        let t = (0.0009 - 0.2008) / mpa.sigma;
+        assert!(t < -90.0, "{t}");
+        assert_eq!(mpa.dof, Some(1.0));
+        assert!((mpa.z - t_as_normal_deviate(t, 1.0)).abs() < 1e-12 && mpa.z > -3.0 && mpa.z < -2.5, "{}", mpa.z);
+        // Still a 0.6 % tail: significant after Holm over two cells, but not 99 % of the gap.
+        assert!(mpa.significant);
+        assert!(d.r#where.chi2 < 20.0, "{}", d.r#where.chi2);
+        // The same residual with a seed spread pooled over many replicates stays a t of −103.
+        let mut many = input.clone();
+        many.base = (0..2000)
+            .map(|k| {
+                let s = if k % 2 == 0 { -1.0 } else { 1.0 };
+                vec![0.2008 + s * 0.0011 * (2000.0f64 / 1999.0).sqrt().recip(), 0.2532 + s * 0.0186]
+            })
+            .collect();
+        let d = diagnose(&many, &DiagnoseOptions::default()).unwrap();
+        let mpa = d.r#where.residuals.iter().find(|r| r.cell.condition == 0).unwrap();
+        assert!(mpa.dof.unwrap() >= 1000.0 && mpa.z < -90.0, "{:?} {}", mpa.dof, mpa.z);
     }
 }

@@ -139,19 +139,22 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     let _ = writeln!(
         md,
         "Σz² = {:.1} over {} cells, p = {:.3} under χ²({}); {} cells beyond the Holm-corrected 5 % level. \
-         z = (measured − model mean) / √(σ_meas² + σ_seed²(1 + 1/R)).\n",
+         t = (measured − model mean) / √(σ_meas² + σ_seed²(1 + 1/R)) has Student's distribution with the \
+         denominator's Welch–Satterthwaite degrees of freedom (dof; σ_seed is estimated from the replicates); \
+         z is the normal deviate with the same tail probability.\n",
         w.chi2,
         w.residuals.len(),
         w.p,
         w.residuals.len(),
         w.residuals.iter().filter(|x| x.significant).count()
     );
-    let _ = writeln!(md, "| condition | feature | region | window | measured | model | σ_meas | σ_seed | z | Holm |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ =
+        writeln!(md, "| condition | feature | region | window | measured | model | σ_meas | σ_seed | dof | z | Holm |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     for x in w.residuals.iter().take(20) {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {:+.2} | {} |",
+            "| {} | {} | {} | {} | {:.4} | {:.4} | {:.4} | {:.4} | {} | {:+.2} | {} |",
             r.input.conditions[x.cell.condition],
             x.cell.feature,
             x.cell.region.as_deref().unwrap_or(""),
@@ -160,6 +163,7 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             x.simulated,
             x.cell.sigma_meas,
             x.sigma_seed,
+            x.dof.map_or("∞".into(), |d| format!("{d:.0}")),
             x.z,
             if x.significant { "**yes**" } else { "no" }
         );
