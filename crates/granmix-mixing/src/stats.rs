@@ -41,20 +41,32 @@ pub fn normal_quantile(prob: f64) -> f64 {
 
 /// The standard normal deviate with the same signed tail probability as Student's `t` with
 /// `dof` degrees of freedom (`statrs`): `z` with `Φ(−|z|) = T_dof(−|t|)`, signed as `t`. A
-/// statistic whose scale was estimated from few replicates is put on the normal scale this way;
-/// above 1000 degrees of freedom (and for an infinite `dof`) it is `t` itself, and where the
-/// tail probability underflows, `t` too (it is then beyond any threshold either way).
+/// statistic whose scale was estimated from few replicates is put on the normal scale this way.
+/// `dof` below 1 counts as 1 (the fewest a spread of two replicates has); above 10⁷, and when
+/// infinite or NaN, `z` is `t` itself. Where the tail underflows (below 10⁻³⁰⁰) `z` is held at
+/// the deviate of that tail, ±37.04, which is where the exact value leaves off.
 pub fn t_as_normal_deviate(t: f64, dof: f64) -> f64 {
     use statrs::distribution::{ContinuousCDF, StudentsT};
-    if !t.is_finite() || !(dof < 1000.0) || t == 0.0 {
+    const SMALLEST_TAIL: f64 = 1e-300;
+    if !t.is_finite() || t == 0.0 || dof.is_nan() || dof > 1e7 {
         return t;
     }
-    let Ok(dist) = StudentsT::new(0.0, 1.0, dof.max(1e-3)) else { return t };
-    let tail = dist.cdf(-t.abs());
-    if !(tail > 1e-300) {
-        return t;
-    }
+    let Ok(dist) = StudentsT::new(0.0, 1.0, dof.max(1.0)) else { return t };
+    let tail = dist.cdf(-t.abs()).max(SMALLEST_TAIL);
     -normal_quantile(tail) * t.signum()
+}
+
+/// Student-t deviance of a residual `t` with `dof` degrees of freedom, `ν ln(1 + t²/ν)`: `t²` for
+/// a small `t` and for `dof` → ∞ (and when `dof` is infinite or NaN), growing only
+/// logarithmically for a large `t` on few degrees of freedom. A sum of these is what a fit
+/// minimises in place of Σt² when the scales were estimated from few replicates; `dof` below 1
+/// counts as 1.
+pub fn t_deviance(t: f64, dof: f64) -> f64 {
+    if dof.is_nan() || dof.is_infinite() {
+        return t * t;
+    }
+    let nu = dof.max(1.0);
+    nu * (t * t / nu).ln_1p()
 }
 
 /// Regularised lower incomplete gamma function `P(a, x)` (`statrs`); 0 for `x ≤ 0`.
@@ -171,10 +183,28 @@ mod tests {
         // z = −103 from a 1-dof variance is a 0.6 % tail, 2.7 normal standard deviations.
         let z = t_as_normal_deviate(-103.0, 1.0);
         assert!((z + 2.73).abs() < 0.01, "{z}");
-        // Many degrees of freedom: nearly the normal itself; 1000 and more: exactly.
+        // Many degrees of freedom: nearly the normal itself, with no step on the way.
         assert!((t_as_normal_deviate(2.0, 500.0) - 2.0).abs() < 0.01);
-        assert_eq!(t_as_normal_deviate(2.0, 1000.0), 2.0);
+        let (a, b) = (t_as_normal_deviate(30.0, 999.0), t_as_normal_deviate(30.0, 1001.0));
+        assert!(a < 30.0 && b < 30.0 && (a - b).abs() < 0.01, "{a} {b}");
         assert_eq!(t_as_normal_deviate(2.0, f64::INFINITY), 2.0);
         assert_eq!(t_as_normal_deviate(0.0, 1.0), 0.0);
+        // Far tails are held at the deviate of the smallest tail, on either side.
+        let far = t_as_normal_deviate(-1e12, 30.0);
+        assert!((far + 37.04).abs() < 0.01, "{far}");
+        assert!(t_as_normal_deviate(1e12, 30.0) > 37.0);
+    }
+
+    #[test]
+    fn the_t_deviance_is_t_squared_for_small_residuals_and_many_degrees_of_freedom() {
+        assert!((t_deviance(0.01, 1.0) - 1e-4).abs() < 1e-8);
+        assert!((t_deviance(3.0, 1e9) - 9.0).abs() < 1e-6);
+        assert_eq!(t_deviance(3.0, f64::INFINITY), 9.0);
+        // One degree of freedom: ln(1 + t²), 9.27 for t = 103 instead of 10,609.
+        assert!((t_deviance(103.0, 1.0) - (1.0f64 + 103.0 * 103.0).ln()).abs() < 1e-12);
+        // It grows with |t| at every dof.
+        for dof in [1.0, 3.0, 30.0] {
+            assert!(t_deviance(2.0, dof) < t_deviance(2.5, dof) && t_deviance(-2.5, dof) == t_deviance(2.5, dof));
+        }
     }
 }

@@ -13,15 +13,17 @@
 //! * A gap exists where |z| > 2 after a Holm correction over all cells, or when Σz² is improbable
 //!   under χ² with as many degrees of freedom as cells (p < 0.05).
 //! * A candidate's response in its magnitude is the piecewise-linear surface through its library
-//!   levels. Its magnitude is fitted (least Σz²) on the conditions of all groups but one and
-//!   scored on the withheld group, for every group in turn: the held-out χ² reduction `ΔG`, the
+//!   levels. Its magnitude is fitted (least Σ of the cells' Student-t deviances `ν ln(1 + t²/ν)`,
+//!   which is Σt² with many degrees of freedom) on the conditions of all groups but one and
+//!   scored on the withheld group, for every group in turn: the held-out deviance reduction `ΔG`, the
 //!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
 //!   measurements (the draws' spread, centred on the estimate: see `centred_interval`). A
 //!   candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
-//!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3).
+//!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3;
+//!   each cell weighed as its deviance weighs it).
 
 use super::export::Noise;
-use crate::mixing::stats::{gamma_p, t_as_normal_deviate};
+use crate::mixing::stats::{gamma_p, t_as_normal_deviate, t_deviance};
 use serde::{Deserialize, Serialize};
 
 /// One feature of one condition: what was measured.
@@ -160,9 +162,10 @@ pub struct CandidateScore {
     pub magnitude: f64,
     /// Its interval (Δχ² ≤ 1, scaled by the fit's reduced χ² when above 1).
     pub magnitude_interval: (f64, f64),
-    /// Held-out Σz² of the base model, summed over the folds.
+    /// Held-out deviance (Σt² with many degrees of freedom) of the base model, summed over the
+    /// folds.
     pub g0: f64,
-    /// Held-out Σz² with the candidate at each fold's fitted magnitude.
+    /// Held-out deviance with the candidate at each fold's fitted magnitude.
     pub ge: f64,
     /// `g0 − ge`.
     pub delta_g: f64,
@@ -185,7 +188,7 @@ pub struct PairScore {
     pub names: (String, String),
     /// Magnitudes fitted on all conditions.
     pub magnitudes: (f64, f64),
-    /// Held-out Σz² with the pair.
+    /// Held-out deviance with the pair.
     pub ge: f64,
     /// `1 − ge / g0`.
     pub gap_reduction: f64,
@@ -323,12 +326,17 @@ impl Surfaces {
 struct Fitter<'a> {
     s: &'a Surfaces,
     sigma: Vec<f64>,
+    /// Degrees of freedom of each cell's σ (infinite without seed noise).
+    dof: Vec<f64>,
     grid: usize,
 }
 
 impl Fitter<'_> {
+    /// Σ of the masked cells' Student-t deviances `ν ln(1 + t²/ν)` ([`t_deviance`]): Σt² when
+    /// the seed variances rest on many degrees of freedom, while a cell whose σ came from two
+    /// replicates that agreed by chance cannot dominate a fit or a held-out score.
     fn chi2(&self, y: &[f64], mask: &[bool], model: impl Fn(usize) -> f64) -> f64 {
-        (0..y.len()).filter(|c| mask[*c]).map(|c| ((y[c] - model(c)) / self.sigma[c]).powi(2)).sum()
+        (0..y.len()).filter(|c| mask[*c]).map(|c| t_deviance((y[c] - model(c)) / self.sigma[c], self.dof[c])).sum()
     }
 
     fn grid_of(&self, e: usize) -> Vec<f64> {
@@ -456,12 +464,13 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let s = Surfaces::new(input)?;
     let sigma: Vec<f64> = (0..n).map(|c| s.sigma(&input.cells, c)).collect();
     let y: Vec<f64> = input.cells.iter().map(|c| c.measured).collect();
-    let fitter = Fitter { s: &s, sigma: sigma.clone(), grid: opt.grid.max(3) };
+    let dof: Vec<f64> = (0..n).map(|c| s.dof(&input.cells, c)).collect();
+    let fitter = Fitter { s: &s, sigma: sigma.clone(), dof: dof.clone(), grid: opt.grid.max(3) };
 
     // Where.
     let mut residuals: Vec<Residual> = (0..n)
         .map(|c| {
-            let dof = s.dof(&input.cells, c);
+            let dof = dof[c];
             let z = t_as_normal_deviate((y[c] - s.base[c]) / sigma[c], dof);
             Residual {
                 cell: input.cells[c].clone(),
@@ -526,7 +535,13 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let total_sigma: Vec<f64> = (0..n).map(|c| (input.cells[c].sigma_meas.powi(2) + s.seed_var[c]).sqrt()).collect();
     let draws: Vec<Vec<f64>> =
         (0..opt.bootstrap).map(|_| (0..n).map(|c| y[c] + total_sigma[c] * rng.normal()).collect()).collect();
-    let r_base: Vec<f64> = (0..n).map(|c| (y[c] - s.base[c]) / sigma[c]).collect();
+    // The signature compares directions cell by cell, each cell weighed as its deviance weighs
+    // it in the fit (1 with many degrees of freedom, less for a large t on few).
+    let t_base: Vec<f64> = (0..n).map(|c| (y[c] - s.base[c]) / sigma[c]).collect();
+    let weight: Vec<f64> = (0..n)
+        .map(|c| if t_base[c] == 0.0 { 1.0 } else { (t_deviance(t_base[c], dof[c]) / (t_base[c] * t_base[c])).sqrt() })
+        .collect();
+    let r_base: Vec<f64> = (0..n).map(|c| weight[c] * t_base[c]).collect();
     for (e, cr) in input.candidates.iter().enumerate() {
         let (g0, ge, fold_fits) = fitter.held_out(e, &y, &folds);
         let (m_all, profile) = fitter.fit(e, &y, &all);
@@ -546,7 +561,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             .collect();
         let gap_reduction = 1.0 - ge / g0.max(1e-300);
         let gr_interval = centred_interval(&mut boot, gap_reduction);
-        let change: Vec<f64> = (0..n).map(|c| (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
+        let change: Vec<f64> = (0..n).map(|c| weight[c] * (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
         let signature = cosine(&r_base, &change);
         let delta_g = g0 - ge;
         let explains = gap && delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
@@ -765,7 +780,7 @@ mod tests {
     /// Two base replicates that happen to agree give a tiny seed σ on one degree of freedom:
     /// the residual is weighed by Student's t with that one degree of freedom, not by the normal
     /// (t = −103 is a 0.6 % tail there, z = −2.7), while a seed variance pooled over a large
-    /// library keeps the plain t.
+    /// library keeps a residual far beyond every threshold.
     #[test]
     fn a_seed_spread_from_two_replicates_is_not_taken_at_its_word() {
         let cell = |c: usize, measured: f64| Cell {
@@ -803,6 +818,7 @@ mod tests {
             .collect();
         let d = diagnose(&many, &DiagnoseOptions::default()).unwrap();
         let mpa = d.r#where.residuals.iter().find(|r| r.cell.condition == 0).unwrap();
-        assert!(mpa.dof.unwrap() >= 1000.0 && mpa.z < -90.0, "{:?} {}", mpa.dof, mpa.z);
+        // (A tail beyond 10⁻³⁰⁰: held at the deviate of that tail.)
+        assert!(mpa.dof.unwrap() >= 1000.0 && mpa.z <= -37.0, "{:?} {}", mpa.dof, mpa.z);
     }
 }
