@@ -41,9 +41,9 @@ pub use world::{RemovedParticle, StartMotionError, World};
 /// * 1: the engine as validated against LIGGGHTS;
 /// * 2: the EPSD2 rolling torque kept in the tangent plane of the current normal; neighbour
 ///   rebuilds after removals at the sink search every neighbouring cell;
-/// * 3: one-sided tools take the side of a centre from the closest feature only (a farther
-///   triangle's edge no longer reads "behind the surface" and kicks a parcel off a thin blade),
-///   and an edge or vertex on a patch that already has a contact adds none.
+/// * 3: on one-sided tools, when the closest feature says a centre is outside, no farther
+///   triangle may read it as "behind the surface" (such a reading kicked parcels off a thin
+///   blade), and an edge or vertex on a patch that already has a contact adds none.
 pub const PHYSICS_REVISION: u32 = 3;
 
 pub mod diagnostics;

@@ -382,20 +382,20 @@ impl Tool {
         }
         let nf = list.len();
         // Exclusion rules, in order of distance; `keep[k]` marks the accepted candidates.
+        // An edge or vertex lies on the surfaces of the patches that meet there. When one of them
+        // already has a (closer) contact elsewhere, the edge point is a farther point of that
+        // same surface, not a second one: a parcel above a blade's broad face, near its narrow
+        // side, touches the broad face only. Two-sided tools, LIGGGHTS's treatment of a mesh,
+        // keep the triangle rule alone (LIGGGHTS gives a shared edge to one of its two triangles
+        // by their ids, so it too counts such an edge in about half the cases), which its stirred
+        // reference case validates.
+        let one_sided = self.sidedness == Sidedness::OneSided;
+        let patch = |t: u32| self.topology.patch[t as usize];
         let mut keep = [false; MAX_CANDIDATES];
         for k in 0..nf {
             let cand = list[k];
             let tri = self.mesh.triangles[cand.tri as usize];
             let accepted = || (0..k).filter(|&q| keep[q]).map(|q| list[q]);
-            // An edge or vertex lies on the surfaces of the patches that meet there. When one of
-            // them already has a (closer) contact elsewhere, the edge point is a farther point of
-            // that same surface, not a second one: a parcel above a blade's broad face, near its
-            // narrow side, touches the broad face only. Two-sided tools, LIGGGHTS's treatment of
-            // a mesh, keep the triangle rule alone (LIGGGHTS gives a shared edge to one of its
-            // two triangles by their ids, so it too counts such an edge in about half the cases),
-            // which its stirred reference case validates.
-            let one_sided = self.sidedness == Sidedness::OneSided;
-            let patch = |t: u32| self.topology.patch[t as usize];
             keep[k] = match cand.feature {
                 Feature::Face => true,
                 Feature::Edge(e) => {
@@ -423,7 +423,7 @@ impl Tool {
                 }
             };
         }
-        // One contact per smooth patch: the closest (the list is sorted by distance).
+        // One contact per smooth patch: the closest (the list is sorted by unsigned distance).
         let mut n = 0usize;
         for (k, a) in list.iter().enumerate() {
             if !keep[k] {
@@ -587,7 +587,6 @@ mod tests {
         let (thickness, r, gap) = (0.004, 0.00345, 0.003);
         let blade = crate::shapes::box_solid(DVec3::ZERO, DVec3::new(0.1, 0.5 * thickness, 0.02));
         let tool = Tool::new("blade", blade, Motion::Fixed, MaterialId(0), 0.01);
-        let mut checked = 0;
         for i in 0..=40 {
             for j in 0..=40 {
                 let x = -0.0999 + 0.1998 * i as f64 / 40.0;
@@ -595,9 +594,7 @@ mod tests {
                 let c = contacts_at(&tool, DVec3::new(x, 0.5 * thickness + gap, z), r);
                 assert_eq!(c.len(), 1, "at x {x} z {z}: {c:?}");
                 assert!((c[0].distance - gap).abs() < 1e-12 && (c[0].normal - DVec3::Y).length() < 1e-12, "{c:?}");
-                checked += 1;
             }
         }
-        assert_eq!(checked, 41 * 41);
     }
 }
