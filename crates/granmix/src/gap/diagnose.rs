@@ -10,15 +10,18 @@
 //!   Welch–Satterthwaite degrees of freedom of the denominator; the residual `z` is the normal
 //!   deviate with the same tail probability (equal to t with a large library, much smaller than
 //!   t when two replicates happen to agree).
-//! * A gap exists where |z| > 2 after a Holm correction over all cells, or when Σz² is improbable
-//!   under χ² with as many degrees of freedom as cells (p < 0.05).
+//! * A gap exists where |z| > 2 after a Holm correction over all cells, when Σz² is improbable
+//!   under χ² with as many degrees of freedom as cells (p < 0.05), or when the targeted test of
+//!   the library says so ([`TargetedTest`]: some candidate's held-out ΔG beyond the 95 % point
+//!   of the largest ΔG any candidate reaches in redrawn worlds without an effect).
 //! * A candidate's response in its magnitude is the piecewise-linear surface through its library
 //!   levels. Its magnitude is fitted (least Σ of the cells' Student-t deviances `ν ln(1 + t²/ν)`,
 //!   which is Σt² with many degrees of freedom) on the conditions of all groups but one and
 //!   scored on the withheld group, for every group in turn: the held-out deviance reduction `ΔG`, the
 //!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
-//!   measurements (the draws' spread, centred on the estimate: see `centred_interval`). A
-//!   candidate explains the gap when `ΔG > 4`, the lower bound of GR is above 0
+//!   measurements and of the library's replicates (the draws' spread, centred on the estimate:
+//!   see `centred_interval`). A candidate explains the gap when `ΔG > 4` and above the targeted
+//!   test's threshold, the lower bound of GR is above 0
 //!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3;
 //!   each cell weighed as its deviance weighs it).
 
@@ -85,11 +88,18 @@ pub struct DiagnoseOptions {
     pub seed: u64,
     /// Grid points of a magnitude fit.
     pub grid: usize,
+    /// Draws of the no-effect world behind the targeted test (0: no targeted test).
+    #[serde(default = "default_null_draws")]
+    pub null_draws: usize,
+}
+
+fn default_null_draws() -> usize {
+    200
 }
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
-        Self { min_delta_g: 4.0, min_signature: 0.3, bootstrap: 200, seed: 7, grid: 201 }
+        Self { min_delta_g: 4.0, min_signature: 0.3, bootstrap: 200, seed: 7, grid: 201, null_draws: 200 }
     }
 }
 
@@ -141,8 +151,11 @@ pub struct Where {
     pub chi2: f64,
     /// Its p-value under χ² with `residuals.len()` degrees of freedom.
     pub p: f64,
-    /// Whether a gap exists (p < 0.05 or a Holm-significant cell).
+    /// Whether a gap exists: p < 0.05, a Holm-significant cell, or the targeted test below 5 %.
     pub gap: bool,
+    /// The targeted test of the candidate library (none without candidates).
+    #[serde(default)]
+    pub targeted: Option<TargetedTest>,
     /// By condition, feature family, region and window.
     pub by_condition: Vec<Contribution>,
     /// By feature family (the part of the name before its first dot).
@@ -151,6 +164,29 @@ pub struct Where {
     pub by_region: Vec<Contribution>,
     /// By window.
     pub by_window: Vec<Contribution>,
+}
+
+/// The targeted test: is the best candidate's held-out deviance reduction larger than any
+/// candidate reaches in a world without an effect?
+///
+/// Σz² over every cell tests for a gap in any direction and spends its degrees of freedom on
+/// directions no candidate can take; a weak effect of one candidate moves a few cells by a
+/// fraction of σ each and hides in it. Each draw of the no-effect world redraws every library
+/// replicate and the measurements around the base model's means, with the pooled seed spread
+/// and the measurement noise (so the seed spread's own estimate is redrawn too), and runs the
+/// same held-out scoring; the largest ΔG over the candidates in each draw gives the null
+/// distribution, which holds the multiple comparison over the library.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TargetedTest {
+    /// The largest held-out ΔG of any candidate on the data.
+    pub max_delta_g: f64,
+    /// The 95 % point of that largest ΔG over the no-effect draws: a candidate explains the gap
+    /// only above it.
+    pub threshold: f64,
+    /// Share of the no-effect draws whose largest ΔG reaches the data's: `(1 + k) / (1 + B)`.
+    pub p: f64,
+    /// Draws.
+    pub draws: usize,
 }
 
 /// A candidate's score.
@@ -331,7 +367,13 @@ struct Fitter<'a> {
     grid: usize,
 }
 
-impl Fitter<'_> {
+impl<'a> Fitter<'a> {
+    fn new(s: &'a Surfaces, cells: &[Cell], grid: usize) -> Self {
+        let sigma = (0..cells.len()).map(|c| s.sigma(cells, c)).collect();
+        let dof = (0..cells.len()).map(|c| s.dof(cells, c)).collect();
+        Self { s, sigma, dof, grid: grid.max(3) }
+    }
+
     /// Σ of the masked cells' Student-t deviances `ν ln(1 + t²/ν)` ([`t_deviance`]): Σt² when
     /// the seed variances rest on many degrees of freedom, while a cell whose σ came from two
     /// replicates that agreed by chance cannot dominate a fit or a held-out score.
@@ -450,6 +492,64 @@ fn centred_interval(boot: &mut [f64], estimate: f64) -> (f64, f64) {
     (lo.min(estimate), hi.max(estimate).min(1.0))
 }
 
+/// Held-out `(G_0, G_e)` of every candidate on `input`'s measurements.
+fn held_out_all(
+    input: &GapInput,
+    folds: &[(String, Vec<bool>)],
+    grid: usize,
+) -> Result<Vec<(f64, f64)>, DiagnoseError> {
+    let s = Surfaces::new(input)?;
+    let fitter = Fitter::new(&s, &input.cells, grid);
+    let y: Vec<f64> = input.cells.iter().map(|c| c.measured).collect();
+    Ok((0..input.candidates.len())
+        .map(|e| {
+            let (g0, ge, _) = fitter.held_out(e, &y, folds);
+            (g0, ge)
+        })
+        .collect())
+}
+
+/// `input` drawn anew: every replicate around its level's mean (around the base model's means
+/// when `null`), with the pooled seed spread; the measurements around the measured values (the
+/// base model's means when `null`) with the measurement noise and the seed spread.
+fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInput {
+    let n = input.cells.len();
+    let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
+    let reps = |centre: &[f64], k: usize, rng: &mut Noise| -> Replicates {
+        (0..k).map(|_| (0..n).map(|c| centre[c] + sd[c] * rng.normal()).collect()).collect()
+    };
+    let base = reps(&s.base, input.base.len(), rng);
+    let candidates = input
+        .candidates
+        .iter()
+        .enumerate()
+        .map(|(e, cr)| CandidateRuns {
+            name: cr.name.clone(),
+            neutral: cr.neutral,
+            levels: cr
+                .levels
+                .iter()
+                .map(|(m, r)| {
+                    let centre =
+                        if null { &s.base } else { s.cand[e].iter().find(|l| l.0 == *m).map_or(&s.base, |l| &l.1) };
+                    (*m, reps(centre, r.len(), rng))
+                })
+                .collect(),
+        })
+        .collect();
+    let cells = input
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(c, cell)| {
+            let centre = if null { s.base[c] } else { cell.measured };
+            let spread = (cell.sigma_meas.powi(2) + s.seed_var[c]).sqrt();
+            Cell { measured: centre + spread * rng.normal(), ..cell.clone() }
+        })
+        .collect();
+    GapInput { conditions: input.conditions.clone(), groups: input.groups.clone(), cells, base, candidates }
+}
+
 /// Runs the diagnosis.
 pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, DiagnoseError> {
     let n = input.cells.len();
@@ -462,10 +562,10 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         }
     }
     let s = Surfaces::new(input)?;
-    let sigma: Vec<f64> = (0..n).map(|c| s.sigma(&input.cells, c)).collect();
+    let fitter = Fitter::new(&s, &input.cells, opt.grid);
+    let sigma = fitter.sigma.clone();
+    let dof = fitter.dof.clone();
     let y: Vec<f64> = input.cells.iter().map(|c| c.measured).collect();
-    let dof: Vec<f64> = (0..n).map(|c| s.dof(&input.cells, c)).collect();
-    let fitter = Fitter { s: &s, sigma: sigma.clone(), dof: dof.clone(), grid: opt.grid.max(3) };
 
     // Where.
     let mut residuals: Vec<Residual> = (0..n)
@@ -495,9 +595,9 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     }
     let chi2: f64 = residuals.iter().map(|r| r.z * r.z).sum();
     let p = 1.0 - gamma_p(0.5 * n as f64, 0.5 * chi2);
-    let gap = p < 0.05 || residuals.iter().any(|r| r.significant);
+    let omnibus_gap = p < 0.05 || residuals.iter().any(|r| r.significant);
     let names = &input.conditions;
-    let w = Where {
+    let mut w = Where {
         by_condition: contributions(&residuals, |r| Some(names[r.cell.condition].clone())),
         by_observable: contributions(&residuals, |r| Some(r.cell.feature.split('.').next().unwrap_or("").to_string())),
         by_region: contributions(&residuals, |r| r.cell.region.clone()),
@@ -509,7 +609,8 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         },
         chi2,
         p,
-        gap,
+        gap: omnibus_gap,
+        targeted: None,
     };
 
     // Folds: one per group.
@@ -532,9 +633,14 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
 
     let mut scores = Vec::new();
     let mut rng = Noise::new(opt.seed);
-    let total_sigma: Vec<f64> = (0..n).map(|c| (input.cells[c].sigma_meas.powi(2) + s.seed_var[c]).sqrt()).collect();
-    let draws: Vec<Vec<f64>> =
-        (0..opt.bootstrap).map(|_| (0..n).map(|c| y[c] + total_sigma[c] * rng.normal()).collect()).collect();
+    // The bootstrap of the gap reduction redraws the measurements and the whole library around
+    // their means, so its interval holds the library's seed noise as well as the data's.
+    let mut boot_scores: Vec<Vec<(f64, f64)>> = Vec::with_capacity(opt.bootstrap);
+    if !input.candidates.is_empty() {
+        for _ in 0..opt.bootstrap {
+            boot_scores.push(held_out_all(&redraw(input, &s, false, &mut rng), &folds, opt.grid)?);
+        }
+    }
     // The signature compares directions cell by cell, each cell weighed as its deviance weighs
     // it in the fit (1 with many degrees of freedom, less for a large t on few).
     let t_base: Vec<f64> = (0..n).map(|c| (y[c] - s.base[c]) / sigma[c]).collect();
@@ -552,19 +658,13 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             inside.iter().copied().fold(f64::INFINITY, f64::min),
             inside.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         );
-        let mut boot: Vec<f64> = draws
-            .iter()
-            .map(|d| {
-                let (b0, be, _) = fitter.held_out(e, d, &folds);
-                1.0 - be / b0.max(1e-300)
-            })
-            .collect();
+        let mut boot: Vec<f64> = boot_scores.iter().map(|b| 1.0 - b[e].1 / b[e].0.max(1e-300)).collect();
         let gap_reduction = 1.0 - ge / g0.max(1e-300);
         let gr_interval = centred_interval(&mut boot, gap_reduction);
         let change: Vec<f64> = (0..n).map(|c| weight[c] * (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
         let signature = cosine(&r_base, &change);
         let delta_g = g0 - ge;
-        let explains = gap && delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
+        let explains = delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
         scores.push(CandidateScore {
             name: cr.name.clone(),
             magnitude: m_all,
@@ -578,6 +678,30 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             explains,
             folds: fold_fits,
         });
+    }
+    // The targeted test over the library: the data's largest ΔG against the no-effect world's.
+    if !scores.is_empty() && opt.null_draws > 0 {
+        let max_delta_g = scores.iter().map(|c| c.delta_g).fold(f64::NEG_INFINITY, f64::max);
+        let mut null_max = Vec::with_capacity(opt.null_draws);
+        for _ in 0..opt.null_draws {
+            let h = held_out_all(&redraw(input, &s, true, &mut rng), &folds, opt.grid)?;
+            null_max.push(h.iter().map(|(g0, ge)| g0 - ge).fold(f64::NEG_INFINITY, f64::max));
+        }
+        let reach = null_max.iter().filter(|x| **x >= max_delta_g).count();
+        let threshold = percentile(&mut null_max, 0.95);
+        let p = (1 + reach) as f64 / (1 + opt.null_draws) as f64;
+        w.gap = w.gap || p < 0.05;
+        w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws });
+        // The targeted test is the significance test of a candidate's held-out gain, calibrated
+        // for the library's noise and for the choice among candidates; the bootstrap interval of
+        // GR then describes the gain and is not asked to pass a second, uncalibrated test of it.
+        for c in &mut scores {
+            c.explains = c.delta_g > opt.min_delta_g.max(threshold) && c.signature > opt.min_signature;
+        }
+    }
+    let gap = w.gap;
+    for c in &mut scores {
+        c.explains &= gap;
     }
     let mut ranked: Vec<usize> = (0..scores.len()).collect();
     ranked.sort_by(|a, b| scores[*b].delta_g.total_cmp(&scores[*a].delta_g));
@@ -606,9 +730,15 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     }
     let candidates: Vec<CandidateScore> = ranked.iter().map(|k| scores[*k].clone()).collect();
     let top = candidates.iter().find(|c| c.explains).map(|c| c.name.clone());
+    let targeted = w.targeted.as_ref().map_or(String::new(), |t| {
+        format!(
+            "; the best candidate's held-out ΔG is {:.1} against {:.1} that some candidate reaches in 5 % of {} worlds without an effect (targeted p = {:.3})",
+            t.max_delta_g, t.threshold, t.draws, t.p
+        )
+    });
     let verdict = if !gap {
         format!(
-            "No significant gap: Σz² = {chi2:.1} over {n} cells (p = {p:.2}) and no cell beyond the Holm-corrected 5 % level; the data are consistent with the model within its noise, so no candidate is needed."
+            "No significant gap: Σz² = {chi2:.1} over {n} cells (p = {p:.2}), no cell beyond the Holm-corrected 5 % level{targeted}; the data are consistent with the model within its noise, so no candidate is needed."
         )
     } else if input.candidates.is_empty() {
         format!(
@@ -617,17 +747,19 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     } else if let Some(t) = &top {
         let c = candidates.iter().find(|c| &c.name == t).expect("top is a candidate");
         format!(
-            "The gap is best explained by {t} at magnitude {:.3} [{:.3}, {:.3}]: on withheld conditions it removes {:.0} % of the gap (5–95 %: {:.0} to {:.0} %).",
+            "The gap is best explained by {t} at magnitude {:.3} [{:.3}, {:.3}]: on withheld conditions it removes {:.0} % of the gap (5–95 %: {:.0} to {:.0} %; held-out ΔG {:.1}, targeted p = {:.3}).",
             c.magnitude,
             c.magnitude_interval.0,
             c.magnitude_interval.1,
             100.0 * c.gap_reduction,
             100.0 * c.gap_reduction_interval.0,
-            100.0 * c.gap_reduction_interval.1
+            100.0 * c.gap_reduction_interval.1,
+            c.delta_g,
+            w.targeted.as_ref().map_or(f64::NAN, |t| t.p)
         )
     } else {
         format!(
-            "There is a gap (Σz² = {chi2:.1} over {n} cells, p = {p:.3}), but no candidate explains it: none removes a significant part of it on withheld conditions."
+            "There is a gap (Σz² = {chi2:.1} over {n} cells, p = {p:.3}{targeted}), but no candidate explains it: none removes a significant part of it on withheld conditions."
         )
     };
     let held_out_cells = n;
@@ -753,6 +885,35 @@ mod tests {
             }
         }
         assert!(calls <= 2, "{calls} of 20 null datasets got a cause");
+    }
+
+    /// An effect of candidate `a` too weak for Σz² over every cell (it moves 6 of 12 cells by
+    /// about one σ) is found by the targeted test, which asks only whether some candidate's
+    /// direction removes more of the held-out gap than it would by chance; on the same data the
+    /// omnibus rule alone (`null_draws: 0`) names it far less often.
+    #[test]
+    fn the_targeted_test_finds_a_weak_effect_that_sum_of_squares_misses() {
+        let (mut targeted, mut omnibus, mut wrong) = (0, 0, 0);
+        for seed in 0..12 {
+            let (mut input, model) = library(0.05, 300 + seed);
+            measure(&mut input, &model, 0.07, 0.0, 0.05, 700 + seed);
+            let d = diagnose(&input, &DiagnoseOptions { bootstrap: 50, ..Default::default() }).unwrap();
+            let t = d.r#where.targeted.as_ref().unwrap();
+            assert!(t.threshold > 0.0 && t.p > 0.0 && t.p <= 1.0, "{t:?}");
+            match d.top.as_deref() {
+                Some("a") => targeted += 1,
+                Some(_) => wrong += 1,
+                None => {}
+            }
+            let old =
+                diagnose(&input, &DiagnoseOptions { bootstrap: 50, null_draws: 0, ..Default::default() }).unwrap();
+            assert!(old.r#where.targeted.is_none());
+            if old.top.as_deref() == Some("a") {
+                omnibus += 1;
+            }
+        }
+        assert_eq!(wrong, 0);
+        assert!(targeted >= omnibus + 3 && targeted >= 6, "targeted {targeted}, omnibus {omnibus} of 12");
     }
 
     #[test]

@@ -148,6 +148,13 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
         w.residuals.len(),
         w.residuals.iter().filter(|x| x.significant).count()
     );
+    if let Some(t) = &w.targeted {
+        let _ = writeln!(
+            md,
+            "Targeted test of the candidate library: the best candidate's held-out ΔG is {:.1}; in {} redrawn worlds without an effect              (every library replicate and measurement drawn anew around the base model with its seed and measurement noise) the largest ΔG              of any candidate passed {:.1} in 5 % of them; p = {:.3}. Σz² spends its degrees of freedom on every direction, this test only on              the directions the candidates can take, so it finds a weak effect of one of them that Σz² misses.\n",
+            t.max_delta_g, t.draws, t.threshold, t.p
+        );
+    }
     let _ =
         writeln!(md, "| condition | feature | region | window | measured | model | σ_meas | σ_seed | dof | z | Holm |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
@@ -202,7 +209,7 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             md,
             "Each candidate's magnitude is fitted on all groups but one and scored on the withheld group, for every group in turn. \
              ΔG: held-out Σz² removed; GR = 1 − G_e/G_0 with its 5–95 % bootstrap interval; signature: cosine between the residuals \
-             and the change the candidate makes. A candidate explains the gap when ΔG > 4, the lower bound of GR > 0 and the signature > 0.3.\n"
+             and the change the candidate makes. The GR interval's draws redraw the library's replicates too. A candidate explains the gap when ΔG > 4 and above the targeted test's threshold, the lower bound of GR > 0 and the signature > 0.3.\n"
         );
         let _ = writeln!(md, "| rank | candidate | magnitude [interval] | G_0 | G_e | ΔG | GR [5–95 %] | signature | explains | per-fold magnitudes |");
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
