@@ -308,7 +308,8 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         });
     }
     let wall = started.elapsed().as_secs_f64();
-    write_report(&out, &scored, &unsimulated, &lib, p, wall, twin_study.points.len())
+    let twin_cached = twin_results.iter().filter(|r| r.cached).count();
+    write_report(&out, &scored, &unsimulated, &lib, p, wall, (twin_study.points.len(), twin_cached))
 }
 
 fn write_report(
@@ -318,7 +319,7 @@ fn write_report(
     lib: &[Candidate],
     p: &Params,
     wall: f64,
-    twin_runs: usize,
+    (twin_runs, twin_cached): (usize, usize),
 ) -> granmix::Result<()> {
     let hidden: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 1).collect();
     let nulls: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.is_empty()).collect();
@@ -340,14 +341,16 @@ fn write_report(
     let _ = writeln!(
         md,
         "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
-         {} twin runs plus the shared candidate library, {:.1} min in all on this machine (cached runs cost nothing).\n",
+         {} twin runs plus the shared candidate library, {:.1} min in all for this invocation on this machine; {} of the \
+         twin runs came from the run cache, and cached runs cost nothing (docs/gap.md gives the cost from an empty cache).\n",
         if p.size == Size::Ci {
             "paddle, 0.12 kg, 10 % API fed in layers, s = 60, 0.25 s of mixing"
         } else {
             "paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing"
         },
         twin_runs,
-        wall / 60.0
+        wall / 60.0,
+        twin_cached
     );
     let _ = writeln!(md, "| measure | reached | target |");
     let _ = writeln!(md, "|---|---|---|");

@@ -172,9 +172,9 @@ pub struct Where {
 /// Σz² over every cell tests for a gap in any direction and spends its degrees of freedom on
 /// directions no candidate can take; a weak effect of one candidate moves a few cells by a
 /// fraction of σ each and hides in it. Each draw of the no-effect world redraws every library
-/// replicate and the measurements around the base model's means, with the pooled seed spread
-/// and the measurement noise (so the seed spread's own estimate is redrawn too), and runs the
-/// same held-out scoring; the largest ΔG over the candidates in each draw gives the null
+/// replicate around its variant's mean and the measurements around the base model's means,
+/// with the pooled seed spread and the measurement noise (so the seed spread's own estimate is
+/// redrawn too), and runs the same held-out scoring; the largest ΔG over the candidates in each draw gives the null
 /// distribution, which holds the multiple comparison over the library.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TargetedTest {
@@ -509,9 +509,10 @@ fn held_out_all(
         .collect())
 }
 
-/// `input` drawn anew: every replicate around its level's mean (around the base model's means
-/// when `null`), with the pooled seed spread; the measurements around the measured values (the
-/// base model's means when `null`) with the measurement noise and the seed spread.
+/// `input` drawn anew: every replicate around its variant's mean with the pooled seed spread
+/// (the library as it is, with new seeds), and the measurements with the measurement noise and
+/// the seed spread around the measured values, or around the base model's means when `null` (a
+/// world in which the data have no effect).
 fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInput {
     let n = input.cells.len();
     let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
@@ -530,8 +531,7 @@ fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInp
                 .levels
                 .iter()
                 .map(|(m, r)| {
-                    let centre =
-                        if null { &s.base } else { s.cand[e].iter().find(|l| l.0 == *m).map_or(&s.base, |l| &l.1) };
+                    let centre = s.cand[e].iter().find(|l| l.0 == *m).map_or(&s.base, |l| &l.1);
                     (*m, reps(centre, r.len(), rng))
                 })
                 .collect(),
@@ -875,16 +875,19 @@ mod tests {
 
     #[test]
     fn noise_alone_is_not_called_a_gap() {
-        let mut calls = 0;
-        for seed in 0..20 {
+        let (mut calls, mut gaps, mut targeted) = (0, 0, 0);
+        for seed in 0..40 {
             let (mut input, model) = library(0.05, 100 + seed);
             measure(&mut input, &model, 0.0, 0.0, 0.05, 500 + seed);
-            let d = diagnose(&input, &DiagnoseOptions { bootstrap: 50, ..Default::default() }).unwrap();
-            if d.top.is_some() {
-                calls += 1;
-            }
+            let d = diagnose(&input, &DiagnoseOptions { bootstrap: 20, ..Default::default() }).unwrap();
+            calls += usize::from(d.top.is_some());
+            gaps += usize::from(d.r#where.gap);
+            targeted += usize::from(d.r#where.targeted.as_ref().unwrap().p < 0.05);
         }
-        assert!(calls <= 2, "{calls} of 20 null datasets got a cause");
+        // 5 % of 40 is 2; 6 or more has a probability of 1.4 % for a test that holds its level.
+        assert!(targeted <= 5, "the targeted test below 5 % on {targeted} of 40 null datasets");
+        assert!(gaps <= 7, "a gap called on {gaps} of 40 null datasets");
+        assert!(calls <= 3, "{calls} of 40 null datasets got a cause");
     }
 
     /// An effect of candidate `a` too weak for Σz² over every cell (it moves 6 of 12 cells by
