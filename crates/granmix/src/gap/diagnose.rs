@@ -664,7 +664,6 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         let change: Vec<f64> = (0..n).map(|c| weight[c] * (s.at(e, m_all, c) - s.base[c]) / sigma[c]).collect();
         let signature = cosine(&r_base, &change);
         let delta_g = g0 - ge;
-        let explains = delta_g > opt.min_delta_g && gr_interval.0 > 0.0 && signature > opt.min_signature;
         scores.push(CandidateScore {
             name: cr.name.clone(),
             magnitude: m_all,
@@ -675,7 +674,8 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             gap_reduction,
             gap_reduction_interval: gr_interval,
             signature,
-            explains,
+            // Decided below, once the targeted test is known.
+            explains: false,
             folds: fold_fits,
         });
     }
@@ -692,16 +692,19 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         let p = (1 + reach) as f64 / (1 + opt.null_draws) as f64;
         w.gap = w.gap || p < 0.05;
         w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws });
-        // The targeted test is the significance test of a candidate's held-out gain, calibrated
-        // for the library's noise and for the choice among candidates; the bootstrap interval of
-        // GR then describes the gain and is not asked to pass a second, uncalibrated test of it.
-        for c in &mut scores {
-            c.explains = c.delta_g > opt.min_delta_g.max(threshold) && c.signature > opt.min_signature;
-        }
     }
     let gap = w.gap;
+    // The targeted test is the significance test of a candidate's held-out gain, calibrated for
+    // the library's noise and for the choice among candidates; the bootstrap interval of GR then
+    // describes the gain and is not asked to pass a second, uncalibrated test of it. Without the
+    // test (`null_draws: 0`) GR's lower bound stands in for it.
+    let threshold = w.targeted.as_ref().map(|t| t.threshold);
     for c in &mut scores {
-        c.explains &= gap;
+        let gain = match threshold {
+            Some(t) => c.delta_g > opt.min_delta_g.max(t),
+            None => c.delta_g > opt.min_delta_g && c.gap_reduction_interval.0 > 0.0,
+        };
+        c.explains = gap && gain && c.signature > opt.min_signature;
     }
     let mut ranked: Vec<usize> = (0..scores.len()).collect();
     ranked.sort_by(|a, b| scores[*b].delta_g.total_cmp(&scores[*a].delta_g));
@@ -891,7 +894,7 @@ mod tests {
     }
 
     /// An effect of candidate `a` too weak for Σz² over every cell (it moves 6 of 12 cells by
-    /// about one σ) is found by the targeted test, which asks only whether some candidate's
+    /// one to two σ) is found by the targeted test, which asks only whether some candidate's
     /// direction removes more of the held-out gap than it would by chance; on the same data the
     /// omnibus rule alone (`null_draws: 0`) names it far less often.
     #[test]
