@@ -23,6 +23,7 @@ mod run_directory;
 mod run_scenario;
 mod scenario_effects;
 mod scenario_files;
+mod settled_bed;
 mod study_files;
 mod study_findings;
 mod study_invariance;

@@ -65,6 +65,7 @@ fn replicates(scenario: &Scenario, coords: &[(&str, f64)], summaries: Vec<RunSum
             point: point(scenario, coords, r as u32),
             status: PointStatus::Done(Box::new(s)),
             cached: false,
+            shared_fill: false,
         })
         .collect()
 }

@@ -62,6 +62,7 @@ fn at(s: f64, rule: Option<CohesionScalingSpec>, runs: &[(f64, f64)]) -> Vec<Poi
                 },
                 status: PointStatus::Done(Box::new(summary(m, por))),
                 cached: false,
+                shared_fill: false,
             }
         })
         .collect()

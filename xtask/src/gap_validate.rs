@@ -277,6 +277,8 @@ pub fn run(p: &Params) -> granmix::Result<()> {
 
     // 3. The diagnosis, blind.
     let mut scored = Vec::new();
+    // Library runs: in all, run by this invocation, and of those started from a shared bed.
+    let mut library = (0usize, 0usize, 0usize);
     for t in &kept {
         let opt = GapOptions {
             data: data_dir.join(&t.dataset),
@@ -291,6 +293,10 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         };
         // The CI size runs fewer library levels than the built-in library.
         let r = run_gap_with(&opt, &lib)?.ok_or("a dry run has no result")?;
+        // The library runs with the first diagnosis; the later ones find it in the cache.
+        library.0 = library.0.max(r.library.runs);
+        library.1 = library.1.max(r.library.runs - r.library.cached);
+        library.2 = library.2.max(r.library.shared_fill);
         let d = &r.diagnosis;
         let first = d.candidates.first().map(|c| (c.name.clone(), c.gap_reduction));
         let true_candidate = t
@@ -309,7 +315,26 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     }
     let wall = started.elapsed().as_secs_f64();
     let twin_cached = twin_results.iter().filter(|r| r.cached).count();
-    write_report(&out, &scored, &unsimulated, &lib, p, wall, (twin_study.points.len(), twin_cached))
+    let ran = Ran {
+        twins: twin_study.points.len(),
+        twins_cached: twin_cached,
+        library: library.0,
+        library_ran: library.1,
+        library_shared: library.2,
+    };
+    write_report(&out, &scored, &unsimulated, &lib, p, wall, &ran)
+}
+
+/// What an invocation ran: twin runs, and the library's runs.
+struct Ran {
+    twins: usize,
+    /// Twin runs taken from the cache.
+    twins_cached: usize,
+    library: usize,
+    /// Library runs this invocation ran.
+    library_ran: usize,
+    /// Of those, started from the settled bed of another speed.
+    library_shared: usize,
 }
 
 fn write_report(
@@ -319,7 +344,7 @@ fn write_report(
     lib: &[Candidate],
     p: &Params,
     wall: f64,
-    (twin_runs, twin_cached): (usize, usize),
+    ran: &Ran,
 ) -> granmix::Result<()> {
     let hidden: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 1).collect();
     let nulls: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.is_empty()).collect();
@@ -342,15 +367,21 @@ fn write_report(
         md,
         "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
          {} twin runs plus the shared candidate library, {:.1} min in all for this invocation on this machine; {} of the \
-         twin runs came from the run cache, and cached runs cost nothing (docs/gap.md gives the cost from an empty cache).\n",
+         twin runs came from the run cache, and cached runs cost nothing (docs/gap.md gives the cost from an empty cache). \
+         The library holds {} runs; this invocation ran {} of them, {} from the \
+         settled bed of the same fill at another speed (the twins' conditions are separate fills, with seeds of their \
+         own).\n",
         if p.size == Size::Ci {
             "paddle, 0.12 kg, 10 % API fed in layers, s = 60, 0.25 s of mixing"
         } else {
             "paddle, 0.15 kg, 10 % API fed in layers, s = 60, 0.3 s of mixing"
         },
-        twin_runs,
+        ran.twins,
         wall / 60.0,
-        twin_cached
+        ran.twins_cached,
+        ran.library,
+        ran.library_ran,
+        ran.library_shared
     );
     let _ = writeln!(md, "| measure | reached | target |");
     let _ = writeln!(md, "|---|---|---|");

@@ -269,3 +269,58 @@ fn a_change_of_the_analysis_reanalyses_the_cached_runs() {
     assert_ne!(before, after, "the cached run was scored on the new cells");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A study of the tiny runs at three speeds and two seeds.
+fn speed_study(dir: &Path, speeds: &[f64]) -> PathBuf {
+    let speeds: Vec<String> = speeds.iter().map(|s| format!("Constant({s:.1})")).collect();
+    let text = format!(
+        r#"(name: "speeds", base: Inline((name: "tiny", fill: (total_mass: 0.02, api_fraction: 0.1, coarse_graining: 60.0),
+            phases: (fill: 0.04, settle: 0.02, mix: 0.02, discharge: 0.0), output: (every: 0.01, checkpoint_every: 0.02),
+            analysis: (cell: (0.02, 0.02, 0.016), sampling: BedLayers, sample_mass: None, min_population: 2))),
+        blocks: [(name: "speeds", axes: [(field: "seed", values: [1, 2]), (field: "schedule", values: [{}])])])"#,
+        speeds.join(", ")
+    );
+    let p = dir.join("speeds.ron");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn the_speeds_of_a_study_share_their_fill_and_end_with_the_same_bits() {
+    let granmix = granmix();
+    let dir = temp("shared-fill");
+    let speeds = [100.0, 250.0, 400.0];
+    let out = sweep(&speed_study(&dir, &speeds), &dir, &granmix);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    // Two seeds, two fills: the other four runs start from a settled bed.
+    assert!(err.contains("6 runs finished, 0 failed") && err.contains("4 started from the settled bed"), "{err}");
+    let shared = results(&dir);
+    // Each point alone, in a cache of its own: every run fills its own bed.
+    for (k, s) in speeds.iter().enumerate() {
+        let own = dir.join(format!("own-{k}"));
+        std::fs::create_dir_all(&own).unwrap();
+        let out = sweep(&speed_study(&own, &[*s]), &own, &granmix);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && err.contains("0 started from the settled bed"), "{err}");
+        for point in results(&own).as_array().unwrap() {
+            let key = point["point"]["key"].as_str().unwrap();
+            let read = |d: &Path, f: &str| std::fs::read(d.join("cache").join(key).join(f)).unwrap();
+            for f in ["checkpoint.bin", "timeseries.csv", "mixing.csv", "particles_00008.vtu"] {
+                assert!(read(&dir, f) == read(&own, f), "{key} at {s} rpm: {f} differs");
+            }
+            let same = shared.as_array().unwrap().iter().find(|p| p["point"]["key"] == point["point"]["key"]).unwrap();
+            // The summaries agree but for the run's own speed.
+            let summary = |p: &serde_json::Value| {
+                let mut d = p["status"]["Done"].clone();
+                let d_map = d.as_object_mut().unwrap();
+                d_map.remove("wall_time_s");
+                d_map.remove("particle_steps_per_s");
+                d
+            };
+            assert!(summary(same)["mixing_degree"].is_number());
+            assert_eq!(summary(same), summary(point));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

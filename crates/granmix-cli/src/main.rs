@@ -50,6 +50,11 @@ enum Command {
         /// Worker threads (default: one per core); results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Start mixing from the settled bed of the run in this directory (its `settled.bin`),
+        /// instead of filling and settling again: for a scenario that differs from that run
+        /// only in speed schedule, mixing or discharge time. The result is the same to the bit.
+        #[arg(long, value_name = "RUN_DIR")]
+        settled_from: Option<PathBuf>,
     },
     /// Continue a run from its last checkpoint.
     Resume {
@@ -616,7 +621,7 @@ fn analyze(dir: &Path) -> granmix::Result<()> {
     Ok(())
 }
 
-fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>) -> granmix::Result<()> {
+fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>, settled_from: &Option<PathBuf>) -> granmix::Result<()> {
     let (scenario, path) = match scenario {
         Some(p) => (Scenario::load(p)?, p.clone()),
         None => {
@@ -625,7 +630,10 @@ fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>) -> granmix::Result<()>
         }
     };
     let dir = out.clone().unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
-    let runner = Runner::start_scenario(scenario, &path, &dir)?;
+    let runner = match settled_from {
+        Some(donor) => Runner::from_settled(scenario, &path, donor, &dir)?,
+        None => Runner::start_scenario(scenario, &path, &dir)?,
+    };
     drive(runner, &dir)
 }
 
@@ -640,7 +648,7 @@ fn main() -> ExitCode {
         let _ = rayon::ThreadPoolBuilder::new().num_threads(*n).build_global();
     }
     let result = match &cli.command {
-        Command::Run { scenario, out, .. } => run(scenario, out),
+        Command::Run { scenario, out, settled_from, .. } => run(scenario, out, settled_from),
         Command::Resume { dir, .. } => Runner::resume(dir).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),

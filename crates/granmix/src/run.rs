@@ -74,8 +74,37 @@ pub const PREVIOUS_CHECKPOINT: &str = "checkpoint.prev.bin";
 
 /// Files a run writes into its directory besides the checkpoints: their presence marks a
 /// directory that already holds a run's output.
-const RUN_OUTPUTS: [&str; 7] =
-    ["timeseries.csv", "discharge.csv", LOADS_FILE, "particles.pvd", "stirrer.pvd", "manifest.json", "summary.json"];
+const RUN_OUTPUTS: [&str; 8] = [
+    "timeseries.csv",
+    "discharge.csv",
+    LOADS_FILE,
+    "particles.pvd",
+    "stirrer.pvd",
+    "manifest.json",
+    "summary.json",
+    SETTLED,
+];
+
+/// The settled bed: a checkpoint written once, at the last step before the stirrer starts
+/// (`phases.fill + phases.settle`). Up to that step a run does not depend on its stirrer's speed,
+/// so a run that differs from this one only in speed, mixing or discharge starts its mixing from
+/// here ([`Runner::from_settled`]) and ends with the same bits as if it had filled its own bed.
+pub const SETTLED: &str = "settled.bin";
+
+/// What a run simulates up to its settled bed: the scenario without what only acts once the
+/// stirrer turns (its speed schedule, the mixing and discharge times, the discharge speed) and
+/// without its name and analysis. Two scenarios with equal fill parts settle the same bed, bit
+/// for bit.
+pub fn fill_part(scenario: &Scenario) -> Scenario {
+    let mut s = scenario.clone();
+    s.name = String::new();
+    s.analysis = crate::scenario::AnalysisSpec::default();
+    s.schedule = crate::scenario::ScheduleSpec::default();
+    s.phases.mix = 0.0;
+    s.phases.discharge = 0.0;
+    s.phases.discharge_rpm = None;
+    s
+}
 
 /// Where the run is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,6 +325,90 @@ impl Runner {
         Ok(r)
     }
 
+    /// Starts a run of `scenario` in `dir` from the settled bed of the run in `donor` (its
+    /// [`SETTLED`]): the donor's frames, time series and loads up to that step are copied, its
+    /// world takes this scenario's tools (the stirrer on this scenario's schedule), and the run
+    /// goes on from there. The donor must differ from `scenario` only in what [`fill_part`]
+    /// leaves out; the result is then the same, bit for bit, as a run started with
+    /// [`Runner::start_scenario`].
+    pub fn from_settled(scenario: Scenario, scenario_path: &Path, donor: &Path, dir: &Path) -> Result<Self, Error> {
+        let settled = donor.join(SETTLED);
+        if !settled.exists() {
+            return Err(Error::run(format!(
+                "{} holds no settled bed ({SETTLED}): the run there has not yet reached the end of its settling, or \
+                 was started by a granmix that did not keep it; start this run on its own instead",
+                donor.display()
+            )));
+        }
+        let donor_path = donor.join("scenario.ron");
+        let donor_scenario = Scenario::load(&donor_path).map_err(err)?;
+        let mine = scenario.with_absolute_paths(scenario_path);
+        if scenario_hash(&fill_part(&donor_scenario)) != scenario_hash(&fill_part(&mine)) {
+            return Err(Error::run(format!(
+                "{} fills and settles another bed than this scenario: the two may differ only in `schedule`, \
+                 `phases.mix`, `phases.discharge`, `phases.discharge_rpm`, `name` and `analysis`. Start this run \
+                 on its own instead",
+                donor_path.display()
+            )));
+        }
+        let donor_plan = donor_scenario.plan(&donor_path).map_err(err)?;
+        let plan = scenario.plan(scenario_path).map_err(err)?;
+        let (built, params) = build_world(&scenario, &plan)?;
+        let donor_params = step_params(&donor_scenario, &donor_plan);
+        if donor_params.dt.to_bits() != params.dt.to_bits() || donor_params.skin.to_bits() != params.skin.to_bits() {
+            return Err(Error::run(format!(
+                "{}: its time step or skin differs from this scenario's; start this run on its own instead",
+                donor_path.display()
+            )));
+        }
+        let (mut world, extra) = read_checkpoint_with(&settled).map_err(err)?;
+        let mut state: RunState = bincode::deserialize(&extra)
+            .map_err(|e| Error::run(format!("{}: the run state cannot be read ({e})", settled.display())))?;
+        let stirrer = built.tools.len() - 1 - scenario.mixer.fixed.len();
+        if world.tools.len() != built.tools.len()
+            || built.tools.iter().any(|t| t.motion.rpm(world.time) != 0.0 || t.motion.pose(world.time).angle != 0.0)
+        {
+            return Err(Error::run(format!(
+                "{}: the settled bed does not fit this scenario's tools, or its stirrer already turns at {} s",
+                settled.display(),
+                world.time
+            )));
+        }
+        debug_assert_eq!(built.tools[stirrer].name, "stirrer");
+        world.tools = built.tools;
+        // This run's directory, as `start_scenario` makes it, then the donor's output up to the bed.
+        state.scenario_hash = Self::start_scenario(scenario.clone(), scenario_path, dir)?.state.scenario_hash;
+        let copy = |name: &str| -> Result<(), Error> {
+            let from = donor.join(name);
+            if from.exists() {
+                std::fs::copy(&from, dir.join(name))
+                    .map_err(|e| Error::io(&from, "cannot copy the donor's output", e))?;
+            }
+            Ok(())
+        };
+        for &(_, k) in &state.frames {
+            copy(&format!("particles_{k:05}.vtu"))?;
+            copy(&format!("stirrer_{k:05}.vtp"))?;
+        }
+        // The donor may still be running: only its whole rows up to the bed are taken (its frames
+        // and the loads rows to the bed were written before the bed was).
+        let t_bed = world.time;
+        let frames = state.frames.len();
+        copy_rows(&donor.join("timeseries.csv"), &dir.join("timeseries.csv"), |k, _| k < frames)?;
+        if donor.join(LOADS_FILE).exists() {
+            copy_rows(&donor.join(LOADS_FILE), &dir.join(LOADS_FILE), |_, t| t <= t_bed + 1e-12)?;
+        }
+        write_frame_lists(dir, &state.frames)?;
+        // The bed serves this run's own followers as well.
+        let _ = std::fs::remove_file(dir.join(SETTLED));
+        if std::fs::hard_link(&settled, dir.join(SETTLED)).is_err() {
+            copy(SETTLED)?;
+        }
+        let r = Self::assemble(scenario, plan, world, params, state, dir);
+        r.checkpoint()?;
+        Self::resume(dir)
+    }
+
     fn assemble(scenario: Scenario, plan: Plan, world: World, params: StepParams, state: RunState, dir: &Path) -> Self {
         let ph = &scenario.phases;
         let t_fill = ph.fill;
@@ -362,6 +475,13 @@ impl Runner {
                 self.checkpoint()?;
                 return Ok(Outcome::Stopped);
             }
+            // Whole steps left before the last one that ends at least half a step before the
+            // stirrer starts: at that step the bed is saved, and no step runs past it meanwhile.
+            let to_settled = ((self.t_mix - self.world.time) / dt - 0.5).floor();
+            if to_settled == 0.0 && self.scenario.phases.mix > 0.0 && !self.dir.join(SETTLED).exists() {
+                self.flush_loads()?;
+                self.write_state(&self.dir.join(SETTLED))?;
+            }
             let filling = self.state.inserted.0 + self.state.inserted.1 < self.plan.particles.0 + self.plan.particles.1;
             if self.phase() == RunPhase::Discharge && self.world.sink_below.is_none() {
                 self.world.sink_below = Some(sink_height(&self.plan));
@@ -380,6 +500,9 @@ impl Runner {
             let mut steps = (((next_event - self.world.time) / dt - 1e-9).ceil() as u64).max(1);
             if filling && feeding {
                 steps = 1;
+            }
+            if to_settled >= 1.0 {
+                steps = steps.min(to_settled as u64);
             }
             steps = steps.min(1000);
             self.particle_steps += self.world.particles.len() as f64 * steps as f64;
@@ -581,11 +704,7 @@ impl Runner {
         write_mesh_vtp(&self.dir.join(format!("stirrer_{k:05}.vtp")), &tool.mesh, &tool.motion.pose(self.world.time))
             .map_err(err)?;
         self.state.frames.push((self.world.time, k));
-        let list = |stem: &str, ext: &str| -> Vec<(f64, String)> {
-            self.state.frames.iter().map(|&(t, k)| (t, format!("{stem}_{k:05}.{ext}"))).collect()
-        };
-        write_pvd(&self.dir.join("particles.pvd"), &list("particles", "vtu")).map_err(err)?;
-        write_pvd(&self.dir.join("stirrer.pvd"), &list("stirrer", "vtp")).map_err(err)?;
+        write_frame_lists(&self.dir, &self.state.frames)?;
         let p = &self.world.particles;
         let indices = self.analyzer.frame(self.world.time, &p.position, &p.material, &p.mass, &p.radius);
         self.last = Some(indices);
@@ -674,8 +793,6 @@ impl Runner {
     /// [`PREVIOUS_CHECKPOINT`]: a hard link to it is made before the new file replaces it, so a
     /// kill at any moment leaves `checkpoint.bin` whole.
     pub fn checkpoint(&self) -> Result<(), Error> {
-        let extra =
-            bincode::serialize(&self.state).map_err(|e| Error::run(format!("cannot encode the run state ({e})")))?;
         let (current, previous) = (self.dir.join("checkpoint.bin"), self.dir.join(PREVIOUS_CHECKPOINT));
         if current.exists() {
             let _ = std::fs::remove_file(&previous);
@@ -684,7 +801,14 @@ impl Runner {
                     .map_err(|e| Error::io(&previous, "cannot keep the previous checkpoint", e))?;
             }
         }
-        write_checkpoint_with(&current, &self.world, &extra).map_err(err)
+        self.write_state(&current)
+    }
+
+    /// Writes the world and the run state to `path` atomically.
+    fn write_state(&self, path: &Path) -> Result<(), Error> {
+        let extra =
+            bincode::serialize(&self.state).map_err(|e| Error::run(format!("cannot encode the run state ({e})")))?;
+        write_checkpoint_with(path, &self.world, &extra).map_err(err)
     }
 }
 
@@ -813,6 +937,32 @@ pub fn write_summary(
 }
 
 /// The row of `discharge.csv` of a parcel that left.
+/// Copies the header of the CSV file `from` to `to`, then its whole rows (those that end in a
+/// line break) while `keep(row index, first field)` holds; the first field is read as a number
+/// (NaN when it is not one).
+fn copy_rows(from: &Path, to: &Path, keep: impl Fn(usize, f64) -> bool) -> Result<(), Error> {
+    let text = std::fs::read_to_string(from).map_err(|e| Error::io(from, "cannot read the donor's table", e))?;
+    let mut lines = text.split_inclusive('\n');
+    let mut out = String::from(lines.next().unwrap_or_default());
+    for (k, line) in lines.enumerate() {
+        let first = line.split(',').next().and_then(|f| f.trim().parse::<f64>().ok()).unwrap_or(f64::NAN);
+        if !line.ends_with('\n') || !keep(k, first) {
+            break;
+        }
+        out.push_str(line);
+    }
+    crate::io::atomic::write(to, &out).map_err(err)
+}
+
+/// Writes `particles.pvd` and `stirrer.pvd`, the ParaView lists of the frames (time, number).
+fn write_frame_lists(dir: &Path, frames: &[(f64, u32)]) -> Result<(), Error> {
+    let list = |stem: &str, ext: &str| -> Vec<(f64, String)> {
+        frames.iter().map(|&(t, k)| (t, format!("{stem}_{k:05}.{ext}"))).collect()
+    };
+    write_pvd(&dir.join("particles.pvd"), &list("particles", "vtu")).map_err(err)?;
+    write_pvd(&dir.join("stirrer.pvd"), &list("stirrer", "vtp")).map_err(err)
+}
+
 fn discharge_row(r: &RemovedParticle) -> DischargeRow {
     DischargeRow { time: r.time, id: r.id.0, species: r.material.0, mass: r.mass, radius: r.radius }
 }

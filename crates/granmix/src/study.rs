@@ -737,6 +737,10 @@ pub struct PointResult {
     pub status: PointStatus,
     /// Whether it was taken from the cache instead of run by this sweep.
     pub cached: bool,
+    /// Whether this sweep ran it from the settled bed of another point with the same fill
+    /// (`docs/study.md`, "Points that share their fill").
+    #[serde(default)]
+    pub shared_fill: bool,
 }
 
 impl PointResult {

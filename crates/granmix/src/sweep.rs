@@ -170,6 +170,22 @@ struct Running {
     started: Instant,
     /// Length of the point's log when this attempt began [bytes].
     log_from: u64,
+    /// The run directory whose settled bed this attempt started from.
+    donor: Option<PathBuf>,
+}
+
+/// The fill group of each point: points whose scenarios differ only in what acts once the stirrer
+/// turns ([`crate::run::fill_part`]) settle the same bed, and all but the first start their mixing
+/// from its `settled.bin`. `None` for a point without mixing.
+fn fill_groups(study: &Study) -> Vec<Option<[u8; 32]>> {
+    study
+        .points
+        .iter()
+        .map(|pt| {
+            (pt.scenario.phases.mix > 0.0)
+                .then(|| crate::run::scenario_hash(&crate::run::fill_part(&portable_scenario(study, pt))))
+        })
+        .collect()
 }
 
 /// Runs the study's points that the cache lacks and returns every point's result.
@@ -178,7 +194,7 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
     let mut results: Vec<PointResult> = study
         .points
         .iter()
-        .map(|pt| PointResult { point: pt.clone(), status: PointStatus::Missing, cached: false })
+        .map(|pt| PointResult { point: pt.clone(), status: PointStatus::Missing, cached: false, shared_fill: false })
         .collect();
     // One run per key: points that share a key share its result.
     let mut queue: VecDeque<usize> = VecDeque::new();
@@ -217,13 +233,37 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
     let started = Instant::now();
     let mut running: Vec<Running> = Vec::new();
     let (mut done, mut failed) = (0usize, 0usize);
+    let groups = fill_groups(study);
+    // Points that run on their own whatever beds exist (an attempt from one failed).
+    let mut own = vec![false; study.points.len()];
+    let mut shared_fills = 0usize;
     let terminal = std::io::stderr().is_terminal();
     let mut last_print = Instant::now() - Duration::from_secs(3600);
     let mut last_counts = (usize::MAX, usize::MAX);
     let mut finished_cost = 0.0;
     loop {
         while running.len() < p.jobs {
-            let Some(i) = queue.pop_front() else { break };
+            // A point whose bed another point of its group is still settling waits for that bed.
+            let donor_of = |i: usize| -> Option<PathBuf> {
+                let g = groups[i]?;
+                (0..study.points.len())
+                    .filter(|&j| groups[j] == Some(g) && study.points[j].key != study.points[i].key)
+                    .map(|j| cache.join(&study.points[j].key))
+                    .find(|d| d.join(crate::run::SETTLED).exists())
+            };
+            let waits = |i: usize| {
+                groups[i].is_some()
+                    && !own[i]
+                    && running.iter().any(|r| {
+                        groups[r.point] == groups[i]
+                            && r.donor.is_none()
+                            && !cache.join(&study.points[r.point].key).join(crate::run::SETTLED).exists()
+                    })
+            };
+            let Some(pos) = queue.iter().position(|&i| (!own[i] && donor_of(i).is_some()) || !waits(i)) else {
+                break;
+            };
+            let Some(i) = queue.remove(pos) else { break };
             let pt = &study.points[i];
             let dir = cache.join(&pt.key);
             let log_path = cache.join(format!("{}.log", pt.key));
@@ -245,12 +285,18 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
             let scenario_file = cache.join(format!("{}.ron", pt.key));
             write_point_scenario(study, pt, &scenario_file)?;
             let mut cmd = Command::new(granmix);
+            let mut donor = None;
             if dir.join("checkpoint.bin").exists() {
                 cmd.arg("resume").arg(&dir);
             } else {
                 // A directory without a checkpoint holds nothing worth keeping.
                 let _ = std::fs::remove_dir_all(&dir);
                 cmd.arg("run").arg(&scenario_file).arg("--out").arg(&dir);
+                donor = if own[i] { None } else { donor_of(i) };
+                if let Some(d) = &donor {
+                    cmd.arg("--settled-from").arg(d);
+                    shared_fills += 1;
+                }
             }
             cmd.arg("--threads").arg(p.threads.to_string());
             let log_from = std::fs::metadata(&log_path).map_or(0, |m| m.len());
@@ -267,7 +313,7 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
                 .spawn()
                 .map_err(|e| format!("cannot start {} ({e})", granmix.display()))?;
             let _ = std::fs::write(&lock, child.id().to_string());
-            running.push(Running { point: i, child, started: Instant::now(), log_from });
+            running.push(Running { point: i, child, started: Instant::now(), log_from, donor });
         }
         if running.is_empty() {
             break;
@@ -287,8 +333,25 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
             match (status.success(), read_result(&cache.join(&pt.key))) {
                 (true, Some(s)) => {
                     results[r.point].status = PointStatus::Done(Box::new(s));
+                    results[r.point].shared_fill = r.donor.is_some();
                     let _ = std::fs::remove_file(cache.join(format!("{}.failed", pt.key)));
                     done += 1;
+                }
+                _ if r.donor.is_some() && status.code().is_some() => {
+                    // Started from another point's bed, it failed: run it again on its own
+                    // before calling it failed.
+                    let e = last_error(&log, r.log_from);
+                    eprintln!(
+                        "point {} ({}) from the settled bed of {} failed ({e}); running it again on its own",
+                        pt.index,
+                        pt.label(),
+                        r.donor.as_ref().map_or(String::new(), |d| d.display().to_string())
+                    );
+                    shared_fills -= 1;
+                    own[r.point] = true;
+                    let _ = std::fs::remove_dir_all(cache.join(&pt.key));
+                    queue.push_front(r.point);
+                    continue;
                 }
                 _ => {
                     let e = last_error(&log, r.log_from);
@@ -358,7 +421,8 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
         }
     }
     eprintln!(
-        "sweep {}: {done} runs finished, {failed} failed, in {}",
+        "sweep {}: {done} runs finished, {failed} failed, in {}; {shared_fills} started from the settled bed of \
+         another point with the same fill",
         study.spec.name,
         minutes(started.elapsed().as_secs_f64())
     );
@@ -379,7 +443,7 @@ pub fn collect(study: &Study, runs: &Path) -> Vec<PointResult> {
                 }
                 None => PointStatus::Missing,
             };
-            PointResult { point: pt.clone(), status, cached: true }
+            PointResult { point: pt.clone(), status, cached: true, shared_fill: false }
         })
         .collect()
 }

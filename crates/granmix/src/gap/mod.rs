@@ -170,6 +170,9 @@ pub struct LibraryUse {
     pub runs: usize,
     /// Of them, taken from the cache.
     pub cached: usize,
+    /// Of them, run from the settled bed of another run with the same fill (at another speed).
+    #[serde(default)]
+    pub shared_fill: usize,
     /// Failed runs (left out).
     pub failed: Vec<String>,
     /// Features measured but not simulated (left out).
@@ -185,12 +188,16 @@ pub fn gap_input(
     candidates: &[Candidate],
     cache: &Path,
 ) -> Result<(GapInput, LibraryUse), String> {
-    let mut use_ = LibraryUse { runs: results.len(), cached: 0, failed: Vec::new(), unmatched: Vec::new() };
+    let mut use_ =
+        LibraryUse { runs: results.len(), cached: 0, shared_fill: 0, failed: Vec::new(), unmatched: Vec::new() };
     // Simulated features of every finished point, by block.
     let mut by_block: std::collections::BTreeMap<String, Vec<Vec<Feature>>> = Default::default();
     for r in results {
         if r.cached {
             use_.cached += 1;
+        }
+        if r.shared_fill {
+            use_.shared_fill += 1;
         }
         match &r.status {
             PointStatus::Done(_) => {

@@ -123,9 +123,11 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     let lib = &r.library;
     let _ = writeln!(
         md,
-        "What ran: {} library runs ({} from the cache), {} base replicates per condition; {} failed.",
+        "What ran: {} library runs ({} from the cache, {} run from the settled bed of the same fill at another \
+         speed), {} base replicates per condition; {} failed.",
         lib.runs,
         lib.cached,
+        lib.shared_fill,
         r.input.base.len(),
         lib.failed.len()
     );
