@@ -73,6 +73,9 @@ pub struct Params {
     pub cache: Option<PathBuf>,
     /// The seed of the hidden truth.
     pub truth_seed: u64,
+    /// Replicate seeds per library run (consecutive: a third seed adds runs to the two-seed
+    /// library's).
+    pub replicates: u32,
 }
 
 /// One twin case's truth.
@@ -284,7 +287,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
             data: data_dir.join(&t.dataset),
             model: model_path.clone(),
             candidates: lib.iter().map(|c| c.name.clone()).collect(),
-            replicates: 2,
+            replicates: p.replicates,
             cache: cache.clone(),
             out: out.join("diagnoses").join(&t.dataset),
             runner: runner.clone(),
@@ -368,7 +371,7 @@ fn write_report(
         "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
          {} twin runs plus the shared candidate library, {:.1} min in all for this invocation on this machine; {} of the \
          twin runs came from the run cache, and cached runs cost nothing (docs/gap.md gives the cost from an empty cache). \
-         The library holds {} runs; this invocation ran {} of them, {} from the \
+         The library holds {} runs ({} seeds per variant and speed); this invocation ran {} of them, {} from the \
          settled bed of the same fill at another speed (the twins' conditions are separate fills, with seeds of their \
          own).\n",
         if p.size == Size::Ci {
@@ -380,6 +383,7 @@ fn write_report(
         wall / 60.0,
         ran.twins_cached,
         ran.library,
+        p.replicates,
         ran.library_ran,
         ran.library_shared
     );

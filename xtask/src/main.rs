@@ -176,6 +176,9 @@ enum Command {
         /// Seed of the hidden truth.
         #[arg(long, default_value_t = 20261215)]
         truth_seed: u64,
+        /// Replicate seeds per library run.
+        #[arg(long, default_value_t = 2)]
+        replicates: u32,
     },
 }
 
@@ -208,9 +211,9 @@ fn main() {
             let root = project_root();
             gap_liggghts::run(&root.join(out), &root.join(work))
         }
-        Command::GapValidate { size, jobs, out, cache, truth_seed } => {
+        Command::GapValidate { size, jobs, out, cache, truth_seed, replicates } => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-            gap_validate::run(&gap_validate::Params { size, jobs, out, cache, truth_seed })
+            gap_validate::run(&gap_validate::Params { size, jobs, out, cache, truth_seed, replicates })
         }
     };
     if let Err(e) = result {

@@ -20,10 +20,10 @@
 //!   scored on the withheld group, for every group in turn: the held-out deviance reduction `ΔG`, the
 //!   gap reduction `GR = 1 − G_e / G_0`, with 5–95 % intervals from a parametric bootstrap of the
 //!   measurements and of the library's replicates (the draws' spread, centred on the estimate:
-//!   see `centred_interval`). A candidate explains the gap when `ΔG > 4` and above the targeted
-//!   test's threshold, the lower bound of GR is above 0
-//!   and its signature (the residual change it makes) points along the residuals (cosine > 0.3;
-//!   each cell weighed as its deviance weighs it).
+//!   see `centred_interval`). A candidate explains the gap when there is one, its `ΔG` is above 4
+//!   and above the targeted test's threshold (without the test, `null_draws: 0`: above 4 with
+//!   the lower bound of GR above 0), and its signature (the residual change it makes) points
+//!   along the residuals (cosine > 0.3; each cell weighed as its deviance weighs it).
 
 use super::export::Noise;
 use crate::mixing::stats::{gamma_p, t_as_normal_deviate, t_deviance};

@@ -153,7 +153,11 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     if let Some(t) = &w.targeted {
         let _ = writeln!(
             md,
-            "Targeted test of the candidate library: the best candidate's held-out ΔG is {:.1}; in {} redrawn worlds without an effect              (every library replicate and measurement drawn anew around the base model with its seed and measurement noise) the largest ΔG              of any candidate passed {:.1} in 5 % of them; p = {:.3}. Σz² spends its degrees of freedom on every direction, this test only on              the directions the candidates can take, so it finds a weak effect of one of them that Σz² misses.\n",
+            "Targeted test of the candidate library: the best candidate's held-out ΔG is {:.1}; in {} redrawn worlds \
+             without an effect (every library replicate and measurement drawn anew around the base model with its seed \
+             and measurement noise) the largest ΔG of any candidate passed {:.1} in 5 % of them; p = {:.3}. Σz² spends \
+             its degrees of freedom on every direction, this test only on the directions the candidates can take, so it \
+             finds a weak effect of one of them that Σz² misses.\n",
             t.max_delta_g, t.draws, t.threshold, t.p
         );
     }
