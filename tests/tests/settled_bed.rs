@@ -69,6 +69,11 @@ fn a_settled_bed_of_another_fill_or_none_at_all_is_refused() {
     other.seed = 2;
     let e = Runner::from_settled(other, Path::new("tiny.ron"), &donor, &dir("other-seed")).err().unwrap().to_string();
     assert!(e.contains("another bed") && e.contains("schedule"), "{e}");
+    let mut scored = tiny(ScheduleSpec::Constant(100.0));
+    scored.analysis.min_population += 1;
+    let e =
+        Runner::from_settled(scored, Path::new("tiny.ron"), &donor, &dir("other-analysis")).err().unwrap().to_string();
+    assert!(e.contains("analysis"), "{e}");
     let empty = dir("no-bed");
     std::fs::create_dir_all(&empty).unwrap();
     let e = Runner::from_settled(tiny(ScheduleSpec::Constant(100.0)), Path::new("tiny.ron"), &empty, &dir("x"))
@@ -76,4 +81,36 @@ fn a_settled_bed_of_another_fill_or_none_at_all_is_refused() {
         .unwrap()
         .to_string();
     assert!(e.contains(SETTLED) && e.contains("on its own"), "{e}");
+}
+
+#[test]
+fn a_donor_resumed_from_before_its_bed_withdraws_the_bed_until_it_writes_it_again() {
+    let donor = dir("donor-resumed");
+    let mut a = Runner::start_scenario(tiny(ScheduleSpec::Constant(400.0)), Path::new("tiny.ron"), &donor).unwrap();
+    // Stopped at its second frame, well before its bed: keep that checkpoint.
+    let stop = AtomicBool::new(false);
+    let mut frames = 0;
+    a.run(&stop, |_| {
+        frames += 1;
+        if frames == 2 {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    })
+    .unwrap();
+    drop(a);
+    let early = read(&donor, "checkpoint.bin");
+    finish(Runner::resume(&donor).unwrap());
+    let bed = read(&donor, SETTLED);
+    // Killed after its bed with only the early checkpoint left, it is resumed from there: its
+    // tables are cut back, so the bed goes until the run reaches it again.
+    std::fs::write(donor.join("checkpoint.bin"), early).unwrap();
+    let again = Runner::resume(&donor).unwrap();
+    assert!(!donor.join(SETTLED).exists(), "the bed was withdrawn");
+    let e = Runner::from_settled(tiny(ScheduleSpec::Constant(100.0)), Path::new("tiny.ron"), &donor, &dir("too-early"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains(SETTLED), "{e}");
+    finish(again);
+    assert!(read(&donor, SETTLED) == bed, "the same bed, written again");
 }

@@ -85,16 +85,20 @@ const RUN_OUTPUTS: [&str; 8] = [
     SETTLED,
 ];
 
-/// The settled bed: a checkpoint written once, at the last step before the stirrer starts
-/// (`phases.fill + phases.settle`). Up to that step a run does not depend on its stirrer's speed,
-/// so a run that differs from this one only in speed, mixing or discharge starts its mixing from
-/// here ([`Runner::from_settled`]) and ends with the same bits as if it had filled its own bed.
+/// The settled bed: a checkpoint written once, at the last step that ends at least half a step
+/// before the stirrer starts (`phases.fill + phases.settle`; at the start itself an instant speed
+/// change already acts). Up to that step a run does not depend on its stirrer's speed, so a run
+/// that differs from this one only in speed, mixing or discharge starts its mixing from here
+/// ([`Runner::from_settled`]) and ends with the same bits as if it had filled its own bed. A run
+/// without mixing writes none; a run resumed from a checkpoint before its bed removes it and
+/// writes it again as it gets there.
 pub const SETTLED: &str = "settled.bin";
 
 /// What a run simulates up to its settled bed: the scenario without what only acts once the
 /// stirrer turns (its speed schedule, the mixing and discharge times, the discharge speed) and
-/// without its name and analysis. Two scenarios with equal fill parts settle the same bed, bit
-/// for bit.
+/// without its name (its [`scenario_hash`] leaves the analysis out as well). Two scenarios with
+/// equal fill parts, read from the same files by the same granmix, settle the same bed, bit for
+/// bit.
 pub fn fill_part(scenario: &Scenario) -> Scenario {
     let mut s = scenario.clone();
     s.name = String::new();
@@ -320,6 +324,11 @@ impl Runner {
             write_table(&loads, &rows).map_err(err)?;
         }
         let mut r = Self::assemble(scenario, plan, world, params, state, dir);
+        // Resumed from before its settled bed, the run has cut back the tables a bed's followers
+        // copy: the bed goes until the run writes it again, the same, as it gets there.
+        if ((r.t_mix - r.world.time) / r.params.dt - 0.5).floor() >= 1.0 {
+            let _ = std::fs::remove_file(dir.join(SETTLED));
+        }
         let p = &r.world.particles;
         r.last = Some(r.analyzer.frame(r.world.time, &p.position, &p.material, &p.mass, &p.radius));
         Ok(r)
@@ -364,26 +373,40 @@ impl Runner {
         let (mut world, extra) = read_checkpoint_with(&settled).map_err(err)?;
         let mut state: RunState = bincode::deserialize(&extra)
             .map_err(|e| Error::run(format!("{}: the run state cannot be read ({e})", settled.display())))?;
-        let stirrer = built.tools.len() - 1 - scenario.mixer.fixed.len();
-        if world.tools.len() != built.tools.len()
-            || built.tools.iter().any(|t| t.motion.rpm(world.time) != 0.0 || t.motion.pose(world.time).angle != 0.0)
-        {
+        if donor_scenario.analysis != scenario.analysis {
             return Err(Error::run(format!(
-                "{}: the settled bed does not fit this scenario's tools, or its stirrer already turns at {} s",
+                "{} scores mixing differently (its `analysis`): its time-series rows up to the bed would carry its \
+                 scoring, not this scenario's. Start this run on its own instead",
+                donor_path.display()
+            )));
+        }
+        // The same parts (an STL edited at the same path is another mesh), at rest at the bed.
+        let same_part = |(a, b): (&Tool, &Tool)| {
+            a.name == b.name && a.mesh == b.mesh && a.sidedness == b.sidedness && a.material == b.material
+        };
+        if world.tools.len() != built.tools.len() || !world.tools.iter().zip(&built.tools).all(same_part) {
+            return Err(Error::run(format!(
+                "{}: the bed was settled against other parts than this scenario's (a mesh file changed since, or \
+                 another vessel); start this run on its own instead",
+                settled.display()
+            )));
+        }
+        let turning =
+            built.tools.iter().find(|t| t.motion.rpm(world.time) != 0.0 || t.motion.pose(world.time).angle != 0.0);
+        if let Some(t) = turning {
+            return Err(Error::run(format!(
+                "{}: this scenario's {} already turns at the bed's time, {} s; start this run on its own instead",
                 settled.display(),
+                t.name,
                 world.time
             )));
         }
-        debug_assert_eq!(built.tools[stirrer].name, "stirrer");
         world.tools = built.tools;
         // This run's directory, as `start_scenario` makes it, then the donor's output up to the bed.
         state.scenario_hash = Self::start_scenario(scenario.clone(), scenario_path, dir)?.state.scenario_hash;
         let copy = |name: &str| -> Result<(), Error> {
             let from = donor.join(name);
-            if from.exists() {
-                std::fs::copy(&from, dir.join(name))
-                    .map_err(|e| Error::io(&from, "cannot copy the donor's output", e))?;
-            }
+            std::fs::copy(&from, dir.join(name)).map_err(|e| Error::io(&from, "cannot copy the donor's output", e))?;
             Ok(())
         };
         for &(_, k) in &state.frames {
@@ -392,20 +415,35 @@ impl Runner {
         }
         // The donor may still be running: only its whole rows up to the bed are taken (its frames
         // and the loads rows to the bed were written before the bed was).
+        // A donor resumed from a checkpoint before its bed has cut its tables back: refuse them.
+        let short = |what: &str| {
+            Error::run(format!(
+                "{}: its {what} does not reach its settled bed (the run there was resumed from before it); start \
+                 this run on its own, or later",
+                donor.display()
+            ))
+        };
         let t_bed = world.time;
         let frames = state.frames.len();
-        copy_rows(&donor.join("timeseries.csv"), &dir.join("timeseries.csv"), |k, _| k < frames)?;
-        if donor.join(LOADS_FILE).exists() {
-            copy_rows(&donor.join(LOADS_FILE), &dir.join(LOADS_FILE), |_, t| t <= t_bed + 1e-12)?;
+        let (rows, _) = copy_rows(&donor.join("timeseries.csv"), &dir.join("timeseries.csv"), |k, _| k < frames)?;
+        if rows != frames {
+            return Err(short("time series"));
+        }
+        if let Some(every) = scenario.output.loads_every {
+            let (rows, last) = copy_rows(&donor.join(LOADS_FILE), &dir.join(LOADS_FILE), |_, t| t <= t_bed + 1e-12)?;
+            // A row is due every `every` up to the bed.
+            if t_bed >= 2.0 * every && (rows == 0 || last < t_bed - 2.0 * every) {
+                return Err(short("loads table"));
+            }
         }
         write_frame_lists(dir, &state.frames)?;
-        // The bed serves this run's own followers as well.
+        let r = Self::assemble(scenario, plan, world, params, state, dir);
+        r.checkpoint()?;
+        // The bed serves this run's own followers as well, once the run can be resumed.
         let _ = std::fs::remove_file(dir.join(SETTLED));
         if std::fs::hard_link(&settled, dir.join(SETTLED)).is_err() {
             copy(SETTLED)?;
         }
-        let r = Self::assemble(scenario, plan, world, params, state, dir);
-        r.checkpoint()?;
         Self::resume(dir)
     }
 
@@ -936,22 +974,24 @@ pub fn write_summary(
     Ok(summary)
 }
 
-/// The row of `discharge.csv` of a parcel that left.
 /// Copies the header of the CSV file `from` to `to`, then its whole rows (those that end in a
 /// line break) while `keep(row index, first field)` holds; the first field is read as a number
-/// (NaN when it is not one).
-fn copy_rows(from: &Path, to: &Path, keep: impl Fn(usize, f64) -> bool) -> Result<(), Error> {
+/// (NaN when it is not one). Returns the rows copied and the first field of the last of them.
+fn copy_rows(from: &Path, to: &Path, keep: impl Fn(usize, f64) -> bool) -> Result<(usize, f64), Error> {
     let text = std::fs::read_to_string(from).map_err(|e| Error::io(from, "cannot read the donor's table", e))?;
     let mut lines = text.split_inclusive('\n');
     let mut out = String::from(lines.next().unwrap_or_default());
+    let (mut rows, mut last) = (0, f64::NAN);
     for (k, line) in lines.enumerate() {
         let first = line.split(',').next().and_then(|f| f.trim().parse::<f64>().ok()).unwrap_or(f64::NAN);
         if !line.ends_with('\n') || !keep(k, first) {
             break;
         }
         out.push_str(line);
+        (rows, last) = (rows + 1, first);
     }
-    crate::io::atomic::write(to, &out).map_err(err)
+    crate::io::atomic::write(to, &out).map_err(err)?;
+    Ok((rows, last))
 }
 
 /// Writes `particles.pvd` and `stirrer.pvd`, the ParaView lists of the frames (time, number).
@@ -963,6 +1003,7 @@ fn write_frame_lists(dir: &Path, frames: &[(f64, u32)]) -> Result<(), Error> {
     write_pvd(&dir.join("stirrer.pvd"), &list("stirrer", "vtp")).map_err(err)
 }
 
+/// The row of `discharge.csv` of a parcel that left.
 fn discharge_row(r: &RemovedParticle) -> DischargeRow {
     DischargeRow { time: r.time, id: r.id.0, species: r.material.0, mass: r.mass, radius: r.radius }
 }

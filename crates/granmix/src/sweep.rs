@@ -176,14 +176,19 @@ struct Running {
 
 /// The fill group of each point: points whose scenarios differ only in what acts once the stirrer
 /// turns ([`crate::run::fill_part`]) settle the same bed, and all but the first start their mixing
-/// from its `settled.bin`. `None` for a point without mixing.
-fn fill_groups(study: &Study) -> Vec<Option<[u8; 32]>> {
+/// from its `settled.bin`; the group holds the analysis too, as the time-series rows up to the bed
+/// carry it. `None` for a point without mixing.
+fn fill_groups(study: &Study) -> Vec<Option<([u8; 32], String)>> {
     study
         .points
         .iter()
         .map(|pt| {
-            (pt.scenario.phases.mix > 0.0)
-                .then(|| crate::run::scenario_hash(&crate::run::fill_part(&portable_scenario(study, pt))))
+            (pt.scenario.phases.mix > 0.0).then(|| {
+                (
+                    crate::run::scenario_hash(&crate::run::fill_part(&portable_scenario(study, pt))),
+                    serde_json::to_string(&pt.scenario.analysis).unwrap_or_default(),
+                )
+            })
         })
         .collect()
 }
@@ -245,9 +250,9 @@ pub fn run_points(study: &Study, p: &RunnerOptions, cache: &Path) -> Result<Vec<
         while running.len() < p.jobs {
             // A point whose bed another point of its group is still settling waits for that bed.
             let donor_of = |i: usize| -> Option<PathBuf> {
-                let g = groups[i]?;
+                let g = groups[i].as_ref()?;
                 (0..study.points.len())
-                    .filter(|&j| groups[j] == Some(g) && study.points[j].key != study.points[i].key)
+                    .filter(|&j| groups[j].as_ref() == Some(g) && study.points[j].key != study.points[i].key)
                     .map(|j| cache.join(&study.points[j].key))
                     .find(|d| d.join(crate::run::SETTLED).exists())
             };
