@@ -144,3 +144,18 @@ pub fn canned_summary(m: f64) -> granmix::summary::RunSummary {
         warnings: Vec::new(),
     }
 }
+
+/// Runs `runner` until it has written `frames` frames, then stops it (a checkpoint is written on
+/// the way out, as on Ctrl-C); returns the outcome.
+pub fn run_until_frame(runner: &mut granmix::run::Runner, frames: usize) -> granmix::run::Outcome {
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut seen = 0;
+    runner
+        .run(&stop, |_| {
+            seen += 1;
+            if seen == frames {
+                stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        })
+        .unwrap()
+}

@@ -4,7 +4,7 @@
 
 use granmix::run::{Outcome, Runner};
 use granmix::scenario::{GeneratedPart, PartSpec, Scenario};
-use granmix_tests::state_hash;
+use granmix_tests::{run_until_frame, state_hash};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -57,17 +57,7 @@ fn a_stopped_run_resumes_bit_for_bit() {
     let d2 = dir("stopped");
     let mut b = start(&d2);
     // Stop in the middle of filling, at a frame: a checkpoint is written on the way out.
-    let stop = AtomicBool::new(false);
-    let mut frames = 0;
-    let out = b
-        .run(&stop, |_| {
-            frames += 1;
-            if frames == 2 {
-                stop.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-        })
-        .unwrap();
-    assert_eq!(out, Outcome::Stopped);
+    assert_eq!(run_until_frame(&mut b, 2), Outcome::Stopped);
     drop(b);
     let mut c = Runner::resume(&d2).unwrap();
     assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);
@@ -114,15 +104,7 @@ fn loads_every_writes_the_stirrer_loads_without_changing_the_run_and_survives_a_
     // Stopped at the second frame and resumed: the same loads.csv, byte for byte.
     let d2 = dir("loads-stopped");
     let mut c = with_loads(&d2);
-    let stop = AtomicBool::new(false);
-    let mut frames = 0;
-    c.run(&stop, |_| {
-        frames += 1;
-        if frames == 2 {
-            stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-    })
-    .unwrap();
+    run_until_frame(&mut c, 2);
     drop(c);
     let mut c = Runner::resume(&d2).unwrap();
     assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);

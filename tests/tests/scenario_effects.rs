@@ -10,7 +10,7 @@ use granmix::scenario::{Plan, Scenario};
 use granmix_contact::timestep::rayleigh_time;
 use granmix_tests::state_hash;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 const SPREAD: &str = r#"(
     name: "spread",
@@ -159,17 +159,7 @@ fn a_run_with_size_spread_and_air_drag_resumes_bit_for_bit() {
     let reference = (state_hash(&a.world), a.world.time.to_bits());
     let d2 = dir("drag-stopped");
     let mut b = Runner::start_scenario(s, Path::new("effects.ron"), &d2).unwrap();
-    let stop = AtomicBool::new(false);
-    let mut frames = 0;
-    let out = b
-        .run(&stop, |_| {
-            frames += 1;
-            if frames == 3 {
-                stop.store(true, Ordering::Relaxed);
-            }
-        })
-        .unwrap();
-    assert_eq!(out, Outcome::Stopped);
+    assert_eq!(granmix_tests::run_until_frame(&mut b, 3), Outcome::Stopped);
     drop(b);
     let mut c = Runner::resume(&d2).unwrap();
     assert_eq!(c.run(&AtomicBool::new(false), |_| {}).unwrap(), Outcome::Finished);

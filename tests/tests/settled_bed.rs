@@ -5,7 +5,7 @@
 use granmix::io::checkpoint::read_checkpoint;
 use granmix::run::{Outcome, Runner, SETTLED};
 use granmix::scenario::{Scenario, ScheduleSpec};
-use granmix_tests::state_hash;
+use granmix_tests::{run_until_frame, state_hash};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -88,15 +88,7 @@ fn a_donor_resumed_from_before_its_bed_withdraws_the_bed_until_it_writes_it_agai
     let donor = dir("donor-resumed");
     let mut a = Runner::start_scenario(tiny(ScheduleSpec::Constant(400.0)), Path::new("tiny.ron"), &donor).unwrap();
     // Stopped at its second frame, well before its bed: keep that checkpoint.
-    let stop = AtomicBool::new(false);
-    let mut frames = 0;
-    a.run(&stop, |_| {
-        frames += 1;
-        if frames == 2 {
-            stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        }
-    })
-    .unwrap();
+    run_until_frame(&mut a, 2);
     drop(a);
     let early = read(&donor, "checkpoint.bin");
     finish(Runner::resume(&donor).unwrap());

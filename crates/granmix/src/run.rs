@@ -222,6 +222,21 @@ impl Runner {
     /// Starts a run of a scenario already in memory; STL paths are relative to `scenario_path`.
     pub fn start_scenario(scenario: Scenario, scenario_path: &Path, dir: &Path) -> Result<Self, Error> {
         let plan = scenario.plan(scenario_path).map_err(err)?;
+        let (world, params) = build_world(&scenario, &plan)?;
+        let hash = Self::new_run_directory(&scenario, scenario_path, dir, &world)?;
+        let state = RunState { rng: scenario.seed, scenario_hash: hash, ..Default::default() };
+        Ok(Self::assemble(scenario, plan, world, params, state, dir))
+    }
+
+    /// Makes the directory of a new run (refused where one holds a run or its output): the
+    /// scenario's copy, the fixed parts at their place (the stirrer is written with every frame)
+    /// and an empty time series. Returns the [`scenario_hash`] of the copy as `resume` reads it.
+    fn new_run_directory(
+        scenario: &Scenario,
+        scenario_path: &Path,
+        dir: &Path,
+        world: &World,
+    ) -> Result<[u8; 32], Error> {
         if dir.join("checkpoint.bin").exists() {
             return Err(Error::run(format!(
                 "{} already holds a run; resume it with `granmix resume {}` or choose another directory",
@@ -243,11 +258,6 @@ impl Runner {
         let saved = scenario.with_absolute_paths(scenario_path);
         let text = ron_string(&saved).map_err(|e| Error::run(format!("cannot write the run's scenario.ron: {e}")))?;
         crate::io::atomic::write(&dir.join("scenario.ron"), &text).map_err(err)?;
-        // The hash of the copy as `resume` will read it back.
-        let hash = scenario_hash(&Scenario::parse(&text, &dir.join("scenario.ron")).map_err(err)?);
-        let (world, params) = build_world(&scenario, &plan)?;
-        let state = RunState { rng: scenario.seed, scenario_hash: hash, ..Default::default() };
-        // The fixed parts once, at their place (the stirrer is written with every frame).
         for (k, tool) in world.tools.iter().enumerate() {
             if !matches!(tool.motion, Motion::Fixed) {
                 continue;
@@ -255,9 +265,8 @@ impl Runner {
             write_mesh_vtp(&dir.join(format!("{}.vtp", tool.name)), &tool.mesh, &tool.motion.pose(0.0))
                 .map_err(|e| Error::run(format!("tool {k}: {e}")))?;
         }
-        let r = Self::assemble(scenario, plan, world, params, state, dir);
         write_table::<TimeSeriesRow>(&dir.join("timeseries.csv"), &[]).map_err(err)?;
-        Ok(r)
+        Ok(scenario_hash(&Scenario::parse(&text, &dir.join("scenario.ron")).map_err(err)?))
     }
 
     /// Resumes the run in `dir` from its last checkpoint.
@@ -402,8 +411,8 @@ impl Runner {
             )));
         }
         world.tools = built.tools;
-        // This run's directory, as `start_scenario` makes it, then the donor's output up to the bed.
-        state.scenario_hash = Self::start_scenario(scenario.clone(), scenario_path, dir)?.state.scenario_hash;
+        // This run's directory, as a new run makes it, then the donor's output up to the bed.
+        state.scenario_hash = Self::new_run_directory(&scenario, scenario_path, dir, &world)?;
         let copy = |name: &str| -> Result<(), Error> {
             let from = donor.join(name);
             std::fs::copy(&from, dir.join(name)).map_err(|e| Error::io(&from, "cannot copy the donor's output", e))?;
