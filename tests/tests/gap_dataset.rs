@@ -6,7 +6,7 @@
 use glam::DVec3;
 use granmix::gap::dataset::{read_snapshot, snapshot_csv, Dataset, DatasetSpec, SampleOrder, Snapshot};
 use granmix::gap::observe::{sample_features, series_features, snapshot_features, Context};
-use granmix::gap::{effects, library_study};
+use granmix::gap::{effects, library_study, LibraryReplicates};
 use granmix::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -209,7 +209,7 @@ fn the_library_is_a_study_of_conditions_candidates_levels_and_seeds() {
     write_dataset(&dir, MANIFEST);
     let d = Dataset::load(&dir).unwrap();
     let lib = effects::select(&["cohesion".into(), "coarse_graining".into()]).unwrap();
-    let study = library_study("gap-t", &s, &path, &d, &lib, 2).unwrap();
+    let study = library_study("gap-t", &s, &path, &d, &lib, LibraryReplicates::all(2)).unwrap();
     // 2 conditions × (base + 2 + 2 levels) × 2 seeds.
     assert_eq!(study.points.len(), 2 * 5 * 2);
     let cg: Vec<_> = study.points.iter().filter(|p| p.blocks[0] == "c0|coarse_graining|0.65").collect();

@@ -68,6 +68,32 @@ fn the_same_setting_in_two_blocks_is_one_point() {
 }
 
 #[test]
+fn a_block_sets_its_own_replicates_and_a_shared_point_runs_the_most() {
+    let text = format!(
+        r#"(name: "t", {BASE} replicates: 2, blocks: [
+        (name: "a", axes: [(field: "fill.total_mass", values: [0.2, 0.3])], replicates: Some(4)),
+        (name: "b", axes: [(field: "fill.total_mass", values: [0.3, 0.4])]),
+    ])"#
+    );
+    let s = parse(&text).unwrap();
+    let seeds = |label: &str| -> Vec<u64> {
+        s.points.iter().filter(|p| p.coords["fill.total_mass"].label == label).map(|p| p.scenario.seed).collect()
+    };
+    // Block a's points get 4 seeds, the one it shares with b too, b's own 2.
+    assert_eq!(seeds("0.2"), vec![5, 6, 7, 8]);
+    assert_eq!(seeds("0.3"), vec![5, 6, 7, 8]);
+    assert_eq!(seeds("0.4"), vec![5, 6]);
+    // The first two seeds are the runs a two-replicate study makes: the same cache keys.
+    let two = parse(&text.replace(", replicates: Some(4)", "")).unwrap();
+    let key = |st: &Study, label: &str, r: u32| {
+        st.points.iter().find(|p| p.coords["fill.total_mass"].label == label && p.replicate == r).unwrap().key.clone()
+    };
+    assert_eq!(key(&s, "0.2", 1), key(&two, "0.2", 1));
+    let e = parse(&text.replace("Some(4)", "Some(0)")).unwrap_err();
+    assert!(e.to_string().contains("replicates") && e.to_string().contains("between 1 and 100"), "{e}");
+}
+
+#[test]
 fn similarity_scales_geometry_mass_and_speed() {
     let text = format!(
         r#"(name: "t", {BASE} similarity: Some(2.0), blocks: [(name: "a", axes: [(field: "schedule", values: [Constant(400.0), ThreePhase(time_scale: 0.01)])])])"#

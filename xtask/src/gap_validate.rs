@@ -61,21 +61,48 @@ pub enum Size {
     Full,
 }
 
-/// Options.
+/// Options (the command line of `cargo xtask gap-validate`).
+#[derive(Debug, Clone, clap::Args)]
 pub struct Params {
-    /// Size.
+    /// `ci` (small, for CI) or `full` (the shipped size).
+    #[arg(long, value_enum, default_value = "full")]
     pub size: Size,
-    /// Runs at once.
-    pub jobs: usize,
-    /// Output folder.
+    /// Runs at once (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder (default: reports/gap-validate or reports/gap-validate-ci).
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Run cache.
+    /// Run cache (default: runs/cache).
+    #[arg(long)]
     pub cache: Option<PathBuf>,
-    /// The seed of the hidden truth.
+    /// Seed of the hidden truth.
+    #[arg(long, default_value_t = 20261215)]
     pub truth_seed: u64,
-    /// Replicate seeds per library run (consecutive: a third seed adds runs to the two-seed
-    /// library's).
+    /// Replicate seeds of each library candidate at each magnitude (consecutive: a third seed
+    /// adds runs to the two-seed library's).
+    #[arg(long, default_value_t = 2)]
     pub replicates: u32,
+    /// Replicate seeds of the library's base model (at least `--replicates`).
+    #[arg(long, default_value_t = 6)]
+    pub base_replicates: u32,
+    /// Candidate libraries, each with seeds of its own (the model's seed + 1000 per library):
+    /// every twin case is diagnosed against each, so the rates are not one library's draw.
+    #[arg(long, default_value_t = 1)]
+    pub libraries: u32,
+    /// Take the seed noise from the base model's own seeds (at least 4;
+    /// `DiagnoseOptions::own_seed_spread`).
+    #[arg(long)]
+    pub own_seed_spread: bool,
+}
+
+/// The most libraries `--libraries` takes: library l's seeds start at the model's + 1000 l,
+/// and the twins' data seeds at 5000.
+pub const MAX_LIBRARIES: u32 = 4;
+
+/// The first seed of library `l` (0: the model's own).
+fn library_seed(model_seed: u64, l: u32) -> u64 {
+    model_seed + 1000 * l as u64
 }
 
 /// One twin case's truth.
@@ -104,6 +131,9 @@ pub struct Scored {
     pub gap: bool,
     /// Verdict.
     pub verdict: String,
+    /// The library it was diagnosed against (0: the model's own seeds).
+    #[serde(default)]
+    pub library: u32,
 }
 
 fn candidates(size: Size) -> Vec<Candidate> {
@@ -175,6 +205,24 @@ fn cases(size: Size, lib: &[Candidate], truth_seed: u64) -> Vec<Truth> {
 
 /// Runs the validation.
 pub fn run(p: &Params) -> granmix::Result<()> {
+    if p.libraries == 0 || p.libraries > MAX_LIBRARIES {
+        return Err(granmix::Error::run(format!(
+            "--libraries {} must lie between 1 and {MAX_LIBRARIES} (library seeds step by 1000 below the twins' data seeds, 5000 on)",
+            p.libraries
+        )));
+    }
+    if p.own_seed_spread && (p.base_replicates as usize) < granmix::gap::diagnose::OWN_SPREAD_REPLICATES {
+        return Err(granmix::Error::run(format!(
+            "--own-seed-spread needs --base-replicates {} or more",
+            granmix::gap::diagnose::OWN_SPREAD_REPLICATES
+        )));
+    }
+    if p.replicates < 2 || p.base_replicates < p.replicates {
+        return Err(granmix::Error::run(format!(
+            "--replicates {} and --base-replicates {}: give each candidate at least 2 seeds and the base model at least as many",
+            p.replicates, p.base_replicates
+        )));
+    }
     let root = crate::project_root();
     let tag = match p.size {
         Size::Ci => "gap-validate-ci",
@@ -190,7 +238,8 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     let lib = candidates(p.size);
     let truths = cases(p.size, &lib, p.truth_seed);
     let granmix = crate::sweep::granmix_binary(&None)?;
-    let runner = granmix::sweep::RunnerOptions { jobs: p.jobs, threads: 1, force: false, granmix };
+    let jobs = p.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    let runner = granmix::sweep::RunnerOptions { jobs, threads: 1, force: false, granmix };
     let started = std::time::Instant::now();
 
     // 1. The twins' runs, with data seeds no library run uses.
@@ -214,7 +263,12 @@ pub fn run(p: &Params) -> granmix::Result<()> {
                     number: Some(seed as f64),
                 }],
             });
-            blocks.push(BlockSpec { name: format!("{}|{c}", t.dataset), axes: Vec::new(), extra: vec![point] });
+            blocks.push(BlockSpec {
+                name: format!("{}|{c}", t.dataset),
+                axes: Vec::new(),
+                extra: vec![point],
+                replicates: None,
+            });
         }
     }
     let twin_study = Study::resolve(
@@ -278,43 +332,68 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     }
     granmix::io::documents::write_json(&out.join("truth.json"), &truths)?;
 
-    // 3. The diagnosis, blind.
+    // 3. The diagnosis, blind, against each library.
     let mut scored = Vec::new();
     // Library runs: in all, run by this invocation, and of those started from a shared bed.
     let mut library = (0usize, 0usize, 0usize);
-    for t in &kept {
-        let opt = GapOptions {
-            data: data_dir.join(&t.dataset),
-            model: model_path.clone(),
-            candidates: lib.iter().map(|c| c.name.clone()).collect(),
-            replicates: p.replicates,
-            cache: cache.clone(),
-            out: out.join("diagnoses").join(&t.dataset),
-            runner: runner.clone(),
-            dry_run: false,
-            diagnose: Default::default(),
+    for l in 0..p.libraries {
+        let (library_model, diagnoses) = if l == 0 {
+            (model_path.clone(), out.join("diagnoses"))
+        } else {
+            let dir = out.join("diagnoses").join(format!("library-{l}"));
+            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            let path = dir.join("model.ron");
+            let own = format!("seed: {},", model.seed);
+            if !model_text.contains(&own) {
+                return Err(format!(
+                    "the twin model does not state `{own}`, so library {l} cannot take seeds of its own"
+                )
+                .into());
+            }
+            let seed = library_seed(model.seed, l);
+            granmix::io::atomic::write(&path, model_text.replace(&own, &format!("seed: {seed},")))?;
+            (path, dir)
         };
-        // The CI size runs fewer library levels than the built-in library.
-        let r = run_gap_with(&opt, &lib)?.ok_or("a dry run has no result")?;
-        // The library runs with the first diagnosis; the later ones find it in the cache.
-        library.0 = library.0.max(r.library.runs);
-        library.1 = library.1.max(r.library.runs - r.library.cached);
-        library.2 = library.2.max(r.library.shared_fill);
-        let d = &r.diagnosis;
-        let first = d.candidates.first().map(|c| (c.name.clone(), c.gap_reduction));
-        let true_candidate = t
-            .effects
-            .first()
-            .and_then(|(n, _)| d.candidates.iter().find(|c| &c.name == n))
-            .map(|c| (c.gap_reduction, c.magnitude));
-        scored.push(Scored {
-            truth: t.clone(),
-            named: d.top.clone(),
-            first,
-            true_candidate,
-            gap: d.r#where.gap,
-            verdict: d.verdict.clone(),
-        });
+        let mut this = (0usize, 0usize, 0usize);
+        for t in &kept {
+            let opt = GapOptions {
+                data: data_dir.join(&t.dataset),
+                model: library_model.clone(),
+                candidates: lib.iter().map(|c| c.name.clone()).collect(),
+                replicates: granmix::gap::LibraryReplicates { base: p.base_replicates, candidates: p.replicates },
+                cache: cache.clone(),
+                out: diagnoses.join(&t.dataset),
+                runner: runner.clone(),
+                dry_run: false,
+                diagnose: granmix::gap::diagnose::DiagnoseOptions {
+                    own_seed_spread: p.own_seed_spread,
+                    ..Default::default()
+                },
+            };
+            // The CI size runs fewer library levels than the built-in library.
+            let r = run_gap_with(&opt, &lib)?.ok_or("a dry run has no result")?;
+            // The library runs with the first diagnosis; the later ones find it in the cache.
+            this.0 = this.0.max(r.library.runs);
+            this.1 = this.1.max(r.library.runs - r.library.cached);
+            this.2 = this.2.max(r.library.shared_fill);
+            let d = &r.diagnosis;
+            let first = d.candidates.first().map(|c| (c.name.clone(), c.gap_reduction));
+            let true_candidate = t
+                .effects
+                .first()
+                .and_then(|(n, _)| d.candidates.iter().find(|c| &c.name == n))
+                .map(|c| (c.gap_reduction, c.magnitude));
+            scored.push(Scored {
+                truth: t.clone(),
+                named: d.top.clone(),
+                first,
+                true_candidate,
+                gap: d.r#where.gap,
+                verdict: d.verdict.clone(),
+                library: l,
+            });
+        }
+        library = (library.0 + this.0, library.1 + this.1, library.2 + this.2);
     }
     let wall = started.elapsed().as_secs_f64();
     let twin_cached = twin_results.iter().filter(|r| r.cached).count();
@@ -324,6 +403,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         library: library.0,
         library_ran: library.1,
         library_shared: library.2,
+        model_seed: model.seed,
     };
     write_report(&out, &scored, &unsimulated, &lib, p, wall, &ran)
 }
@@ -338,6 +418,8 @@ struct Ran {
     library_ran: usize,
     /// Of those, started from the settled bed of another speed.
     library_shared: usize,
+    /// The model's seed: library 0's first.
+    model_seed: u64,
 }
 
 fn write_report(
@@ -349,6 +431,7 @@ fn write_report(
     wall: f64,
     ran: &Ran,
 ) -> granmix::Result<()> {
+    let model_seed = ran.model_seed;
     let hidden: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 1).collect();
     let nulls: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.is_empty()).collect();
     let doubles: Vec<&Scored> = scored.iter().filter(|s| s.truth.effects.len() == 2).collect();
@@ -371,9 +454,9 @@ fn write_report(
         "Model: {} (three speeds, one group each: every candidate is fitted at two speeds and scored at the third). \
          {} twin runs plus the shared candidate library, {:.1} min in all for this invocation on this machine; {} of the \
          twin runs came from the run cache, and cached runs cost nothing (docs/gap.md gives the cost from an empty cache). \
-         The library holds {} runs ({} seeds per variant and speed); this invocation ran {} of them, {} from the \
+         The {} {} runs ({} seeds per candidate variant and speed, {} of the base model); this invocation ran {} of them, {} from the \
          settled bed of the same fill at another speed (the twins' conditions are separate fills, with seeds of their \
-         own).\n",
+         own).{}\n",
         if p.size == Size::Ci {
             "paddle, 0.12 kg, 10 % API fed in layers, s = 60, 0.25 s of mixing"
         } else {
@@ -382,10 +465,22 @@ fn write_report(
         ran.twins,
         wall / 60.0,
         ran.twins_cached,
+        if p.libraries == 1 { "library holds".to_string() } else { format!("{} libraries hold", p.libraries) },
         ran.library,
         p.replicates,
+        p.base_replicates,
         ran.library_ran,
-        ran.library_shared
+        ran.library_shared,
+        if p.libraries == 1 {
+            String::new()
+        } else {
+            format!(
+                " Every case is diagnosed against each of {} candidate libraries with seeds of their own, so the rates \
+                 below count each case once per library; a null's false cause depends on the library as much as on \
+                 its data (every case scored against one library shares that library's seed error).",
+                p.libraries
+            )
+        }
     );
     let _ = writeln!(md, "| measure | reached | target |");
     let _ = writeln!(md, "|---|---|---|");
@@ -411,6 +506,26 @@ fn write_report(
         100.0 * median
     );
     let _ = writeln!(md, "| median held-out gap reduction of the true candidate | {:.0} % | — |", 100.0 * true_median);
+    if p.libraries > 1 {
+        let _ = writeln!(md, "\n## By library\n");
+        let _ = writeln!(md, "| library (model seed) | top-1 | false positives | nulls with a gap |");
+        let _ = writeln!(md, "|---|---|---|---|");
+        for l in 0..p.libraries {
+            let h: Vec<&&Scored> = hidden.iter().filter(|s| s.library == l).collect();
+            let n: Vec<&&Scored> = nulls.iter().filter(|s| s.library == l).collect();
+            let ok = h.iter().filter(|s| s.named.as_deref() == Some(s.truth.effects[0].0.as_str())).count();
+            let _ = writeln!(
+                md,
+                "| {l} ({}) | {ok}/{} | {}/{} | {}/{} |",
+                library_seed(model_seed, l),
+                h.len(),
+                n.iter().filter(|s| s.named.is_some()).count(),
+                n.len(),
+                n.iter().filter(|s| s.gap).count(),
+                n.len()
+            );
+        }
+    }
     let _ = writeln!(md, "\n## Confusion matrix (rows: hidden effect; columns: named)\n");
     let mut cols: Vec<String> = lib.iter().map(|c| c.name.clone()).collect();
     cols.push("none".into());
@@ -470,8 +585,9 @@ fn write_report(
         for s in &doubles {
             let _ = writeln!(
                 md,
-                "- {}: hidden {}; named {}",
+                "- {}{}: hidden {}; named {}",
                 s.truth.dataset,
+                if s.library == 0 { String::new() } else { format!(" (library {})", s.library) },
                 names(&s.truth),
                 s.named.as_deref().unwrap_or("none")
             );
@@ -489,8 +605,9 @@ fn write_report(
     for s in scored {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {}{} | {} | {} | {} | {} | {} |",
             s.truth.dataset,
+            if s.library == 0 { String::new() } else { format!(" (library {})", s.library) },
             names(&s.truth),
             s.named.as_deref().unwrap_or("none"),
             s.first.as_ref().map_or("-".into(), |(n, g)| format!("{n} ({:.0} %)", 100.0 * g)),
@@ -504,6 +621,7 @@ fn write_report(
         "top1": top1, "false_positive_rate": fpr, "median_gap_reduction": median,
         "median_true_gap_reduction": true_median, "hidden": hidden.len(), "nulls": nulls.len(),
         "wall_s": wall, "cases": scored,
+        "libraries": p.libraries, "replicates": p.replicates, "base_replicates": p.base_replicates,
     });
     granmix::io::documents::write_json(&out.join("validation.json"), &json)?;
     println!(

@@ -160,26 +160,7 @@ enum Command {
         liggghts_epsd2: bool,
     },
     /// The gap diagnosis checked blind on twin datasets whose hidden cause only the scorer knows.
-    GapValidate {
-        /// `ci` (small, for CI) or `full` (the shipped size).
-        #[arg(long, value_enum, default_value = "full")]
-        size: gap_validate::Size,
-        /// Runs at once (default: one per core).
-        #[arg(long)]
-        jobs: Option<usize>,
-        /// Output folder (default: reports/gap-validate or reports/gap-validate-ci).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Run cache (default: runs/cache).
-        #[arg(long)]
-        cache: Option<PathBuf>,
-        /// Seed of the hidden truth.
-        #[arg(long, default_value_t = 20261215)]
-        truth_seed: u64,
-        /// Replicate seeds per library run.
-        #[arg(long, default_value_t = 2)]
-        replicates: u32,
-    },
+    GapValidate(gap_validate::Params),
 }
 
 /// The workspace root, whatever the current folder.
@@ -211,10 +192,7 @@ fn main() {
             let root = project_root();
             gap_liggghts::run(&root.join(out), &root.join(work))
         }
-        Command::GapValidate { size, jobs, out, cache, truth_seed, replicates } => {
-            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
-            gap_validate::run(&gap_validate::Params { size, jobs, out, cache, truth_seed, replicates })
-        }
+        Command::GapValidate(p) => gap_validate::run(&p),
     };
     if let Err(e) = result {
         eprintln!("error: {}", e.chain());

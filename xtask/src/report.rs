@@ -351,12 +351,16 @@ fn markdown(study: &Study, results: &[PointResult], findings: &[Finding], out: &
     let _ = writeln!(md, "## Scale and cost\n");
     let _ = writeln!(md, "| | |\n|---|---|");
     let _ = writeln!(md, "| study file | `{}` |", study.file.display());
+    let settings = results.iter().filter(|r| r.point.replicate == 0).count();
+    let replicates = if spec.blocks.iter().all(|b| b.replicates.is_none_or(|r| r == spec.replicates)) {
+        format!("{} replicates", spec.replicates)
+    } else {
+        "the replicates their blocks set".to_string()
+    };
     let _ = writeln!(
         md,
-        "| points | {} ({} settings × {} replicates), {} finished, {failed} failed, {missing} not run |",
+        "| points | {} ({settings} settings × {replicates}), {} finished, {failed} failed, {missing} not run |",
         results.len(),
-        results.len() / spec.replicates.max(1) as usize,
-        spec.replicates,
         done.len()
     );
     match spec.similarity {

@@ -85,9 +85,18 @@ enum Command {
         /// Candidate effects to try, comma-separated (default: the whole library).
         #[arg(long, value_delimiter = ',')]
         candidates: Vec<String>,
-        /// Replicate seeds per library run (at least 2).
+        /// Replicate seeds of each candidate at each magnitude (at least 2).
         #[arg(long, default_value_t = 2)]
         replicates: u32,
+        /// Replicate seeds of the base model in each condition (at least `--replicates`; by
+        /// default 6, or `--replicates` when that is more): the mean every residual is measured
+        /// from, shared by every candidate's response.
+        #[arg(long)]
+        base_replicates: Option<u32>,
+        /// Take the seed noise from the base model's own seeds (at least 4), each candidate
+        /// variant with its own multiple of it, instead of pooling it over the library.
+        #[arg(long)]
+        own_seed_spread: bool,
         /// Library magnitudes per candidate (1 or 2: the first N of each candidate's levels),
         /// to halve a costly library.
         #[arg(long, default_value_t = 2)]
@@ -150,7 +159,7 @@ fn gap(
     data: &Path,
     model: &Path,
     candidates: &[String],
-    (replicates, levels): (u32, usize),
+    (replicates, base_replicates, levels, own_seed_spread): (u32, Option<u32>, usize, bool),
     cache: &Path,
     out: &Option<PathBuf>,
     (jobs, threads, dry_run): (usize, usize, bool),
@@ -162,6 +171,18 @@ fn gap(
     if replicates < 2 {
         return Err(granmix::Error::run("--replicates must be at least 2: the seed spread is the model's noise"));
     }
+    let base_replicates = base_replicates.unwrap_or(replicates.max(6));
+    if base_replicates < replicates {
+        return Err(granmix::Error::run(format!(
+            "--base-replicates {base_replicates} is below --replicates {replicates}: give the base model at least as many seeds as a candidate"
+        )));
+    }
+    let own_minimum = granmix::gap::diagnose::OWN_SPREAD_REPLICATES;
+    if own_seed_spread && (base_replicates as usize) < own_minimum {
+        return Err(granmix::Error::run(format!(
+            "--own-seed-spread takes the seed noise from the base model's seeds and needs --base-replicates {own_minimum} or more (given {base_replicates})"
+        )));
+    }
     if jobs == 0 || threads == 0 {
         return Err(granmix::Error::run("--jobs and --threads must be at least 1"));
     }
@@ -172,12 +193,12 @@ fn gap(
         data: data.to_path_buf(),
         model: model.to_path_buf(),
         candidates: candidates.to_vec(),
-        replicates,
+        replicates: granmix::gap::LibraryReplicates { base: base_replicates, candidates: replicates },
         cache: cache.to_path_buf(),
         out: out.clone(),
         runner: granmix::sweep::RunnerOptions { jobs, threads, force: false, granmix: exe },
         dry_run,
-        diagnose: Default::default(),
+        diagnose: granmix::gap::diagnose::DiagnoseOptions { own_seed_spread, ..Default::default() },
     };
     let mut lib = effects::select(candidates)?;
     for c in &mut lib {
@@ -652,9 +673,28 @@ fn main() -> ExitCode {
         Command::Resume { dir, .. } => Runner::resume(dir).and_then(|r| drive(r, dir)),
         Command::Check { scenario } => check(scenario),
         Command::Analyze { dir } => analyze(dir),
-        Command::Gap { data, model, candidates, replicates, levels, cache, out, jobs, threads, dry_run } => {
-            gap(data, model, candidates, (*replicates, *levels), cache, out, (*jobs, *threads, *dry_run))
-        }
+        Command::Gap {
+            data,
+            model,
+            candidates,
+            replicates,
+            base_replicates,
+            levels,
+            own_seed_spread,
+            cache,
+            out,
+            jobs,
+            threads,
+            dry_run,
+        } => gap(
+            data,
+            model,
+            candidates,
+            (*replicates, *base_replicates, *levels, *own_seed_spread),
+            cache,
+            out,
+            (*jobs, *threads, *dry_run),
+        ),
         Command::GapExport { runs, out, name, assay_rsd, seed } => gap_export(runs, out, name, *assay_rsd, *seed),
         Command::GapDump { dump, out, api_types, step, unit } => gap_dump(dump, out, api_types, *step, *unit),
     };

@@ -361,6 +361,10 @@ pub struct BlockSpec {
     /// Extra points: each a list of `(field: .., value: ..)` set on the base alone.
     #[serde(default)]
     pub extra: Vec<Vec<AxisSpec>>,
+    /// Replicates of this block's points, in place of the study's `replicates` (seeds
+    /// `base.seed + r` as there; a point that several blocks hold runs the largest count).
+    #[serde(default)]
+    pub replicates: Option<u32>,
 }
 
 fn one() -> u32 {
@@ -613,8 +617,17 @@ impl Study {
         let version = &cache_version();
         // Settings in order of first appearance; one setting may come from several blocks.
         let mut settings: Vec<(Vec<String>, Setting)> = Vec::new();
+        // Replicates of each setting: the largest count of the blocks that hold it.
+        let mut setting_replicates: Vec<u32> = Vec::new();
         for (b, block) in spec.blocks.iter().enumerate() {
             let at = format!("blocks[{b}] ({})", block.name);
+            let block_replicates = block.replicates.unwrap_or(spec.replicates);
+            if block_replicates == 0 || block_replicates > 100 {
+                return Err(err(
+                    &format!("{at}: replicates"),
+                    format!("{block_replicates} must lie between 1 and 100"),
+                ));
+            }
             for a in &block.axes {
                 a.check().map_err(|m| err(&at, m))?;
             }
@@ -650,18 +663,22 @@ impl Study {
                 if let Some(w) = fields.windows(2).find(|w| w[0] == w[1]) {
                     return Err(err(&at, format!("`{}` is set twice in one point", w[0])));
                 }
-                match settings.iter_mut().find(|(_, s)| *s == c) {
-                    Some((blocks, _)) => {
-                        if !blocks.contains(&block.name) {
-                            blocks.push(block.name.clone());
+                match settings.iter().position(|(_, s)| *s == c) {
+                    Some(k) => {
+                        if !settings[k].0.contains(&block.name) {
+                            settings[k].0.push(block.name.clone());
                         }
+                        setting_replicates[k] = setting_replicates[k].max(block_replicates);
                     }
-                    None => settings.push((vec![block.name.clone()], c)),
+                    None => {
+                        settings.push((vec![block.name.clone()], c));
+                        setting_replicates.push(block_replicates);
+                    }
                 }
             }
         }
         let mut points = Vec::new();
-        for (blocks, setting) in settings {
+        for ((blocks, setting), replicates) in settings.into_iter().zip(setting_replicates) {
             let mut scenario = base.clone();
             for (field, value) in &setting {
                 scenario = set_field(&scenario, field, &value.json)
@@ -671,18 +688,17 @@ impl Study {
                 scenario = apply_similarity(scenario, l);
             }
             let coords: BTreeMap<String, AxisValue> = setting.into_iter().collect();
-            if coords.contains_key("seed") && spec.replicates > 1 {
+            if coords.contains_key("seed") && replicates > 1 {
                 return Err(err(
                     "replicates",
                     format!(
-                        "block {} sets `seed`, so its {} replicates would all be one run; use `replicates: 1` with a \
+                        "block {} sets `seed`, so its {replicates} replicates would all be one run; use `replicates: 1` with a \
                          seed axis, or leave the seed to the replicates",
                         blocks.join(", "),
-                        spec.replicates
                     ),
                 ));
             }
-            for r in 0..spec.replicates {
+            for r in 0..replicates {
                 let mut s = scenario.clone();
                 if !coords.contains_key("seed") {
                     s.seed = base.seed + r as u64;

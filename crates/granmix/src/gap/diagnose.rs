@@ -4,10 +4,11 @@
 //!
 //! Method (`docs/gap.md`, physics reference §D.5):
 //! * For condition c and feature f, `t = (y − μ) / sqrt(σ_meas² + σ_seed² (1 + 1/R))`: μ is the
-//!   model's mean over R replicate seeds, σ_seed the seed-to-seed spread pooled over every library
-//!   variant of that condition (the model's stand-in for batch-to-batch variation), σ_meas the
-//!   measurement's own noise. σ_seed is estimated, so t has Student's distribution with the
-//!   Welch–Satterthwaite degrees of freedom of the denominator; the residual `z` is the normal
+//!   base model's mean over its replicate seeds, R the fewest seeds of any library variant,
+//!   σ_seed the model's seed-to-seed spread in that condition, pooled over the base model and
+//!   every library variant (its stand-in for batch-to-batch variation; the base model's own
+//!   with [`DiagnoseOptions::own_seed_spread`]), σ_meas the measurement's own noise. σ_seed is
+//!   estimated, so t has Student's distribution with the Welch–Satterthwaite degrees of freedom of the denominator; the residual `z` is the normal
 //!   deviate with the same tail probability (equal to t with a large library, much smaller than
 //!   t when two replicates happen to agree).
 //! * A gap exists where |z| > 2 after a Holm correction over all cells, when Σz² is improbable
@@ -91,6 +92,18 @@ pub struct DiagnoseOptions {
     /// Draws of the no-effect world behind the targeted test (0: no targeted test).
     #[serde(default = "default_null_draws")]
     pub null_draws: usize,
+    /// σ_seed from the base model's own seeds (at least [`OWN_SPREAD_REPLICATES`]), each
+    /// candidate variant carrying its own multiple of it, and every model scored by its
+    /// likelihood; off (the default): σ_seed pooled over the whole library, one for all models.
+    ///
+    /// The candidates change the spread as well as the mean (a stronger cohesion or air drag
+    /// makes the bed-layer samples vary three to seven times as much from seed to seed), so the
+    /// pooled spread overstates the base model's and blunts the tests on weak effects. But on
+    /// the twin validation the own spread identified fewer causes (5 of 12, where the pooled
+    /// spread scored the same way identified 10 of 12): with the base σ small, the candidates' piecewise-linear surfaces through two seeds a
+    /// level miss the data by more than σ, which the pooled spread absorbs (`docs/gap.md`).
+    #[serde(default)]
+    pub own_seed_spread: bool,
 }
 
 fn default_null_draws() -> usize {
@@ -99,7 +112,15 @@ fn default_null_draws() -> usize {
 
 impl Default for DiagnoseOptions {
     fn default() -> Self {
-        Self { min_delta_g: 4.0, min_signature: 0.3, bootstrap: 200, seed: 7, grid: 201, null_draws: 200 }
+        Self {
+            min_delta_g: 4.0,
+            min_signature: 0.3,
+            bootstrap: 200,
+            seed: 7,
+            grid: 201,
+            null_draws: 200,
+            own_seed_spread: false,
+        }
     }
 }
 
@@ -110,11 +131,11 @@ pub struct Residual {
     pub cell: Cell,
     /// The base model's mean.
     pub simulated: f64,
-    /// Seed-to-seed standard deviation of the model (pooled).
+    /// Seed-to-seed standard deviation of the model ([`Where::seed_spread`] says whence).
     pub sigma_seed: f64,
     /// Combined σ.
     pub sigma: f64,
-    /// Degrees of freedom of σ (Welch–Satterthwaite: those of the pooled seed variance, more
+    /// Degrees of freedom of σ (Welch–Satterthwaite: those of the seed variance, more
     /// where the measurement's known noise dominates; `None` without seed noise).
     #[serde(default)]
     pub dof: Option<f64>,
@@ -156,6 +177,9 @@ pub struct Where {
     /// The targeted test of the candidate library (none without candidates).
     #[serde(default)]
     pub targeted: Option<TargetedTest>,
+    /// Where σ_seed comes from, in words: the base model's own seeds, or the library pooled.
+    #[serde(default)]
+    pub seed_spread: String,
     /// By condition, feature family, region and window.
     pub by_condition: Vec<Contribution>,
     /// By feature family (the part of the name before its first dot).
@@ -171,11 +195,15 @@ pub struct Where {
 ///
 /// Σz² over every cell tests for a gap in any direction and spends its degrees of freedom on
 /// directions no candidate can take; a weak effect of one candidate moves a few cells by a
-/// fraction of σ each and hides in it. Each draw of the no-effect world redraws every library
-/// replicate around its variant's mean and the measurements around the base model's means,
-/// with the pooled seed spread and the measurement noise (so the seed spread's own estimate is
-/// redrawn too), and runs the same held-out scoring; the largest ΔG over the candidates in each draw gives the null
-/// distribution, which holds the multiple comparison over the library.
+/// fraction of σ each and hides in it. Each draw of the no-effect world redraws the base
+/// replicates and the measurements around the base model's means, every candidate replicate
+/// around its variant's mean (so the seed spread's own estimate is redrawn too), and runs the
+/// same held-out scoring; the largest ΔG over the candidates in each draw gives the null
+/// distribution, which holds the multiple comparison over the library. The seed noise of each
+/// drawn replicate, and of each measured condition, is a whole deviation vector of one library
+/// replicate from its variant's mean, so it is correlated across cells as real seed noise is
+/// (with [`DiagnoseOptions::own_seed_spread`]: each cell drawn on its own, with its variant's
+/// multiple of σ_seed); the measurements add their own noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TargetedTest {
     /// The largest held-out ΔG of any candidate on the data.
@@ -275,20 +303,49 @@ pub fn p_two_sided(z: f64) -> f64 {
     (1.0 - gamma_p(0.5, 0.5 * z * z)).clamp(0.0, 1.0)
 }
 
-/// The model's surfaces: mean per cell at every library magnitude, and the pooled seed variance.
+/// The fewest base-model seeds [`DiagnoseOptions::own_seed_spread`] takes: below, the base
+/// model's own spread rests on too few degrees of freedom per cell to stand alone.
+pub const OWN_SPREAD_REPLICATES: usize = 4;
+
+/// The model's surfaces: mean per cell at every library magnitude, and the seed variance.
 struct Surfaces {
     base: Vec<f64>,
     /// Per candidate: sorted magnitudes with their mean vectors (the neutral one holds `base`).
     cand: Vec<Vec<(f64, Vec<f64>)>>,
+    /// The seed variance of the model without an effect: pooled over the library, or the base
+    /// model's own ([`DiagnoseOptions::own_seed_spread`]).
     seed_var: Vec<f64>,
-    /// Degrees of freedom of each cell's pooled seed variance.
+    /// Degrees of freedom of each cell's seed variance.
     seed_dof: Vec<usize>,
+    /// Per candidate, at each of `cand`'s magnitudes: each cell's seed variance as a multiple
+    /// of `seed_var` (1 at the neutral magnitude; with the spread pooled over the library, 1
+    /// everywhere). The multiple is the variant's summed over the cells of one feature family
+    /// in every condition against the base model's, at least [`MIN_SPREAD_RATIO`].
+    ratio: Vec<Vec<(f64, Vec<f64>)>>,
+    /// The library's seed noise as it came: every replicate's deviation from its variant's mean
+    /// over all cells, scaled to one seed's variance (empty with the own spread). Seed noise is
+    /// correlated across cells (a seed that leaves more API at the top shifts every top-layer
+    /// sample, snapshot cell and mixing degree together), and drawn whole it keeps that.
+    deviations: Vec<Vec<f64>>,
+    /// Whether `seed_var` is the base model's own.
+    own_spread: bool,
     inv_r: f64,
 }
 
+/// The smallest seed-variance multiple a candidate variant is given: its own rests on two
+/// seeds per cell, and a variant that happens to agree with itself must not become a model
+/// without noise.
+pub const MIN_SPREAD_RATIO: f64 = 0.25;
+
 impl Surfaces {
-    fn new(input: &GapInput) -> Result<Self, DiagnoseError> {
+    fn new(input: &GapInput, own_spread: bool) -> Result<Self, DiagnoseError> {
         let n = input.cells.len();
+        if own_spread && input.base.len() < OWN_SPREAD_REPLICATES {
+            return Err(DiagnoseError(format!(
+                "the base model's own seed spread needs at least {OWN_SPREAD_REPLICATES} base seeds, the library has {}; give more base seeds (--base-replicates) or pool the spread over the library",
+                input.base.len()
+            )));
+        }
         if input.base.len() < 2 {
             return Err(DiagnoseError(
                 "the base model needs at least 2 replicate seeds to tell noise from a gap".into(),
@@ -303,6 +360,8 @@ impl Surfaces {
             ss[c] += s;
             dof[c] += k - 1;
         }
+        let base_var: Vec<f64> = (0..n).map(|c| ss[c] / dof[c].max(1) as f64).collect();
+        let base_dof = dof.clone();
         let mut cand = Vec::new();
         let mut min_r = input.base.len();
         for cr in &input.candidates {
@@ -324,8 +383,61 @@ impl Surfaces {
             levels.sort_by(|a, b| a.0.total_cmp(&b.0));
             cand.push(levels);
         }
-        let seed_var = (0..n).map(|c| ss[c] / dof[c].max(1) as f64).collect();
-        Ok(Self { base, cand, seed_var, seed_dof: dof, inv_r: 1.0 / min_r as f64 })
+        let pooled_var: Vec<f64> = (0..n).map(|c| ss[c] / dof[c].max(1) as f64).collect();
+        // Feature families: the part of a cell's feature name before its first dot.
+        let family: Vec<&str> = input.cells.iter().map(|c| c.feature.split('.').next().unwrap_or("")).collect();
+        let ratio = cand
+            .iter()
+            .enumerate()
+            .map(|(e, levels)| {
+                levels
+                    .iter()
+                    .map(|(m, _)| {
+                        let reps = input.candidates[e].levels.iter().find(|l| l.0 == *m).map(|l| &l.1);
+                        let r = match reps {
+                            // A level left with one seed (the others failed) has no spread of
+                            // its own to measure: it keeps the base model's.
+                            Some(reps) if own_spread && reps.len() >= 2 => {
+                                let own: Vec<f64> = (0..n)
+                                    .map(|c| {
+                                        let (_, s, k) = mean_var(reps, c);
+                                        s / (k.max(2) - 1) as f64
+                                    })
+                                    .collect();
+                                (0..n)
+                                    .map(|c| {
+                                        let same = (0..n).filter(|&d| family[d] == family[c]);
+                                        let (v, b) = same.fold((0.0, 0.0), |(v, b), d| (v + own[d], b + base_var[d]));
+                                        if b > 0.0 {
+                                            (v / b).max(MIN_SPREAD_RATIO)
+                                        } else {
+                                            1.0
+                                        }
+                                    })
+                                    .collect()
+                            }
+                            _ => vec![1.0; n],
+                        };
+                        (*m, r)
+                    })
+                    .collect()
+            })
+            .collect();
+        let (seed_var, seed_dof) = if own_spread { (base_var, base_dof) } else { (pooled_var, dof) };
+        // Every replicate's deviation from its variant's mean, over all cells, scaled to the
+        // variance of one seed: `sqrt(k / (k − 1))` for k replicates.
+        let mut deviations = Vec::new();
+        if !own_spread {
+            let groups =
+                std::iter::once(&input.base).chain(input.candidates.iter().flat_map(|c| c.levels.iter().map(|l| &l.1)));
+            for reps in groups.filter(|r| r.len() >= 2) {
+                let k = reps.len() as f64;
+                let scale = (k / (k - 1.0)).sqrt();
+                let mean: Vec<f64> = (0..n).map(|c| reps.iter().map(|r| r[c]).sum::<f64>() / k).collect();
+                deviations.extend(reps.iter().map(|r| (0..n).map(|c| (r[c] - mean[c]) * scale).collect::<Vec<f64>>()));
+            }
+        }
+        Ok(Self { base, cand, seed_var, seed_dof, ratio, deviations, own_spread, inv_r: 1.0 / min_r as f64 })
     }
 
     /// Welch–Satterthwaite degrees of freedom of `sigma`: the measurement's σ is taken as known.
@@ -338,19 +450,22 @@ impl Surfaces {
     }
 
     fn sigma(&self, cells: &[Cell], c: usize) -> f64 {
-        (cells[c].sigma_meas.powi(2) + self.seed_var[c] * (1.0 + self.inv_r)).sqrt().max(1e-12)
+        self.sigma_scaled(&cells[c], c, 1.0)
+    }
+
+    /// The combined σ of cell `c` with the seed variance `ratio` times the base model's.
+    fn sigma_scaled(&self, cell: &Cell, c: usize, ratio: f64) -> f64 {
+        (cell.sigma_meas.powi(2) + self.seed_var[c] * ratio * (1.0 + self.inv_r)).sqrt().max(1e-12)
     }
 
     /// The candidate's mean in cell `c` at magnitude `m`.
     fn at(&self, e: usize, m: f64, c: usize) -> f64 {
-        let l = &self.cand[e];
-        if l.len() == 1 {
-            return l[0].1[c];
-        }
-        let k = l.iter().position(|x| x.0 >= m).unwrap_or(l.len() - 1).clamp(1, l.len() - 1);
-        let (m0, m1) = (l[k - 1].0, l[k].0);
-        let w = if m1 > m0 { ((m - m0) / (m1 - m0)).clamp(0.0, 1.0) } else { 0.0 };
-        l[k - 1].1[c] * (1.0 - w) + l[k].1[c] * w
+        interpolate(&self.cand[e], m, c)
+    }
+
+    /// The candidate's seed variance in cell `c` at magnitude `m`, as a multiple of `seed_var`.
+    fn ratio_at(&self, e: usize, m: f64, c: usize) -> f64 {
+        interpolate(&self.ratio[e], m, c)
     }
 
     fn range(&self, e: usize) -> (f64, f64) {
@@ -359,8 +474,22 @@ impl Surfaces {
     }
 }
 
+/// The piecewise-linear surface through `levels` (sorted magnitudes with a value per cell) at
+/// magnitude `m` in cell `c`, constant beyond its ends.
+fn interpolate(l: &[(f64, Vec<f64>)], m: f64, c: usize) -> f64 {
+    if l.len() == 1 {
+        return l[0].1[c];
+    }
+    let k = l.iter().position(|x| x.0 >= m).unwrap_or(l.len() - 1).clamp(1, l.len() - 1);
+    let (m0, m1) = (l[k - 1].0, l[k].0);
+    let w = if m1 > m0 { ((m - m0) / (m1 - m0)).clamp(0.0, 1.0) } else { 0.0 };
+    l[k - 1].1[c] * (1.0 - w) + l[k].1[c] * w
+}
+
 struct Fitter<'a> {
     s: &'a Surfaces,
+    cells: &'a [Cell],
+    /// The base model's combined σ of each cell.
     sigma: Vec<f64>,
     /// Degrees of freedom of each cell's σ (infinite without seed noise).
     dof: Vec<f64>,
@@ -368,17 +497,41 @@ struct Fitter<'a> {
 }
 
 impl<'a> Fitter<'a> {
-    fn new(s: &'a Surfaces, cells: &[Cell], grid: usize) -> Self {
+    fn new(s: &'a Surfaces, cells: &'a [Cell], grid: usize) -> Self {
         let sigma = (0..cells.len()).map(|c| s.sigma(cells, c)).collect();
         let dof = (0..cells.len()).map(|c| s.dof(cells, c)).collect();
-        Self { s, sigma, dof, grid: grid.max(3) }
+        Self { s, cells, sigma, dof, grid: grid.max(3) }
     }
 
     /// Σ of the masked cells' Student-t deviances `ν ln(1 + t²/ν)` ([`t_deviance`]): Σt² when
     /// the seed variances rest on many degrees of freedom, while a cell whose σ came from two
     /// replicates that agreed by chance cannot dominate a fit or a held-out score.
-    fn chi2(&self, y: &[f64], mask: &[bool], model: impl Fn(usize) -> f64) -> f64 {
-        (0..y.len()).filter(|c| mask[*c]).map(|c| t_deviance((y[c] - model(c)) / self.sigma[c], self.dof[c])).sum()
+    ///
+    /// `model` gives each cell's mean and its seed variance as a multiple of the base model's
+    /// (1: the base model's spread). A model with another spread is scored by its likelihood:
+    /// the residual over its own σ, plus `ln(σ² / σ_base²)`, so a wider spread is no free gain.
+    fn chi2(&self, y: &[f64], mask: &[bool], model: impl Fn(usize) -> (f64, f64)) -> f64 {
+        (0..y.len())
+            .filter(|c| mask[*c])
+            .map(|c| {
+                let (mean, ratio) = model(c);
+                if ratio == 1.0 {
+                    return t_deviance((y[c] - mean) / self.sigma[c], self.dof[c]);
+                }
+                let sigma = self.s.sigma_scaled(&self.cells[c], c, ratio);
+                t_deviance((y[c] - mean) / sigma, self.dof[c]) + 2.0 * (sigma / self.sigma[c]).ln()
+            })
+            .sum()
+    }
+
+    /// Candidate `e` at magnitude `m` in cell `c`: mean and seed-variance multiple.
+    fn model(&self, e: usize, m: f64, c: usize) -> (f64, f64) {
+        (self.s.at(e, m, c), self.s.ratio_at(e, m, c))
+    }
+
+    /// The base model in cell `c`.
+    fn base(&self, c: usize) -> (f64, f64) {
+        (self.s.base[c], 1.0)
     }
 
     fn grid_of(&self, e: usize) -> Vec<f64> {
@@ -389,7 +542,7 @@ impl<'a> Fitter<'a> {
     /// Best magnitude of candidate `e` on the masked cells, and its χ² profile.
     fn fit(&self, e: usize, y: &[f64], mask: &[bool]) -> (f64, Vec<(f64, f64)>) {
         let profile: Vec<(f64, f64)> =
-            self.grid_of(e).into_iter().map(|m| (m, self.chi2(y, mask, |c| self.s.at(e, m, c)))).collect();
+            self.grid_of(e).into_iter().map(|m| (m, self.chi2(y, mask, |c| self.model(e, m, c)))).collect();
         let best = profile.iter().min_by(|a, b| a.1.total_cmp(&b.1)).map_or(0.0, |b| b.0);
         (best, profile)
     }
@@ -411,8 +564,11 @@ impl<'a> Fitter<'a> {
         (best.1, best.2)
     }
 
-    fn pair_at(&self, a: usize, ma: f64, b: usize, mb: f64, c: usize) -> f64 {
-        self.s.at(a, ma, c) + self.s.at(b, mb, c) - self.s.base[c]
+    /// Two candidates together: their changes of the mean and of the seed variance add.
+    fn pair_at(&self, a: usize, ma: f64, b: usize, mb: f64, c: usize) -> (f64, f64) {
+        let mean = self.s.at(a, ma, c) + self.s.at(b, mb, c) - self.s.base[c];
+        let ratio = (self.s.ratio_at(a, ma, c) + self.s.ratio_at(b, mb, c) - 1.0).max(MIN_SPREAD_RATIO);
+        (mean, ratio)
     }
 
     /// Held-out χ² of the base model and of candidate `e` over the folds, with each fold's fit.
@@ -422,8 +578,8 @@ impl<'a> Fitter<'a> {
         for (name, test) in folds {
             let train: Vec<bool> = test.iter().map(|t| !t).collect();
             let (m, _) = self.fit(e, y, &train);
-            g0 += self.chi2(y, test, |c| self.s.base[c]);
-            ge += self.chi2(y, test, |c| self.s.at(e, m, c));
+            g0 += self.chi2(y, test, |c| self.base(c));
+            ge += self.chi2(y, test, |c| self.model(e, m, c));
             fitted.push((name.clone(), m));
         }
         (g0, ge, fitted)
@@ -496,9 +652,10 @@ fn centred_interval(boot: &mut [f64], estimate: f64) -> (f64, f64) {
 fn held_out_all(
     input: &GapInput,
     folds: &[(String, Vec<bool>)],
-    grid: usize,
+    opt: &DiagnoseOptions,
 ) -> Result<Vec<(f64, f64)>, DiagnoseError> {
-    let s = Surfaces::new(input)?;
+    let grid = opt.grid;
+    let s = Surfaces::new(input, opt.own_seed_spread)?;
     let fitter = Fitter::new(&s, &input.cells, grid);
     let y: Vec<f64> = input.cells.iter().map(|c| c.measured).collect();
     Ok((0..input.candidates.len())
@@ -509,17 +666,39 @@ fn held_out_all(
         .collect())
 }
 
-/// `input` drawn anew: every replicate around its variant's mean with the pooled seed spread
-/// (the library as it is, with new seeds), and the measurements with the measurement noise and
-/// the seed spread around the measured values, or around the base model's means when `null` (a
-/// world in which the data have no effect).
+/// `input` drawn anew (the library as it is, with new seeds): the base replicates around the
+/// base model's means, every candidate replicate around its variant's mean, and the
+/// measurements around the measured values, or around the base model's means when `null` (a
+/// world in which the data have no effect), each with seed noise (a whole deviation vector of
+/// the library, or with the own spread independent normal draws) and the measurements with
+/// their own noise too.
 fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInput {
     let n = input.cells.len();
     let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
-    let reps = |centre: &[f64], k: usize, rng: &mut Noise| -> Replicates {
-        (0..k).map(|_| (0..n).map(|c| centre[c] + sd[c] * rng.normal()).collect()).collect()
+    let pick = |rng: &mut Noise| -> &Vec<f64> {
+        let k = s.deviations.len();
+        &s.deviations[((rng.uniform() * k as f64) as usize).min(k - 1)]
     };
-    let base = reps(&s.base, input.base.len(), rng);
+    // A replicate: a whole deviation vector of the library (its cells' correlation kept, and
+    // the conditions' too: a library seed fills one bed for every speed), or independent normal
+    // draws with the own spread.
+    let reps = |centre: &[f64], sd: &[f64], k: usize, rng: &mut Noise| -> Replicates {
+        (0..k)
+            .map(|_| {
+                if s.deviations.is_empty() {
+                    (0..n).map(|c| centre[c] + sd[c] * rng.normal()).collect()
+                } else {
+                    let d = pick(rng);
+                    (0..n).map(|c| centre[c] + d[c]).collect()
+                }
+            })
+            .collect()
+    };
+    // A measurement: each condition's seed noise from a deviation vector of its own (the
+    // conditions of an experiment are separate fills), plus the measurement noise.
+    let per_condition: Vec<Option<&Vec<f64>>> =
+        (0..input.conditions.len()).map(|_| (!s.deviations.is_empty()).then(|| pick(rng))).collect();
+    let base = reps(&s.base, &sd, input.base.len(), rng);
     let candidates = input
         .candidates
         .iter()
@@ -532,7 +711,11 @@ fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInp
                 .iter()
                 .map(|(m, r)| {
                     let centre = s.cand[e].iter().find(|l| l.0 == *m).map_or(&s.base, |l| &l.1);
-                    (*m, reps(centre, r.len(), rng))
+                    let sd: Vec<f64> = match s.ratio[e].iter().find(|l| l.0 == *m) {
+                        Some((_, ratio)) => (0..n).map(|c| (s.seed_var[c] * ratio[c]).sqrt()).collect(),
+                        None => sd.clone(),
+                    };
+                    (*m, reps(centre, &sd, r.len(), rng))
                 })
                 .collect(),
         })
@@ -543,8 +726,11 @@ fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInp
         .enumerate()
         .map(|(c, cell)| {
             let centre = if null { s.base[c] } else { cell.measured };
-            let spread = (cell.sigma_meas.powi(2) + s.seed_var[c]).sqrt();
-            Cell { measured: centre + spread * rng.normal(), ..cell.clone() }
+            let measured = match per_condition[cell.condition] {
+                Some(d) => centre + d[c] + cell.sigma_meas * rng.normal(),
+                None => centre + (cell.sigma_meas.powi(2) + s.seed_var[c]).sqrt() * rng.normal(),
+            };
+            Cell { measured, ..cell.clone() }
         })
         .collect();
     GapInput { conditions: input.conditions.clone(), groups: input.groups.clone(), cells, base, candidates }
@@ -561,7 +747,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             return Err(DiagnoseError(format!("base replicate {k} has {} values for {n} cells", r.len())));
         }
     }
-    let s = Surfaces::new(input)?;
+    let s = Surfaces::new(input, opt.own_seed_spread)?;
     let fitter = Fitter::new(&s, &input.cells, opt.grid);
     let sigma = fitter.sigma.clone();
     let dof = fitter.dof.clone();
@@ -611,6 +797,20 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         p,
         gap: omnibus_gap,
         targeted: None,
+        seed_spread: if s.own_spread {
+            format!(
+                "the base model's own spread over its {} seeds ({} degrees of freedom per cell)",
+                input.base.len(),
+                input.base.len() - 1
+            )
+        } else if input.candidates.is_empty() {
+            format!("the spread over the base model's {} seeds", input.base.len())
+        } else {
+            format!(
+                "pooled over the base model's {} seeds and every candidate variant's (a candidate that widens the spread widens it for all)",
+                input.base.len()
+            )
+        },
     };
 
     // Folds: one per group.
@@ -638,7 +838,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let mut boot_scores: Vec<Vec<(f64, f64)>> = Vec::with_capacity(opt.bootstrap);
     if !input.candidates.is_empty() {
         for _ in 0..opt.bootstrap {
-            boot_scores.push(held_out_all(&redraw(input, &s, false, &mut rng), &folds, opt.grid)?);
+            boot_scores.push(held_out_all(&redraw(input, &s, false, &mut rng), &folds, opt)?);
         }
     }
     // The signature compares directions cell by cell, each cell weighed as its deviance weighs
@@ -684,7 +884,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         let max_delta_g = scores.iter().map(|c| c.delta_g).fold(f64::NEG_INFINITY, f64::max);
         let mut null_max = Vec::with_capacity(opt.null_draws);
         for _ in 0..opt.null_draws {
-            let h = held_out_all(&redraw(input, &s, true, &mut rng), &folds, opt.grid)?;
+            let h = held_out_all(&redraw(input, &s, true, &mut rng), &folds, opt)?;
             null_max.push(h.iter().map(|(g0, ge)| g0 - ge).fold(f64::NEG_INFINITY, f64::max));
         }
         let reach = null_max.iter().filter(|x| **x >= max_delta_g).count();
@@ -773,6 +973,28 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
 mod tests {
     use super::*;
 
+    /// Three conditions in three groups, four features each (`f0.x` … `f3.x`), in condition
+    /// order; the measured values are set by the caller.
+    fn three_conditions(base: Replicates, candidates: Vec<CandidateRuns>, measured: &[f64]) -> GapInput {
+        let cells = (0..12)
+            .map(|i| Cell {
+                condition: i / 4,
+                feature: format!("f{}.x", i % 4),
+                region: None,
+                window: None,
+                measured: measured.get(i).copied().unwrap_or(0.0),
+                sigma_meas: 0.0,
+            })
+            .collect();
+        GapInput {
+            conditions: vec!["c0".into(), "c1".into(), "c2".into()],
+            groups: vec!["c0".into(), "c1".into(), "c2".into()],
+            cells,
+            base,
+            candidates,
+        }
+    }
+
     /// A synthetic library: 3 conditions × 4 features; candidate `a` shifts features 0 and 1
     /// linearly with its magnitude and more so in condition 2; `b` shifts feature 3.
     fn library(noise: f64, seed: u64) -> (GapInput, impl Fn(usize, usize, f64, f64) -> f64) {
@@ -798,27 +1020,14 @@ mod tests {
         let a2 = reps(2.0, 0.0);
         let b1 = reps(0.0, 1.0);
         let b2 = reps(0.0, 2.0);
-        let cells = (0..3)
-            .flat_map(|c| (0..4).map(move |f| (c, f)))
-            .map(|(c, f)| Cell {
-                condition: c,
-                feature: format!("f{f}.x"),
-                region: None,
-                window: None,
-                measured: 0.0,
-                sigma_meas: 0.0,
-            })
-            .collect();
-        let input = GapInput {
-            conditions: vec!["c0".into(), "c1".into(), "c2".into()],
-            groups: vec!["c0".into(), "c1".into(), "c2".into()],
-            cells,
+        let input = three_conditions(
             base,
-            candidates: vec![
+            vec![
                 CandidateRuns { name: "a".into(), neutral: 0.0, levels: vec![(1.0, a1), (2.0, a2)] },
                 CandidateRuns { name: "b".into(), neutral: 0.0, levels: vec![(1.0, b1), (2.0, b2)] },
             ],
-        };
+            &[],
+        );
         (input, model)
     }
 
@@ -987,5 +1196,160 @@ mod tests {
         let mpa = d.r#where.residuals.iter().find(|r| r.cell.condition == 0).unwrap();
         // (A tail beyond 10⁻³⁰⁰: held at the deviate of that tail.)
         assert!(mpa.dof.unwrap() >= 1000.0 && mpa.z <= -37.0, "{:?} {}", mpa.dof, mpa.z);
+    }
+
+    /// A library whose candidate widens the seed spread tenfold: `base` seeds of the base model
+    /// (σ 0.02), two of the candidate at each magnitude (σ 0.2); 3 conditions × 4 features.
+    fn widening_library(base: usize, seed: u64) -> (GapInput, impl Fn(usize, usize, f64) -> f64) {
+        let model = |c: usize, f: usize, a: f64| [1.0, 2.0, 3.0, 4.0][f] + 0.1 * c as f64 + a * (1.0 + f as f64);
+        let mut rng = Noise::new(seed);
+        let mut reps = |k: usize, a: f64, sd: f64| -> Replicates {
+            (0..k).map(|_| (0..12).map(|i| model(i / 4, i % 4, a) + sd * rng.normal()).collect()).collect()
+        };
+        let base_reps = reps(base, 0.0, 0.02);
+        let a1 = reps(2, 0.5, 0.2);
+        let a2 = reps(2, 1.0, 0.2);
+        let input = three_conditions(
+            base_reps,
+            vec![CandidateRuns { name: "a".into(), neutral: 0.0, levels: vec![(0.5, a1), (1.0, a2)] }],
+            &[],
+        );
+        (input, model)
+    }
+
+    /// With the base model's own spread a candidate that widens the spread no longer widens it
+    /// for the base model: noise is still not called a gap, and an effect of a few base σ is
+    /// found (six base seeds), which the spread pooled over the library of a two-seed base
+    /// hides (here, where the candidate's surface is exactly linear in its magnitude). Too few
+    /// base seeds for it are refused.
+    #[test]
+    fn a_candidate_that_widens_the_spread_does_not_widen_the_base_models() {
+        let opt = DiagnoseOptions { bootstrap: 20, null_draws: 100, ..Default::default() };
+        let (mut z2_own, mut z2_pooled, mut false_gaps) = (0.0, 0.0, 0);
+        for k in 0..10 {
+            for (base, z2) in [(6, &mut z2_own), (2, &mut z2_pooled)] {
+                let (mut input, model) = widening_library(base, 100 + k);
+                let mut rng = Noise::new(200 + k);
+                for (i, cell) in input.cells.iter_mut().enumerate() {
+                    cell.measured = model(i / 4, i % 4, 0.0) + 0.02 * rng.normal();
+                }
+                let d = diagnose(&input, &DiagnoseOptions { own_seed_spread: base == 6, ..opt }).unwrap();
+                *z2 += d.r#where.chi2 / 12.0 / 10.0;
+                if base == 6 {
+                    assert!(d.r#where.seed_spread.contains("own spread over its 6 seeds"), "{}", d.r#where.seed_spread);
+                    false_gaps += usize::from(d.top.is_some());
+                } else {
+                    assert!(d.r#where.seed_spread.contains("pooled"), "{}", d.r#where.seed_spread);
+                }
+            }
+        }
+        // Σz² per cell: near 1 with the base's own spread (its mean's error is counted with the
+        // fewest seeds of any variant, 2, so a little below), far below with the pooled one.
+        assert!((0.5..1.3).contains(&z2_own), "own spread: Σz²/cell {z2_own}");
+        assert!(z2_pooled < 0.2, "pooled spread: Σz²/cell {z2_pooled}");
+        assert!(false_gaps <= 1, "{false_gaps} of 10 noise-only datasets got a cause");
+        // An effect of 0.03 (1.5 to 6 base σ across the features) is found with the own spread,
+        // not with the pooled one.
+        let (mut found_own, mut found_pooled) = (0, 0);
+        for k in 0..5 {
+            for (base, found) in [(6, &mut found_own), (2, &mut found_pooled)] {
+                let (mut input, model) = widening_library(base, 300 + k);
+                let mut rng = Noise::new(400 + k);
+                for (i, cell) in input.cells.iter_mut().enumerate() {
+                    cell.measured = model(i / 4, i % 4, 0.03) + 0.02 * rng.normal();
+                }
+                let d = diagnose(&input, &DiagnoseOptions { own_seed_spread: base == 6, ..opt }).unwrap();
+                *found += usize::from(d.top.as_deref() == Some("a"));
+            }
+        }
+        assert!(found_own >= 4, "own spread found the effect {found_own} times of 5");
+        let (input, _) = widening_library(3, 1);
+        let e = diagnose(&input, &DiagnoseOptions { own_seed_spread: true, ..opt }).unwrap_err();
+        assert!(e.0.contains("at least 4 base seeds") && e.0.contains("--base-replicates"), "{e}");
+        assert!(
+            found_pooled + 2 <= found_own,
+            "pooled spread found the effect {found_pooled} times of 5, own {found_own}"
+        );
+    }
+
+    /// Seed noise that moves all of a condition's cells together, along the direction a
+    /// candidate moves them, is what an effect looks like; the library's seeds share it across
+    /// conditions (one fill for every speed), the data's do not. Noise alone still rarely gets
+    /// a cause (one of 20 expected at 5 %), and a real effect twice the noise's σ along the same
+    /// direction is found. (Here the grouped folds alone already hold the level: the worlds
+    /// that draw each cell independently name `a` as rarely. The twin validation is where
+    /// whole deviations made the difference, `docs/gap.md`.)
+    #[test]
+    fn seed_noise_along_a_candidates_direction_is_not_called_a_cause() {
+        let direction = |c: usize, f: usize| if f < 2 { 1.0 + 0.5 * c as f64 } else { 0.2 };
+        let model = |c: usize, f: usize, a: f64| [1.0, 2.0, 3.0, 4.0][f] + 0.1 * c as f64 + a * direction(c, f);
+        // One seed: a shift of σ 0.05 along the direction, and 0.005 per cell. A library seed
+        // fills one bed for all conditions, so its shift is one for all of them; the data's
+        // conditions are separate fills, each with a shift of its own.
+        let run = |a: f64, shared: bool, rng: &mut Noise| -> Vec<f64> {
+            let first = 0.05 * rng.normal();
+            let shift: Vec<f64> = (0..3).map(|c| if shared || c == 0 { first } else { 0.05 * rng.normal() }).collect();
+            (0..12)
+                .map(|i| model(i / 4, i % 4, a) + shift[i / 4] * direction(i / 4, i % 4) + 0.005 * rng.normal())
+                .collect()
+        };
+        let opt = DiagnoseOptions { bootstrap: 10, null_draws: 100, ..Default::default() };
+        let mut named = [0usize; 2];
+        for (k, truth) in [0.0, 0.1].into_iter().enumerate() {
+            for trial in 0..20u64 {
+                let mut rng = Noise::new(1000 * k as u64 + trial);
+                let seed_run = |a: f64, rng: &mut Noise| run(a, true, rng);
+                let reps =
+                    |a: f64, r: usize, rng: &mut Noise| -> Replicates { (0..r).map(|_| seed_run(a, rng)).collect() };
+                let base = reps(0.0, 3, &mut rng);
+                let levels_a = vec![(0.5, reps(0.5, 3, &mut rng)), (1.0, reps(1.0, 3, &mut rng))];
+                let b_model = |a: f64, rng: &mut Noise| -> Vec<f64> {
+                    let mut v = seed_run(0.0, rng);
+                    for c in 0..3 {
+                        v[4 * c + 3] += a;
+                    }
+                    v
+                };
+                let levels_b = vec![
+                    (0.5, (0..3).map(|_| b_model(0.5, &mut rng)).collect()),
+                    (1.0, (0..3).map(|_| b_model(1.0, &mut rng)).collect()),
+                ];
+                let y = run(truth, false, &mut rng);
+                let input = three_conditions(
+                    base,
+                    vec![
+                        CandidateRuns { name: "a".into(), neutral: 0.0, levels: levels_a },
+                        CandidateRuns { name: "b".into(), neutral: 0.0, levels: levels_b },
+                    ],
+                    &y,
+                );
+                let d = diagnose(&input, &opt).unwrap();
+                named[k] += usize::from(d.top.as_deref() == Some("a"));
+            }
+        }
+        assert!(named[0] <= 3, "noise alone got candidate a in {} of 20 worlds", named[0]);
+        assert!(named[1] >= 14, "an effect of twice the noise's σ was found in {} of 20", named[1]);
+    }
+
+    /// The no-effect worlds' seed noise: one deviation vector per library replicate, summing to
+    /// zero within its variant, scaled to one seed's variance; none with the own spread.
+    #[test]
+    fn the_worlds_seed_noise_is_the_librarys_replicates_whole() {
+        let (input, _) = widening_library(6, 5);
+        let s = Surfaces::new(&input, false).unwrap();
+        assert_eq!(s.deviations.len(), 6 + 2 + 2);
+        for c in 0..12 {
+            let base_sum: f64 = s.deviations[..6].iter().map(|d| d[c]).sum();
+            assert!(base_sum.abs() < 1e-12, "{base_sum}");
+            // Two seeds: the two deviations are opposite, each (r1 − r2)/√2.
+            let reps = &input.candidates[0].levels[0].1;
+            assert!((s.deviations[6][c] + s.deviations[7][c]).abs() < 1e-12);
+            assert!((s.deviations[6][c].abs() - (reps[0][c] - reps[1][c]).abs() / 2f64.sqrt()).abs() < 1e-12);
+            // Six seeds: Σd² / 6 is the base model's sample variance.
+            let (_, ss, _) = mean_var(&input.base, c);
+            let var: f64 = s.deviations[..6].iter().map(|d| d[c] * d[c]).sum::<f64>() / 6.0;
+            assert!((var - ss / 5.0).abs() < 1e-12 * (1.0 + var));
+        }
+        assert!(Surfaces::new(&input, true).unwrap().deviations.is_empty());
     }
 }

@@ -95,15 +95,33 @@ fn candidate_block(c: usize, e: &str, m: f64) -> String {
     format!("c{c}|{e}|{m}")
 }
 
+/// Replicate seeds of a diagnosis's library.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct LibraryReplicates {
+    /// Seeds of the base model in each condition: its mean is what every residual is measured
+    /// from, and from [`diagnose::OWN_SPREAD_REPLICATES`] seeds on its spread is the seed noise.
+    pub base: u32,
+    /// Seeds of each candidate at each magnitude.
+    pub candidates: u32,
+}
+
+impl LibraryReplicates {
+    /// The same count for the base model and the candidates.
+    pub fn all(n: u32) -> Self {
+        Self { base: n, candidates: n }
+    }
+}
+
 /// The study of a diagnosis's runs: every condition with the base model and with each candidate
-/// at each of its library magnitudes, `replicates` seeds each.
+/// at each of its library magnitudes, `replicates.base` and `replicates.candidates` seeds each
+/// (seeds `model.seed + r`, so a larger count adds runs to a smaller one's).
 pub fn library_study(
     name: &str,
     model: &Scenario,
     model_path: &Path,
     data: &Dataset,
     candidates: &[Candidate],
-    replicates: u32,
+    replicates: LibraryReplicates,
 ) -> Result<Study, String> {
     let mut blocks = Vec::new();
     for (ci, c) in data.conditions.iter().enumerate() {
@@ -111,7 +129,12 @@ pub fn library_study(
         let cond_scenario = condition_scenario(model, c)?;
         let set: Vec<AxisSpec> =
             fields.iter().map(|(f, v)| AxisSpec::Field { field: f.clone(), values: vec![v.clone()] }).collect();
-        blocks.push(BlockSpec { name: base_block(ci), axes: Vec::new(), extra: vec![set.clone()] });
+        blocks.push(BlockSpec {
+            name: base_block(ci),
+            axes: Vec::new(),
+            extra: vec![set.clone()],
+            replicates: Some(replicates.base),
+        });
         for e in candidates {
             for &m in &e.levels {
                 let mut point = set.clone();
@@ -125,7 +148,12 @@ pub fn library_study(
                     let own = if e.relative { field_number(&cond_scenario, f)? } else { 0.0 };
                     point.push(AxisSpec::Field { field: f.clone(), values: vec![number(e.value(m, own))] });
                 }
-                blocks.push(BlockSpec { name: candidate_block(ci, &e.name, m), axes: Vec::new(), extra: vec![point] });
+                blocks.push(BlockSpec {
+                    name: candidate_block(ci, &e.name, m),
+                    axes: Vec::new(),
+                    extra: vec![point],
+                    replicates: None,
+                });
             }
         }
     }
@@ -134,7 +162,7 @@ pub fn library_study(
         description: format!("candidate runs of the gap diagnosis of {}", data.spec.name),
         base: BaseSpec::Inline(Box::new(model.clone())),
         similarity: None,
-        replicates,
+        replicates: replicates.candidates,
         blocks,
     };
     let mut study = Study::resolve(spec, model_path).map_err(|e| e.to_string())?;
@@ -300,8 +328,8 @@ pub struct GapOptions {
     pub model: PathBuf,
     /// Candidates to try (all when empty).
     pub candidates: Vec<String>,
-    /// Replicate seeds per library point.
-    pub replicates: u32,
+    /// Replicate seeds of the library's base model and of its candidates.
+    pub replicates: LibraryReplicates,
     /// The cache of runs.
     pub cache: PathBuf,
     /// The report folder.
@@ -345,7 +373,7 @@ pub fn applicable(
 ) -> (Vec<Candidate>, Vec<(String, String)>) {
     let (mut kept, mut left_out) = (Vec::new(), Vec::new());
     for c in candidates {
-        match library_study("applicable", model, model_path, data, std::slice::from_ref(c), 2) {
+        match library_study("applicable", model, model_path, data, std::slice::from_ref(c), LibraryReplicates::all(2)) {
             Ok(_) => kept.push(c.clone()),
             Err(e) => left_out.push((c.name.clone(), e)),
         }

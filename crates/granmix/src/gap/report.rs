@@ -142,23 +142,33 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
         md,
         "Σz² = {:.1} over {} cells, p = {:.3} under χ²({}); {} cells beyond the Holm-corrected 5 % level. \
          t = (measured − model mean) / √(σ_meas² + σ_seed²(1 + 1/R)) has Student's distribution with the \
-         denominator's Welch–Satterthwaite degrees of freedom (dof; σ_seed is estimated from the replicates); \
+         denominator's Welch–Satterthwaite degrees of freedom (dof; σ_seed is {}); \
          z is the normal deviate with the same tail probability.\n",
         w.chi2,
         w.residuals.len(),
         w.p,
         w.residuals.len(),
-        w.residuals.iter().filter(|x| x.significant).count()
+        w.residuals.iter().filter(|x| x.significant).count(),
+        if w.seed_spread.is_empty() { "estimated from the replicates" } else { &w.seed_spread }
     );
     if let Some(t) = &w.targeted {
         let _ = writeln!(
             md,
             "Targeted test of the candidate library: the best candidate's held-out ΔG is {:.1}; in {} redrawn worlds \
-             without an effect (every library replicate and measurement drawn anew around the base model with its seed \
-             and measurement noise) the largest ΔG of any candidate passed {:.1} in 5 % of them; p = {:.3}. Σz² spends \
-             its degrees of freedom on every direction, this test only on the directions the candidates can take, so it \
-             finds a weak effect of one of them that Σz² misses.\n",
-            t.max_delta_g, t.draws, t.threshold, t.p
+             without an effect (every library replicate drawn anew around its variant's mean, every measurement around \
+             the base model's, {}, and with the measurement noise) the largest ΔG of any candidate passed {:.1} in 5 % \
+             of them; p = {:.3}. Σz² spends its degrees of freedom on every direction, this test only on the directions \
+             the candidates can take, so it finds a weak effect of one of them that Σz² misses.\n",
+            t.max_delta_g,
+            t.draws,
+            if w.seed_spread.starts_with("the base model's own") {
+                "each cell's seed noise drawn on its own with the spread of its variant"
+            } else {
+                "each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
+                 correlation is kept"
+            },
+            t.threshold,
+            t.p
         );
     }
     let _ =
