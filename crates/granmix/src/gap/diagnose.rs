@@ -1225,15 +1225,19 @@ mod tests {
     #[test]
     fn a_candidate_that_widens_the_spread_does_not_widen_the_base_models() {
         let opt = DiagnoseOptions { bootstrap: 20, null_draws: 100, ..Default::default() };
+        // The diagnosis of data with effect `a` (σ 0.02), own spread with six base seeds.
+        let diagnosis = |base: usize, library_seed: u64, data_seed: u64, a: f64| {
+            let (mut input, model) = widening_library(base, library_seed);
+            let mut rng = Noise::new(data_seed);
+            for (i, cell) in input.cells.iter_mut().enumerate() {
+                cell.measured = model(i / 4, i % 4, a) + 0.02 * rng.normal();
+            }
+            diagnose(&input, &DiagnoseOptions { own_seed_spread: base == 6, ..opt }).unwrap()
+        };
         let (mut z2_own, mut z2_pooled, mut false_gaps) = (0.0, 0.0, 0);
         for k in 0..10 {
             for (base, z2) in [(6, &mut z2_own), (2, &mut z2_pooled)] {
-                let (mut input, model) = widening_library(base, 100 + k);
-                let mut rng = Noise::new(200 + k);
-                for (i, cell) in input.cells.iter_mut().enumerate() {
-                    cell.measured = model(i / 4, i % 4, 0.0) + 0.02 * rng.normal();
-                }
-                let d = diagnose(&input, &DiagnoseOptions { own_seed_spread: base == 6, ..opt }).unwrap();
+                let d = diagnosis(base, 100 + k, 200 + k, 0.0);
                 *z2 += d.r#where.chi2 / 12.0 / 10.0;
                 if base == 6 {
                     assert!(d.r#where.seed_spread.contains("own spread over its 6 seeds"), "{}", d.r#where.seed_spread);
@@ -1253,12 +1257,7 @@ mod tests {
         let (mut found_own, mut found_pooled) = (0, 0);
         for k in 0..5 {
             for (base, found) in [(6, &mut found_own), (2, &mut found_pooled)] {
-                let (mut input, model) = widening_library(base, 300 + k);
-                let mut rng = Noise::new(400 + k);
-                for (i, cell) in input.cells.iter_mut().enumerate() {
-                    cell.measured = model(i / 4, i % 4, 0.03) + 0.02 * rng.normal();
-                }
-                let d = diagnose(&input, &DiagnoseOptions { own_seed_spread: base == 6, ..opt }).unwrap();
+                let d = diagnosis(base, 300 + k, 400 + k, 0.03);
                 *found += usize::from(d.top.as_deref() == Some("a"));
             }
         }
