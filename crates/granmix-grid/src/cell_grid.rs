@@ -1,6 +1,7 @@
 //! Uniform cell grid with counting-sort binning.
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 /// Most cells the grid may allocate per particle; a wider spread (a particle flung far away)
 /// coarsens the cells instead of exhausting memory.
@@ -94,10 +95,13 @@ impl CellGrid {
     pub fn bin(&mut self, positions: &[DVec3], min_cell_size: f64) {
         assert!(min_cell_size > 0.0, "cell size must be positive");
         let n = positions.len();
-        let (lo, hi) =
-            positions.iter().fold((DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)), |(lo, hi), p| {
-                (lo.min(*p), hi.max(*p))
-            });
+        // Minimum and maximum are exact, so the parallel reduction gives the same box.
+        let empty = || (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        let (lo, hi) = positions
+            .par_iter()
+            .with_min_len(4096)
+            .fold(empty, |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+            .reduce(empty, |(a, b), (c, d)| (a.min(c), b.max(d)));
         let (lo, hi) = if n == 0 { (DVec3::ZERO, DVec3::ZERO) } else { (lo, hi) };
         let extent = (hi - lo).max(DVec3::splat(0.0));
         let mut cell = min_cell_size;
@@ -120,7 +124,8 @@ impl CellGrid {
         let ncells = self.dims[0] * self.dims[1] * self.dims[2];
         let mut cell_of = std::mem::take(&mut self.cell_of);
         cell_of.clear();
-        cell_of.extend(positions.iter().map(|p| self.locate(*p) as u32));
+        let this = &*self;
+        cell_of.par_extend(positions.par_iter().with_min_len(4096).map(|p| this.locate(*p) as u32));
         self.cell_of = cell_of;
         self.cell_start.clear();
         self.cell_start.resize(ncells + 1, 0);
@@ -143,6 +148,18 @@ impl CellGrid {
             *slot += 1;
         }
         self.in_order = in_order;
+    }
+
+    /// Makes the grid what [`CellGrid::bin`] would give after the particles were reordered into
+    /// [`CellGrid::cell_order`] (the same box and cells, each particle's cell carried along, the
+    /// order the identity), without binning again.
+    pub fn adopt_cell_order(&mut self) {
+        let (cell_of, sorted) = (&self.cell_of, &self.sorted);
+        self.cursor.clear();
+        self.cursor.par_extend(sorted.par_iter().with_min_len(4096).map(|&i| cell_of[i as usize]));
+        std::mem::swap(&mut self.cell_of, &mut self.cursor);
+        self.sorted.par_iter_mut().enumerate().with_min_len(4096).for_each(|(k, s)| *s = k as u32);
+        self.in_order = true;
     }
 
     /// Cell containing `p`, clamped to the grid (so a stray particle lands in a border cell; pairs
@@ -182,6 +199,21 @@ mod tests {
             seen[i as usize] = true;
         }
         assert!(seen.iter().all(|&s| s));
+    }
+
+    #[test]
+    fn adopting_the_cell_order_equals_binning_the_reordered_particles() {
+        let pts: Vec<DVec3> =
+            (0..5000).map(|i| DVec3::new((i * 37 % 101) as f64, (i * 53 % 97) as f64, (i * 11 % 89) as f64)).collect();
+        let mut g = CellGrid::new();
+        g.bin(&pts, 7.0);
+        let reordered: Vec<DVec3> = g.cell_order().iter().map(|&i| pts[i as usize]).collect();
+        g.adopt_cell_order();
+        let mut fresh = CellGrid::new();
+        fresh.bin(&reordered, 7.0);
+        assert!(fresh.in_cell_order() && g.in_cell_order());
+        assert_eq!((g.origin, g.cell_size, g.dims), (fresh.origin, fresh.cell_size, fresh.dims));
+        assert_eq!((&g.cell_start, &g.sorted, &g.cell_of), (&fresh.cell_start, &fresh.sorted, &fresh.cell_of));
     }
 
     #[test]

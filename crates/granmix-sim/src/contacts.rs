@@ -9,6 +9,7 @@ use crate::walls::PlaneWall;
 use crate::world::RemovedParticle;
 use granmix_contact::ContactHistory;
 use granmix_grid::{CellGrid, NeighborList, NonFiniteParticle};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
@@ -66,7 +67,8 @@ pub struct RebuildTimes {
 pub struct ContactState {
     /// Verlet half list over the current particle order.
     pub list: NeighborList,
-    /// History of pair `p` of `list` (oriented from `i` to `j`).
+    /// History of pair `p` of `list` (oriented from `i` to `j`); meaningful only where
+    /// `pair_touching[p]` is 1 (other slots may hold a stale history).
     pub pair_history: Vec<ContactHistory>,
     /// 1 if pair `p` touched at the last force evaluation.
     pub pair_touching: Vec<u8>,
@@ -89,8 +91,10 @@ pub struct ContactState {
     /// when out of date).
     #[serde(skip)]
     pub mesh_slots_in_use: Vec<u8>,
+    /// Per block of [`COLLECT_BLOCK`] particles, the touching pairs collected at a rebuild and
+    /// the pair index each goes to in the new list (`u32::MAX`: none).
     #[serde(skip)]
-    carried: Vec<CarriedContact>,
+    carried: Vec<(Vec<CarriedContact>, Vec<u32>)>,
     #[serde(skip)]
     order: Vec<u32>,
     #[serde(skip)]
@@ -115,7 +119,12 @@ impl ContactState {
                 + self.wall_candidates.capacity() * size_of::<(u32, u32)>()
                 + self.mesh_candidates.memory_bytes()
                 + self.mesh_slots_in_use.capacity(),
-            scratch: self.carried.capacity() * size_of::<CarriedContact>()
+            scratch: self
+                .carried
+                .iter()
+                .map(|(c, at)| c.capacity() * size_of::<CarriedContact>() + at.capacity() * size_of::<u32>())
+                .sum::<usize>()
+                + self.carried.capacity() * size_of::<(Vec<CarriedContact>, Vec<u32>)>()
                 + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
                 + self.wall_scratch.capacity() * history
                 + self.mesh_scratch.capacity() * size_of::<MeshSlot>(),
@@ -138,7 +147,7 @@ impl ContactState {
     /// Every active pair contact keyed by ids (sorted), e.g. for checkpoints and tests.
     pub fn active_contacts(&self, particles: &ParticleSet) -> Vec<CarriedContact> {
         let mut out = Vec::new();
-        collect_active(&self.list, &self.pair_history, particles, &mut out);
+        collect_active(&self.list, &self.pair_history, &self.pair_touching, particles, &mut out);
         out
     }
 
@@ -189,6 +198,7 @@ impl ContactState {
         if n > 0 {
             grid.bin(&particles.position, cell);
             self.order.clear();
+            let order_is_grids = order.is_none();
             match order {
                 Some(o) => {
                     assert_eq!(o.len(), n, "an ordering must name every particle once");
@@ -215,14 +225,7 @@ impl ContactState {
             let order = &self.order;
             particles.permute(order, scratch);
             if self.n_planes > 0 {
-                let np = self.n_planes;
-                self.wall_scratch.clear();
-                self.wall_scratch.extend(
-                    order
-                        .iter()
-                        .flat_map(|&o| self.wall_history[o as usize * np..(o as usize + 1) * np].iter().copied()),
-                );
-                std::mem::swap(&mut self.wall_history, &mut self.wall_scratch);
+                permute_blocks(&mut self.wall_history, self.n_planes, order, &mut self.wall_scratch);
             }
             // Particles inserted since the last build sit at the end, with no tool contacts yet.
             // A world without tools holds no tool slots at all.
@@ -230,7 +233,12 @@ impl ContactState {
                 self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
                 permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
             }
-            grid.bin(&particles.position, cell);
+            if order_is_grids && !removed_any {
+                // The particles are now in the grid's own cell order: the same grid, renumbered.
+                grid.adopt_cell_order();
+            } else {
+                grid.bin(&particles.position, cell);
+            }
         }
         let n = particles.len();
         if !self.mesh_slots.is_empty() {
@@ -257,13 +265,14 @@ impl ContactState {
 
         let t4 = Instant::now();
         self.rebuild_times.walls += t4 - t3;
-        self.pair_history.clear();
-        self.pair_history.resize(self.list.pair_count(), ContactHistory::ZERO);
-        self.pair_touching.clear();
-        self.pair_touching.resize(self.list.pair_count(), 0);
-        if !carried.is_empty() {
+        let pairs = self.list.pair_count();
+        // Only the touching flags are cleared: a pair's history is read only while its flag is
+        // set, and the pair kernel clears it when a contact starts.
+        self.pair_history.resize(pairs, ContactHistory::ZERO);
+        zero_fill(&mut self.pair_touching, pairs, 0);
+        if carried.iter().any(|(c, _)| !c.is_empty()) {
             // Slot of every persistent id after the reorder, then each carried contact is found
-            // in the (sorted) row of its lower slot.
+            // in the (sorted) row of its lower slot: the searches in parallel, the writes after.
             self.slot_of_id.clear();
             self.slot_of_id.resize(particles.id_capacity(), u32::MAX);
             for (k, id) in particles.id.iter().enumerate() {
@@ -271,16 +280,26 @@ impl ContactState {
             }
             let offsets = self.list.offsets();
             let neighbors = self.list.neighbors();
-            for c in &carried {
-                let (sa, sb) = (self.slot_of_id[c.a.0 as usize], self.slot_of_id[c.b.0 as usize]);
-                if sa == u32::MAX || sb == u32::MAX {
-                    continue; // a partner left the simulation
-                }
-                let (lo, hi, h) = if sa < sb { (sa, sb, c.history) } else { (sb, sa, c.history.flipped()) };
-                let row = offsets[lo as usize] as usize..offsets[lo as usize + 1] as usize;
-                if let Ok(k) = neighbors[row.clone()].binary_search(&hi) {
-                    self.pair_history[row.start + k] = h;
-                    self.pair_touching[row.start + k] = 1;
+            let slot_of_id = &self.slot_of_id;
+            carried.par_iter_mut().for_each(|(contacts, at)| {
+                at.clear();
+                at.extend(contacts.iter().map(|c| {
+                    let (sa, sb) = (slot_of_id[c.a.0 as usize], slot_of_id[c.b.0 as usize]);
+                    if sa == u32::MAX || sb == u32::MAX {
+                        return u32::MAX; // a partner left the simulation
+                    }
+                    let (lo, hi) = (sa.min(sb), sa.max(sb));
+                    let row = offsets[lo as usize] as usize..offsets[lo as usize + 1] as usize;
+                    neighbors[row.clone()].binary_search(&hi).map_or(u32::MAX, |k| (row.start + k) as u32)
+                }));
+            });
+            for (contacts, at) in &carried {
+                for (c, &at) in contacts.iter().zip(at) {
+                    if at != u32::MAX {
+                        let flipped = slot_of_id[c.a.0 as usize] > slot_of_id[c.b.0 as usize];
+                        self.pair_history[at as usize] = if flipped { c.history.flipped() } else { c.history };
+                        self.pair_touching[at as usize] = 1;
+                    }
                 }
             }
         }
@@ -298,8 +317,52 @@ impl ContactState {
     }
 }
 
-/// Active contacts, using the touching flags to skip the many near-miss pairs.
+/// Particles per block of the parallel collection of touching pairs at a rebuild.
+const COLLECT_BLOCK: usize = 2048;
+
+/// Active contacts, using the touching flags to skip the many near-miss pairs: each block of
+/// [`COLLECT_BLOCK`] particles into its own buffer of `out`, the blocks in parallel.
 fn collect_touching(
+    list: &NeighborList,
+    history: &[ContactHistory],
+    touching: &[u8],
+    particles: &ParticleSet,
+    out: &mut Vec<(Vec<CarriedContact>, Vec<u32>)>,
+) {
+    out.iter_mut().for_each(|(c, _)| c.clear());
+    let n = particles.len();
+    if history.len() != list.pair_count() || touching.len() != history.len() || list.offsets().len() != n + 1 {
+        return;
+    }
+    let offsets = list.offsets();
+    let neighbors = list.neighbors();
+    out.resize_with(n.div_ceil(COLLECT_BLOCK), Default::default);
+    out.par_iter_mut().enumerate().for_each(|(b, (block, _))| {
+        for i in b * COLLECT_BLOCK..((b + 1) * COLLECT_BLOCK).min(n) {
+            let idi = particles.id[i];
+            for p in offsets[i] as usize..offsets[i + 1] as usize {
+                if touching[p] == 0 || history[p] == ContactHistory::ZERO {
+                    continue;
+                }
+                let (h, idj) = (history[p], particles.id[neighbors[p] as usize]);
+                block.push(if idi < idj {
+                    CarriedContact { a: idi, b: idj, history: h }
+                } else {
+                    CarriedContact { a: idj, b: idi, history: h.flipped() }
+                });
+            }
+        }
+    });
+}
+
+/// Sets `v` to `len` copies of `value`, in parallel over what it already holds.
+fn zero_fill<T: Copy + Send + Sync>(v: &mut Vec<T>, len: usize, value: T) {
+    v.truncate(len);
+    v.par_chunks_mut(8192).for_each(|c| c.fill(value));
+    v.resize(len, value);
+}
+
+fn collect_active(
     list: &NeighborList,
     history: &[ContactHistory],
     touching: &[u8],
@@ -307,51 +370,15 @@ fn collect_touching(
     out: &mut Vec<CarriedContact>,
 ) {
     out.clear();
-    let n = particles.len();
-    if history.len() != list.pair_count() || touching.len() != history.len() || list.offsets().len() != n + 1 {
-        return;
-    }
-    let offsets = list.offsets();
-    let neighbors = list.neighbors();
-    for i in 0..n {
-        let idi = particles.id[i];
-        for p in offsets[i] as usize..offsets[i + 1] as usize {
-            if touching[p] == 0 || history[p] == ContactHistory::ZERO {
-                continue;
-            }
-            let (h, idj) = (history[p], particles.id[neighbors[p] as usize]);
-            out.push(if idi < idj {
-                CarriedContact { a: idi, b: idj, history: h }
-            } else {
-                CarriedContact { a: idj, b: idi, history: h.flipped() }
-            });
-        }
-    }
-}
-
-fn collect_active(
-    list: &NeighborList,
-    history: &[ContactHistory],
-    particles: &ParticleSet,
-    out: &mut Vec<CarriedContact>,
-) {
-    collect_active_unsorted(list, history, particles, out);
-    out.sort_unstable_by_key(|c| (c.a, c.b));
-}
-
-fn collect_active_unsorted(
-    list: &NeighborList,
-    history: &[ContactHistory],
-    particles: &ParticleSet,
-    out: &mut Vec<CarriedContact>,
-) {
-    out.clear();
-    if history.len() != list.pair_count() || list.offsets().len() != particles.len() + 1 {
+    if history.len() != list.pair_count()
+        || touching.len() != history.len()
+        || list.offsets().len() != particles.len() + 1
+    {
         return;
     }
     for (p, (i, j)) in list.pairs().enumerate() {
         let h = history[p];
-        if h != ContactHistory::ZERO {
+        if touching[p] != 0 && h != ContactHistory::ZERO {
             let (idi, idj) = (particles.id[i], particles.id[j]);
             out.push(if idi < idj {
                 CarriedContact { a: idi, b: idj, history: h }
@@ -360,4 +387,5 @@ fn collect_active_unsorted(
             });
         }
     }
+    out.sort_unstable_by_key(|c| (c.a, c.b));
 }

@@ -214,7 +214,12 @@ fn run_chunk_body(
                 }
                 continue;
             }
-            touching[q] = 1;
+            if touching[q] == 0 {
+                // A new contact starts from no history; the slot may hold a stale one (a
+                // rebuild leaves the histories of non-touching pairs as they were).
+                touching[q] = 1;
+                h[q] = ContactHistory::ZERO;
+            }
             lanes.slot[lanes.used] = (i, j, q);
             lanes.used += 1;
             if lanes.used == LANES {

@@ -159,9 +159,15 @@ pub(crate) fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], 
 /// Like [`permute_vec`] for `width` consecutive entries per particle.
 pub(crate) fn permute_blocks<T: Copy + Send + Sync>(v: &mut Vec<T>, width: usize, order: &[u32], scratch: &mut Vec<T>) {
     use rayon::prelude::*;
+    let Some(&fill) = v.first() else {
+        scratch.clear();
+        std::mem::swap(v, scratch);
+        return;
+    };
     scratch.clear();
-    scratch.par_extend(
-        order.par_iter().flat_map_iter(|&o| v[o as usize * width..(o as usize + 1) * width].iter().copied()),
-    );
+    scratch.resize(order.len() * width, fill);
+    scratch.par_chunks_mut(width).zip(order.par_iter()).with_min_len(1024).for_each(|(out, &o)| {
+        out.copy_from_slice(&v[o as usize * width..(o as usize + 1) * width]);
+    });
     std::mem::swap(v, scratch);
 }
