@@ -3,6 +3,7 @@
 //! reordering: before a rebuild every active contact is stored under its pair of persistent
 //! [`ParticleId`]s, and each new pair looks its state up again.
 
+use crate::forces::PairScratch;
 use crate::mesh_walls::{MeshCandidates, MeshSlot, MESH_SLOTS};
 use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
@@ -67,8 +68,8 @@ pub struct RebuildTimes {
 pub struct ContactState {
     /// Verlet half list over the current particle order.
     pub list: NeighborList,
-    /// History of pair `p` of `list` (oriented from `i` to `j`); meaningful only where
-    /// `pair_touching[p]` is 1 (other slots may hold a stale history).
+    /// History of pair `p` of `list` (oriented from `i` to `j`); zero for a pair that did not
+    /// touch at the last force evaluation.
     pub pair_history: Vec<ContactHistory>,
     /// 1 if pair `p` touched at the last force evaluation.
     pub pair_touching: Vec<u8>,
@@ -91,6 +92,9 @@ pub struct ContactState {
     /// when out of date).
     #[serde(skip)]
     pub mesh_slots_in_use: Vec<u8>,
+    /// Buffers of the deferred pair stage (derived, never saved).
+    #[serde(skip)]
+    pub(crate) pair_scratch: PairScratch,
     /// Per block of [`COLLECT_BLOCK`] particles, the touching pairs collected at a rebuild and
     /// the pair index each goes to in the new list (`u32::MAX`: none).
     #[serde(skip)]
@@ -119,11 +123,12 @@ impl ContactState {
                 + self.wall_candidates.capacity() * size_of::<(u32, u32)>()
                 + self.mesh_candidates.memory_bytes()
                 + self.mesh_slots_in_use.capacity(),
-            scratch: self
-                .carried
-                .iter()
-                .map(|(c, at)| c.capacity() * size_of::<CarriedContact>() + at.capacity() * size_of::<u32>())
-                .sum::<usize>()
+            scratch: self.pair_scratch.memory_bytes()
+                + self
+                    .carried
+                    .iter()
+                    .map(|(c, at)| c.capacity() * size_of::<CarriedContact>() + at.capacity() * size_of::<u32>())
+                    .sum::<usize>()
                 + self.carried.capacity() * size_of::<(Vec<CarriedContact>, Vec<u32>)>()
                 + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
                 + self.wall_scratch.capacity() * history
@@ -185,7 +190,8 @@ impl ContactState {
         self.mesh_slots_in_use.clear();
         let mut carried = std::mem::take(&mut self.carried);
         let t0 = Instant::now();
-        collect_touching(&self.list, &self.pair_history, &self.pair_touching, particles, &mut carried);
+        let histories_cleared =
+            collect_touching(&self.list, &mut self.pair_history, &self.pair_touching, particles, &mut carried);
         let t1 = Instant::now();
         self.rebuild_times.collect += t1 - t0;
 
@@ -266,8 +272,11 @@ impl ContactState {
         let t4 = Instant::now();
         self.rebuild_times.walls += t4 - t3;
         let pairs = self.list.pair_count();
-        // Only the touching flags are cleared: a pair's history is read only while its flag is
-        // set, and the pair kernel clears it when a contact starts.
+        // The collection left every history zero (the pair kernel zeroes a pair's history when
+        // it stops touching), so only the new slots need filling.
+        if !histories_cleared {
+            self.pair_history.clear();
+        }
         self.pair_history.resize(pairs, ContactHistory::ZERO);
         zero_fill(&mut self.pair_touching, pairs, 0);
         if carried.iter().any(|(c, _)| !c.is_empty()) {
@@ -321,38 +330,69 @@ impl ContactState {
 const COLLECT_BLOCK: usize = 2048;
 
 /// Active contacts, using the touching flags to skip the many near-miss pairs: each block of
-/// [`COLLECT_BLOCK`] particles into its own buffer of `out`, the blocks in parallel.
+/// [`COLLECT_BLOCK`] particles into its own buffer of `out`, the blocks in parallel. Every
+/// history it takes is set to zero, so that all of `history` is zero afterwards (near-miss
+/// pairs hold none); returns `false`, collecting nothing and clearing nothing, when the list
+/// does not match the particles.
 fn collect_touching(
     list: &NeighborList,
-    history: &[ContactHistory],
+    history: &mut [ContactHistory],
     touching: &[u8],
     particles: &ParticleSet,
     out: &mut Vec<(Vec<CarriedContact>, Vec<u32>)>,
-) {
+) -> bool {
     out.iter_mut().for_each(|(c, _)| c.clear());
     let n = particles.len();
     if history.len() != list.pair_count() || touching.len() != history.len() || list.offsets().len() != n + 1 {
+        return false;
+    }
+    out.resize_with(n.div_ceil(COLLECT_BLOCK), Default::default);
+    collect_blocks(list, history, touching, particles, 0, out);
+    true
+}
+
+/// [`collect_touching`] for the blocks of `out`, the first being block `first`, halving the
+/// range in parallel; `history` starts at the first pair of block `first`.
+fn collect_blocks(
+    list: &NeighborList,
+    history: &mut [ContactHistory],
+    touching: &[u8],
+    particles: &ParticleSet,
+    first: usize,
+    out: &mut [(Vec<CarriedContact>, Vec<u32>)],
+) {
+    let n = particles.len();
+    let offsets = list.offsets();
+    let row = |b: usize| (b * COLLECT_BLOCK).min(n);
+    if out.len() > 1 {
+        let mid = out.len() / 2;
+        let split = (offsets[row(first + mid)] - offsets[row(first)]) as usize;
+        let (hl, hr) = history.split_at_mut(split);
+        let (ol, or) = out.split_at_mut(mid);
+        rayon::join(
+            || collect_blocks(list, hl, touching, particles, first, ol),
+            || collect_blocks(list, hr, touching, particles, first + mid, or),
+        );
         return;
     }
-    let offsets = list.offsets();
+    let Some((block, _)) = out.first_mut() else { return };
     let neighbors = list.neighbors();
-    out.resize_with(n.div_ceil(COLLECT_BLOCK), Default::default);
-    out.par_iter_mut().enumerate().for_each(|(b, (block, _))| {
-        for i in b * COLLECT_BLOCK..((b + 1) * COLLECT_BLOCK).min(n) {
-            let idi = particles.id[i];
-            for p in offsets[i] as usize..offsets[i + 1] as usize {
-                if touching[p] == 0 || history[p] == ContactHistory::ZERO {
-                    continue;
-                }
-                let (h, idj) = (history[p], particles.id[neighbors[p] as usize]);
-                block.push(if idi < idj {
-                    CarriedContact { a: idi, b: idj, history: h }
-                } else {
-                    CarriedContact { a: idj, b: idi, history: h.flipped() }
-                });
+    let h0 = offsets[row(first)] as usize;
+    for i in row(first)..row(first + 1) {
+        let idi = particles.id[i];
+        for p in offsets[i] as usize..offsets[i + 1] as usize {
+            if touching[p] == 0 || history[p - h0] == ContactHistory::ZERO {
+                continue;
             }
+            let (h, idj) =
+                (std::mem::replace(&mut history[p - h0], ContactHistory::ZERO), particles.id[neighbors[p] as usize]);
+            block.push(if idi < idj {
+                CarriedContact { a: idi, b: idj, history: h }
+            } else {
+                CarriedContact { a: idj, b: idi, history: h.flipped() }
+            });
         }
-    });
+    }
 }
 
 /// Sets `v` to `len` copies of `value`, in parallel over what it already holds.

@@ -45,14 +45,15 @@ pub fn reset_forces(particles: &mut ParticleSet, gravity: DVec3) {
         });
 }
 
-/// Adds all particle–particle contact forces and torques.
+/// Adds all particle–particle contact forces and torques; returns `true` when it took the
+/// deferred path ([`deferring_pays`]).
 pub fn pair_forces(
     particles: &mut ParticleSet,
     contacts: &mut ContactState,
     table: &PairTable,
     law: &ContactLaw,
     dt: f64,
-) {
+) -> bool {
     let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
     let list = &contacts.list;
     let inputs = PairInputs {
@@ -71,7 +72,12 @@ pub fn pair_forces(
     };
     let nchunks = inputs.bounds.len() - 1;
     if nchunks == 0 {
-        return;
+        return false;
+    }
+    if deferring_pays(&inputs, rayon::current_num_threads()) {
+        let ContactState { pair_history, pair_touching, pair_scratch, .. } = contacts;
+        deferred_pair_forces(&inputs, pair_scratch, pair_history, pair_touching, force, torque);
+        return true;
     }
     let history = &mut contacts.pair_history[..];
     let touching_all = &mut contacts.pair_touching[..];
@@ -89,6 +95,7 @@ pub fn pair_forces(
         let (_, c) = touching_all.split_at_mut(h0);
         run_chunks(&inputs, first, nchunks, f, t, h, c);
     }
+    false
 }
 
 /// Runs chunks `first, first + 2, …` below `end` in parallel; `f`, `t` start at particle
@@ -159,31 +166,103 @@ fn run_chunk_avx2(
     run_chunk_body(inp, k, f, t, h, touching);
 }
 
-/// Pending contacts of a chunk: `(i, j, q)` per used lane (particle indices, pair index).
+/// Pending contacts of a chunk or block: `(i, j, q)` per used lane (particle indices, pair
+/// index in the history slices).
 struct Lanes {
     slot: [(usize, usize, usize); LANES],
     used: usize,
 }
 
-/// Per-row accumulator of the force and torque on particle `i`.
-struct RowSum {
+/// Where evaluated contacts go, in pair order.
+trait ContactSink {
+    /// Row `i` starts.
+    fn begin_row(&mut self, i: usize);
+    /// Row `i` ended with `contacts` contacts.
+    fn end_row(&mut self, i: usize, contacts: u32);
+    /// Contact `(i, j)`: the force on `i` [N], the torques on `i` and on `j` [N m].
+    fn add(&mut self, i: usize, j: usize, force_on_i: DVec3, torque_on_i: DVec3, torque_on_j: DVec3);
+    /// The last contact was added.
+    fn finish(&mut self);
+}
+
+/// Adds each contact to the particles at once: row sums are added to particle `i` when its
+/// row ends, reactions to `j` at once (slices start at particle `base`).
+struct Direct<'a> {
+    base: usize,
+    f: &'a mut [DVec3],
+    t: &'a mut [DVec3],
     i: usize,
     force: DVec3,
     torque: DVec3,
     open: bool,
 }
 
-impl RowSum {
-    /// Adds the row's sums to particle `i` (slices start at particle `base`).
+impl Direct<'_> {
     #[inline(always)]
-    fn commit(&self, base: usize, f: &mut [DVec3], t: &mut [DVec3]) {
+    fn commit(&mut self) {
         if self.open {
-            f[self.i - base] += self.force;
-            t[self.i - base] += self.torque;
+            self.f[self.i - self.base] += self.force;
+            self.t[self.i - self.base] += self.torque;
         }
     }
 }
 
+impl ContactSink for Direct<'_> {
+    #[inline(always)]
+    fn begin_row(&mut self, _: usize) {}
+    #[inline(always)]
+    fn end_row(&mut self, _: usize, _: u32) {}
+    #[inline(always)]
+    fn add(&mut self, i: usize, j: usize, force_on_i: DVec3, torque_on_i: DVec3, torque_on_j: DVec3) {
+        if !self.open || self.i != i {
+            self.commit();
+            (self.i, self.force, self.torque, self.open) = (i, DVec3::ZERO, DVec3::ZERO, true);
+        }
+        self.force += force_on_i;
+        self.torque += torque_on_i;
+        self.f[j - self.base] -= force_on_i;
+        self.t[j - self.base] += torque_on_j;
+    }
+    #[inline(always)]
+    fn finish(&mut self) {
+        self.commit();
+    }
+}
+
+/// Keeps each row's sums and each contact's reaction for [`accumulate_chunk`] (row slices
+/// start at row `base`).
+struct Deferred<'a> {
+    base: usize,
+    rows: RowOut<'a>,
+    reactions: &'a mut Vec<Reaction>,
+    first: u32,
+}
+
+impl ContactSink for Deferred<'_> {
+    #[inline(always)]
+    fn begin_row(&mut self, i: usize) {
+        let k = i - self.base;
+        self.rows.force[k] = DVec3::ZERO;
+        self.rows.torque[k] = DVec3::ZERO;
+        self.rows.first[k] = self.first;
+    }
+    #[inline(always)]
+    fn end_row(&mut self, i: usize, contacts: u32) {
+        self.rows.contacts[i - self.base] = contacts;
+        self.first += contacts;
+    }
+    #[inline(always)]
+    fn add(&mut self, i: usize, j: usize, force_on_i: DVec3, torque_on_i: DVec3, torque_on_j: DVec3) {
+        let k = i - self.base;
+        self.rows.force[k] += force_on_i;
+        self.rows.torque[k] += torque_on_i;
+        self.reactions.push(Reaction { force_on_i, torque_on_j, j: j as u32 });
+    }
+    #[inline(always)]
+    fn finish(&mut self) {}
+}
+
+/// One chunk, directly into the particles.
 #[inline(always)]
 fn run_chunk_body(
     inp: &PairInputs<'_>,
@@ -194,12 +273,27 @@ fn run_chunk_body(
     touching: &mut [u8],
 ) {
     let base = inp.bounds[k] as usize;
-    let hbase = inp.offsets[base] as usize;
+    let mut sink = Direct { base, f, t, i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
+    evaluate_rows(inp, base..inp.bounds[k + 1] as usize, h, touching, &mut sink);
+}
+
+/// Evaluates the contacts of `rows` in pair order into `sink`; `h` and `touching` start at the
+/// first pair of the first row.
+#[inline(always)]
+fn evaluate_rows<S: ContactSink>(
+    inp: &PairInputs<'_>,
+    rows: std::ops::Range<usize>,
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+    sink: &mut S,
+) {
+    let hbase = inp.offsets[rows.start] as usize;
     let mut lanes = Lanes { slot: [(0, 0, 0); LANES], used: 0 };
-    let mut row = RowSum { i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
-    for i in base..inp.bounds[k + 1] as usize {
+    for i in rows {
         let xi = inp.position[i];
         let ri = inp.radius[i];
+        sink.begin_row(i);
+        let mut count = 0u32;
         for p in inp.offsets[i] as usize..inp.offsets[i + 1] as usize {
             let j = inp.neighbors[p] as usize;
             let d = xi - inp.position[j];
@@ -215,20 +309,22 @@ fn run_chunk_body(
                 continue;
             }
             if touching[q] == 0 {
-                // A new contact starts from no history; the slot may hold a stale one (a
-                // rebuild leaves the histories of non-touching pairs as they were).
+                // A new contact starts from no history (the slot holds none already unless the
+                // state came from elsewhere with a stale one).
                 touching[q] = 1;
                 h[q] = ContactHistory::ZERO;
             }
+            count += 1;
             lanes.slot[lanes.used] = (i, j, q);
             lanes.used += 1;
             if lanes.used == LANES {
-                flush(inp, &mut lanes, &mut row, base, f, t, h);
+                flush(inp, &mut lanes, h, sink);
             }
         }
+        sink.end_row(i, count);
     }
-    flush(inp, &mut lanes, &mut row, base, f, t, h);
-    row.commit(base, f, t);
+    flush(inp, &mut lanes, h, sink);
+    sink.finish();
 }
 
 #[inline(always)]
@@ -246,19 +342,9 @@ fn gather1(a: &[f64], idx: [usize; LANES]) -> F4 {
     F4([a[idx[0]], a[idx[1]], a[idx[2]], a[idx[3]]])
 }
 
-/// Evaluates the pending lanes and adds their results in pair order: the sequence of additions
-/// into every particle is the one of a plain loop over the list (row sums are added to particle
-/// `i` when its row ends, reactions to `j` at once).
+/// Evaluates the pending lanes and hands their results to `sink` in pair order.
 #[inline(always)]
-fn flush(
-    inp: &PairInputs<'_>,
-    lanes: &mut Lanes,
-    row: &mut RowSum,
-    base: usize,
-    f: &mut [DVec3],
-    t: &mut [DVec3],
-    h: &mut [ContactHistory],
-) {
+fn flush<S: ContactSink>(inp: &PairInputs<'_>, lanes: &mut Lanes, h: &mut [ContactHistory], sink: &mut S) {
     let used = lanes.used;
     if used == 0 {
         return;
@@ -310,17 +396,270 @@ fn flush(
             shear: DVec3::from_array(batch.shear.get(l)),
             rolling_torque: DVec3::from_array(batch.rolling_torque.get(l)),
         };
-        if !row.open || row.i != i {
-            row.commit(base, f, t);
-            *row = RowSum { i, force: DVec3::ZERO, torque: DVec3::ZERO, open: true };
-        }
-        let fo = DVec3::from_array(out.force_on_i.get(l));
-        row.force += fo;
-        row.torque += DVec3::from_array(out.torque_on_i.get(l));
-        f[j - base] -= fo;
-        t[j - base] += DVec3::from_array(out.torque_on_j.get(l));
+        sink.add(
+            i,
+            j,
+            DVec3::from_array(out.force_on_i.get(l)),
+            DVec3::from_array(out.torque_on_i.get(l)),
+            DVec3::from_array(out.torque_on_j.get(l)),
+        );
     }
     lanes.used = 0;
+}
+
+/// Rows (particles) per block of the deferred evaluation.
+const EVAL_BLOCK: usize = 512;
+
+/// What a contact adds to its second particle `j`, kept from the deferred evaluation for the
+/// accumulation.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Reaction {
+    /// Force on `i` [N], subtracted from `j`'s.
+    force_on_i: DVec3,
+    /// Torque on `j` [N m].
+    torque_on_j: DVec3,
+    /// The particle `j`.
+    j: u32,
+}
+
+/// Buffers of the deferred pair stage, reused from step to step (no simulation state).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PairScratch {
+    /// Sum over row `i`'s contacts of the force on `i` [N], in pair order.
+    row_force: Vec<DVec3>,
+    /// Sum over row `i`'s contacts of the torque on `i` [N m], in pair order.
+    row_torque: Vec<DVec3>,
+    /// Contacts of row `i`.
+    row_contacts: Vec<u32>,
+    /// Index of row `i`'s first reaction in its block's buffer.
+    row_first: Vec<u32>,
+    /// Per block of [`EVAL_BLOCK`] rows, the reactions of its contacts in pair order.
+    reactions: Vec<Vec<Reaction>>,
+}
+
+impl PairScratch {
+    /// Heap bytes held (capacities).
+    pub(crate) fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        (self.row_force.capacity() + self.row_torque.capacity()) * size_of::<DVec3>()
+            + (self.row_contacts.capacity() + self.row_first.capacity()) * size_of::<u32>()
+            + self.reactions.iter().map(|r| r.capacity() * size_of::<Reaction>()).sum::<usize>()
+            + self.reactions.capacity() * size_of::<Vec<Reaction>>()
+    }
+}
+
+/// `true` when the deferred pair stage is expected to be faster on `threads` threads: the
+/// direct one runs each chunk on one thread, so a chunk holding a large share of the pairs
+/// (a dense layer of fine parcels in cell order) leaves the other threads waiting. Both give
+/// the same bits, so the choice never changes a result.
+fn deferring_pays(inp: &PairInputs<'_>, threads: usize) -> bool {
+    if threads < 2 {
+        return false;
+    }
+    let b = inp.bounds;
+    let pairs = |k: usize| (inp.offsets[b[k + 1] as usize] - inp.offsets[b[k] as usize]) as f64;
+    let total = inp.offsets[inp.offsets.len() - 1] as f64;
+    // Each phase takes at least its largest chunk, and at least its share per thread.
+    let direct: f64 = (0..2)
+        .map(|phase| {
+            let (mut sum, mut largest) = (0.0f64, 0.0f64);
+            for k in (phase..b.len() - 1).step_by(2) {
+                sum += pairs(k);
+                largest = largest.max(pairs(k));
+            }
+            largest.max(sum / threads as f64)
+        })
+        .sum();
+    // The deferred stage spreads the evaluation evenly; the accumulation and the extra memory
+    // traffic are charged at a quarter of the evaluation.
+    let deferred = 1.25 * total / threads as f64;
+    deferred < direct
+}
+
+/// The pair stage in two passes, for when a few chunks hold most of the pairs:
+///
+/// 1. every contact is evaluated, blocks of [`EVAL_BLOCK`] rows in parallel: each pair's
+///    history is its own, each row's sums of the force and torque on `i` are summed in pair
+///    order, and what each contact adds to `j` is kept;
+/// 2. the sums and reactions are added to the particles over the chunks as the direct stage
+///    does (even chunks, then odd chunks, each in row order).
+///
+/// Every particle receives the same additions in the same order as from the direct stage.
+fn deferred_pair_forces(
+    inp: &PairInputs<'_>,
+    scratch: &mut PairScratch,
+    history: &mut [ContactHistory],
+    touching: &mut [u8],
+    force: &mut [DVec3],
+    torque: &mut [DVec3],
+) {
+    let n = inp.offsets.len() - 1;
+    scratch.row_force.resize(n, DVec3::ZERO);
+    scratch.row_torque.resize(n, DVec3::ZERO);
+    scratch.row_contacts.resize(n, 0);
+    scratch.row_first.resize(n, 0);
+    scratch.reactions.resize_with(n.div_ceil(EVAL_BLOCK), Vec::new);
+    let PairScratch { row_force, row_torque, row_contacts, row_first, reactions } = scratch;
+    let rows = RowOut { force: row_force, torque: row_torque, contacts: row_contacts, first: row_first };
+    evaluate_blocks(inp, 0..n.div_ceil(EVAL_BLOCK), history, touching, rows, reactions);
+    let sums = RowSums { force: row_force, torque: row_torque, contacts: row_contacts, first: row_first, reactions };
+    let nchunks = inp.bounds.len() - 1;
+    for phase in 0..2usize.min(nchunks) {
+        let p0 = inp.bounds[phase] as usize;
+        let (_, f) = force.split_at_mut(p0);
+        let (_, t) = torque.split_at_mut(p0);
+        accumulate_chunks(inp, &sums, phase, nchunks, f, t);
+    }
+}
+
+/// Per-row outputs of the deferred evaluation, for the rows of a range of blocks.
+struct RowOut<'a> {
+    force: &'a mut [DVec3],
+    torque: &'a mut [DVec3],
+    contacts: &'a mut [u32],
+    first: &'a mut [u32],
+}
+
+/// The deferred evaluation's outputs, read by the accumulation.
+struct RowSums<'a> {
+    force: &'a [DVec3],
+    torque: &'a [DVec3],
+    contacts: &'a [u32],
+    first: &'a [u32],
+    reactions: &'a [Vec<Reaction>],
+}
+
+/// Evaluates the rows of `blocks`, halving the range in parallel; `h`, `touching` start at the
+/// first pair of the first block, `rows` at its first row, `reactions` at its buffer.
+fn evaluate_blocks(
+    inp: &PairInputs<'_>,
+    blocks: std::ops::Range<usize>,
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+    rows: RowOut<'_>,
+    reactions: &mut [Vec<Reaction>],
+) {
+    if blocks.len() <= 1 {
+        if let Some(b) = blocks.clone().next() {
+            evaluate_block(inp, b, h, touching, rows, &mut reactions[0]);
+        }
+        return;
+    }
+    let mid = blocks.start + blocks.len() / 2;
+    let (r0, rm) = (blocks.start * EVAL_BLOCK, mid * EVAL_BLOCK);
+    let split_h = (inp.offsets[rm] - inp.offsets[r0]) as usize;
+    let (hl, hr) = h.split_at_mut(split_h);
+    let (cl, cr) = touching.split_at_mut(split_h);
+    let (fl, fr) = rows.force.split_at_mut(rm - r0);
+    let (tl, tr) = rows.torque.split_at_mut(rm - r0);
+    let (nl, nr) = rows.contacts.split_at_mut(rm - r0);
+    let (sl, sr) = rows.first.split_at_mut(rm - r0);
+    let (el, er) = reactions.split_at_mut(mid - blocks.start);
+    rayon::join(
+        || {
+            let rows = RowOut { force: fl, torque: tl, contacts: nl, first: sl };
+            evaluate_blocks(inp, blocks.start..mid, hl, cl, rows, el)
+        },
+        || {
+            let rows = RowOut { force: fr, torque: tr, contacts: nr, first: sr };
+            evaluate_blocks(inp, mid..blocks.end, hr, cr, rows, er)
+        },
+    );
+}
+
+/// One block of rows of the deferred evaluation, serially (AVX2 when the processor has it).
+fn evaluate_block(
+    inp: &PairInputs<'_>,
+    b: usize,
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+    rows: RowOut<'_>,
+    reactions: &mut Vec<Reaction>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of
+            // calling a function compiled with `target_feature(enable = "avx2")`.
+            #[allow(unsafe_code)]
+            unsafe {
+                evaluate_block_avx2(inp, b, h, touching, rows, reactions)
+            };
+            return;
+        }
+    }
+    evaluate_block_body(inp, b, h, touching, rows, reactions);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn evaluate_block_avx2(
+    inp: &PairInputs<'_>,
+    b: usize,
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+    rows: RowOut<'_>,
+    reactions: &mut Vec<Reaction>,
+) {
+    evaluate_block_body(inp, b, h, touching, rows, reactions);
+}
+
+#[inline(always)]
+fn evaluate_block_body(
+    inp: &PairInputs<'_>,
+    b: usize,
+    h: &mut [ContactHistory],
+    touching: &mut [u8],
+    rows: RowOut<'_>,
+    reactions: &mut Vec<Reaction>,
+) {
+    let n = inp.offsets.len() - 1;
+    let base = b * EVAL_BLOCK;
+    reactions.clear();
+    let mut sink = Deferred { base, rows, reactions, first: 0 };
+    evaluate_rows(inp, base..((b + 1) * EVAL_BLOCK).min(n), h, touching, &mut sink);
+}
+
+/// Accumulates chunks `first, first + 2, …` below `end` in parallel; `f`, `t` start at
+/// particle `s_first`.
+fn accumulate_chunks(
+    inp: &PairInputs<'_>,
+    sums: &RowSums<'_>,
+    first: usize,
+    end: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+) {
+    let count = (end - first).div_ceil(2);
+    if count == 1 {
+        accumulate_chunk(inp, sums, first, f, t);
+        return;
+    }
+    let mid = first + 2 * (count / 2);
+    let split_p = (inp.bounds[mid] - inp.bounds[first]) as usize;
+    let (fl, fr) = f.split_at_mut(split_p);
+    let (tl, tr) = t.split_at_mut(split_p);
+    rayon::join(|| accumulate_chunks(inp, sums, first, mid, fl, tl), || accumulate_chunks(inp, sums, mid, end, fr, tr));
+}
+
+/// Adds chunk `k`'s row sums and reactions in row order (`f`, `t` start at particle `s_k`).
+/// Into any particle this is the direct stage's sequence of additions: a row's sum goes to `i`
+/// after the reactions of the chunk's earlier rows, and its own reactions go to `j > i`.
+fn accumulate_chunk(inp: &PairInputs<'_>, sums: &RowSums<'_>, k: usize, f: &mut [DVec3], t: &mut [DVec3]) {
+    let base = inp.bounds[k] as usize;
+    for i in base..inp.bounds[k + 1] as usize {
+        let count = sums.contacts[i] as usize;
+        if count == 0 {
+            continue;
+        }
+        f[i - base] += sums.force[i];
+        t[i - base] += sums.torque[i];
+        let first = sums.first[i] as usize;
+        for r in &sums.reactions[i / EVAL_BLOCK][first..first + count] {
+            f[r.j as usize - base] -= r.force_on_i;
+            t[r.j as usize - base] += r.torque_on_j;
+        }
+    }
 }
 
 /// Adds all particle–plane contact forces and torques, over the candidate pairs of the last

@@ -37,6 +37,9 @@ pub struct StageTimers {
     pub mesh_list_builds: u64,
     /// Number of steps timed.
     pub steps: u64,
+    /// Force evaluations whose pair stage took the deferred path (evaluation in even blocks,
+    /// then accumulation over the chunks; chosen when a few chunks hold most pairs).
+    pub deferred_pair_stages: u64,
 }
 
 impl StageTimers {
@@ -316,7 +319,9 @@ impl Pipeline {
         time: f64,
     ) -> Result<(), StepError> {
         let t0 = Instant::now();
-        forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt);
+        if forces::pair_forces(&mut world.particles, &mut world.contacts, &world.materials, &world.law, dt) {
+            self.timers.deferred_pair_stages += 1;
+        }
         let t1 = Instant::now();
         forces::plane_forces(
             &mut world.particles,

@@ -120,6 +120,7 @@ fn run(dir: &Path, steps: u64, json: bool) {
     report["neighbor_frac"] = share(tm.neighbors).into();
     report["integrate_frac"] = share(tm.integrate).into();
     report["rebuilds"] = tm.rebuilds.into();
+    report["deferred_pair_stages"] = tm.deferred_pair_stages.into();
     report["mesh_list_builds"] = tm.mesh_list_builds.into();
     report["mesh_list_frac"] = share(tm.mesh_lists).into();
     let rt = world.contacts.rebuild_times;

@@ -53,6 +53,7 @@ fn main() {
             "neighbor_frac": tm.neighbors.as_secs_f64() / total,
             "integrate_frac": tm.integrate.as_secs_f64() / total,
             "rebuilds": tm.rebuilds,
+            "deferred_pair_stages": tm.deferred_pair_stages,
             "ke": ke,
             "ke_rot": world.rotational_energy(),
             "zmax": world.max_height(),

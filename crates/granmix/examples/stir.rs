@@ -55,6 +55,7 @@ fn main() {
             "neighbor_frac": tm.neighbors.as_secs_f64() / total,
             "integrate_frac": tm.integrate.as_secs_f64() / total,
             "rebuilds": tm.rebuilds,
+            "deferred_pair_stages": tm.deferred_pair_stages,
             "mesh_list_builds": tm.mesh_list_builds,
             "mesh_list_frac": tm.mesh_lists.as_secs_f64() / total,
             "settled_zmax": settled_zmax,
