@@ -4,7 +4,7 @@
 //! [`ParticleId`]s, and each new pair looks its state up again.
 
 use crate::forces::PairScratch;
-use crate::mesh_walls::{MeshCandidates, MeshSlot, MESH_SLOTS};
+use crate::mesh_walls::{slot_mask, MeshCandidates, MeshSlot, MESH_SLOTS};
 use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
 use crate::world::RemovedParticle;
@@ -187,7 +187,8 @@ impl ContactState {
     ) {
         self.set_plane_count(planes.len(), particles.len());
         self.mesh_candidates.invalidate();
-        self.mesh_slots_in_use.clear();
+        // The tool slots in use are carried through the reorder (and stay valid).
+        let mut slots_in_use = std::mem::take(&mut self.mesh_slots_in_use);
         let mut carried = std::mem::take(&mut self.carried);
         let t0 = Instant::now();
         let histories_cleared =
@@ -236,8 +237,15 @@ impl ContactState {
             // Particles inserted since the last build sit at the end, with no tool contacts yet.
             // A world without tools holds no tool slots at all.
             if !self.mesh_slots.is_empty() {
+                let before = self.mesh_slots.len() / MESH_SLOTS;
+                if slots_in_use.len() != before {
+                    slots_in_use.clear();
+                    slots_in_use.extend(self.mesh_slots.chunks(MESH_SLOTS).map(slot_mask));
+                }
                 self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
-                permute_blocks(&mut self.mesh_slots, MESH_SLOTS, order, &mut self.mesh_scratch);
+                slots_in_use.resize(n, 0);
+                permute_slots(&mut self.mesh_slots, &mut slots_in_use, order, &mut self.mesh_scratch);
+                self.mesh_slots_in_use = slots_in_use;
             }
             if order_is_grids && !removed_any {
                 // The particles are now in the grid's own cell order: the same grid, renumbered.
@@ -249,6 +257,9 @@ impl ContactState {
         let n = particles.len();
         if !self.mesh_slots.is_empty() {
             self.mesh_slots.resize(n * MESH_SLOTS, MeshSlot::FREE);
+            if self.mesh_slots_in_use.len() != n {
+                self.mesh_slots_in_use.clear();
+            }
         }
         // The remaining particles are in the cell order of the grid binned before the removal;
         // the grid binned after it spans a smaller box, so its cells can order them differently
@@ -393,6 +404,36 @@ fn collect_blocks(
             });
         }
     }
+}
+
+/// Reorders the tool slots (`MESH_SLOTS` per particle) and their in-use masks by `order` (new
+/// particle `k` is old `order[k]`), moving only the particles that hold a contact: a free
+/// particle's slots are all [`MeshSlot::FREE`], so the rest of the array needs no copy.
+/// `moved` keeps the moving particles' slots meanwhile.
+fn permute_slots(slots: &mut Vec<MeshSlot>, in_use: &mut Vec<u8>, order: &[u32], moved: &mut Vec<MeshSlot>) {
+    moved.clear();
+    for &o in order {
+        let o = o as usize;
+        if in_use[o] != 0 {
+            moved.extend_from_slice(&slots[o * MESH_SLOTS..(o + 1) * MESH_SLOTS]);
+        }
+    }
+    for (o, &u) in in_use.iter().enumerate() {
+        if u != 0 {
+            slots[o * MESH_SLOTS..(o + 1) * MESH_SLOTS].fill(MeshSlot::FREE);
+        }
+    }
+    let old_mask = std::mem::take(in_use);
+    slots.truncate(order.len() * MESH_SLOTS);
+    in_use.extend(order.iter().map(|&o| old_mask[o as usize]));
+    let mut blocks = moved.chunks_exact(MESH_SLOTS);
+    for (k, &u) in in_use.iter().enumerate() {
+        if u != 0 {
+            let block = blocks.next().expect("one moved block per particle in use");
+            slots[k * MESH_SLOTS..(k + 1) * MESH_SLOTS].copy_from_slice(block);
+        }
+    }
+    debug_assert!(blocks.next().is_none());
 }
 
 /// Sets `v` to `len` copies of `value`, in parallel over what it already holds.

@@ -157,7 +157,7 @@ impl MeshCandidates {
 }
 
 /// Bit `q` set when slot `q` of one particle's tool slots holds a contact.
-fn slot_mask(slots: &[MeshSlot]) -> u8 {
+pub(crate) fn slot_mask(slots: &[MeshSlot]) -> u8 {
     slots.iter().enumerate().filter(|(_, m)| m.key != MeshSlot::EMPTY).fold(0, |a, (q, _)| a | 1 << q)
 }
 
