@@ -249,7 +249,7 @@ fn snapshot(w: &World) -> (Vec<CarriedContact>, BTreeMap<ParticleId, PerParticle
     let np = w.planes.len();
     let per = (0..p.len())
         .map(|i| {
-            let walls = c.wall_history[i * np..(i + 1) * np].to_vec();
+            let walls = (0..np).map(|k| c.plane_history(i, k)).collect();
             let slots = c.mesh_slots[i * MESH_SLOTS..(i + 1) * MESH_SLOTS].to_vec();
             (p.id[i], (walls, slots, [p.position[i], p.velocity[i], p.omega[i], p.force[i], p.torque[i]]))
         })

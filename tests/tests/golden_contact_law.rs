@@ -100,9 +100,9 @@ fn fingerprint(w: &World) -> String {
     let (mut planes, mut plane_contacts) = (Hash::new(), 0);
     let (mut mesh, mut mesh_contacts) = (Hash::new(), 0);
     for &i in &by_id {
-        for h in &w.contacts.wall_history[i * np..(i + 1) * np] {
-            plane_contacts += usize::from(*h != ContactHistory::ZERO);
-            planes.history(h);
+        for h in (0..np).map(|k| w.contacts.plane_history(i, k)) {
+            plane_contacts += usize::from(h != ContactHistory::ZERO);
+            planes.history(&h);
         }
         for s in &w.contacts.mesh_slots[i * slots..(i + 1) * slots] {
             mesh_contacts += usize::from(s.history != ContactHistory::ZERO);

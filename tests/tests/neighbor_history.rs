@@ -20,7 +20,7 @@ fn history_is_carried_across_a_rebuild_with_any_particle_order() {
         })
         .map(|(id, k)| {
             let i = w.particles.id.iter().position(|x| *x == id).unwrap();
-            (id, k, w.contacts.wall_history[i * w.planes.len() + k])
+            (id, k, w.contacts.plane_history(i, k))
         })
         .collect();
     // Reverse-and-interleave order: far from the cell order, so chunks and pairs all change.
@@ -31,7 +31,7 @@ fn history_is_carried_across_a_rebuild_with_any_particle_order() {
     assert_eq!(before, after);
     for (id, k, h) in wall_before {
         let i = w.particles.id.iter().position(|x| *x == id).unwrap();
-        assert_eq!(w.contacts.wall_history[i * w.planes.len() + k], h);
+        assert_eq!(w.contacts.plane_history(i, k), h);
     }
     // And the run goes on from the shuffled order.
     pipe.run(&mut w, &params, 100).unwrap();

@@ -130,6 +130,13 @@ impl NeighborList {
         self.offsets.reserve(n + 1);
         self.offsets.push(0);
         self.neighbors.clear();
+        let pairs: usize = self.blocks.iter().map(|(_, nbrs)| nbrs.len()).sum();
+        if self.neighbors.capacity() < pairs || self.neighbors.capacity() > pairs + pairs / 8 {
+            // A little headroom, not the doubling of a growing vector (the list is the
+            // largest array after the contact histories).
+            self.neighbors = Vec::new();
+            self.neighbors.reserve_exact(pairs + pairs / 16);
+        }
         let mut total = 0u32;
         for (counts, nbrs) in &self.blocks {
             for &c in counts {

@@ -11,8 +11,11 @@ use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Format version written by this build.
-pub const CHECKPOINT_VERSION: u32 = 2;
+/// Format version written by this build. Version 3 keeps a plane-wall history per candidate
+/// pair; version 2 (one per particle and plane) is read and converted.
+pub const CHECKPOINT_VERSION: u32 = 3;
+/// The oldest format version this build reads.
+const OLDEST_READ: u32 = 2;
 const MAGIC: &[u8; 8] = b"GRMXCKPT";
 const HEADER: usize = 8 + 4 + 8 + 8;
 
@@ -93,9 +96,9 @@ pub fn read_checkpoint_with(path: &Path) -> Result<(World, Vec<u8>), CheckpointE
         return Err(invalid("it does not start with the granmix checkpoint header".into()));
     }
     let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-    if version != CHECKPOINT_VERSION {
+    if !(OLDEST_READ..=CHECKPOINT_VERSION).contains(&version) {
         return Err(invalid(format!(
-            "format version {version}, this granmix reads version {CHECKPOINT_VERSION}; resume it with the granmix that wrote it"
+            "format version {version}, this granmix reads versions {OLDEST_READ} to {CHECKPOINT_VERSION}; resume it with the granmix that wrote it"
         )));
     }
     let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes")) as usize;
@@ -107,5 +110,60 @@ pub fn read_checkpoint_with(path: &Path) -> Result<(World, Vec<u8>), CheckpointE
     if fnv1a(payload) != hash {
         return Err(invalid("its checksum does not match (the file is corrupt)".into()));
     }
-    bincode::deserialize::<(World, Vec<u8>)>(payload).map_err(|e| invalid(format!("cannot decode the state: {e}")))
+    let (mut world, extra) = bincode::deserialize::<(World, Vec<u8>)>(payload)
+        .map_err(|e| invalid(format!("cannot decode the state: {e}")))?;
+    if version == 2 {
+        // Same fields; the plane histories were laid out by particle and plane.
+        let n = world.particles.len();
+        world.contacts.adopt_plane_history_by_particle(n);
+    }
+    Ok((world, extra))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use granmix_contact::ContactHistory;
+    use granmix_sim::{settle, Pipeline};
+
+    /// A state written by format 2 (plane histories by particle and plane) is read into one
+    /// history per candidate, and the run goes on from it as from the same state in format 3.
+    #[test]
+    fn a_version_2_checkpoint_is_read_with_a_plane_history_per_candidate() {
+        let (mut world, params) = settle::settle_case(6, true);
+        Pipeline::new().run(&mut world, &params, 1500).unwrap();
+        let c = &world.contacts;
+        let touching = c.wall_history.iter().filter(|h| **h != ContactHistory::ZERO).count();
+        assert!(touching > 20, "the settled bed rests on the floor: {touching} plane contacts");
+        assert_eq!(c.wall_history.len(), c.wall_candidates.len());
+
+        let (np, n) = (c.n_planes, world.particles.len());
+        let mut old = world.clone();
+        let mut by_particle = vec![ContactHistory::ZERO; n * np];
+        for (&(i, w), h) in c.wall_candidates.iter().zip(&c.wall_history) {
+            by_particle[i as usize * np + w as usize] = *h;
+        }
+        old.contacts.wall_history = by_particle;
+        let payload = bincode::serialize(&(&old, &[] as &[u8])).unwrap();
+        let dir = std::env::temp_dir().join(format!("granmix-ckpt-v2-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("v2.ckpt");
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&2u32.to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        std::fs::write(&path, bytes).unwrap();
+
+        let mut back = read_checkpoint(&path).unwrap();
+        assert_eq!(back.contacts.wall_history, world.contacts.wall_history);
+        for (i, w) in [(0, 4), (n / 2, 4), (n - 1, 0)] {
+            assert_eq!(back.contacts.plane_history(i, w), old.contacts.wall_history[i * np + w]);
+        }
+        Pipeline::new().run(&mut back, &params, 300).unwrap();
+        Pipeline::new().run(&mut world, &params, 300).unwrap();
+        let bits = |w: &World| w.particles.position.iter().map(|x| x.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(&back), bits(&world));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -5,7 +5,7 @@
 
 use crate::forces::PairScratch;
 use crate::mesh_walls::{slot_mask, MeshCandidates, MeshSlot, MESH_SLOTS};
-use crate::particles::{permute_blocks, ParticleId, ParticleSet, PermuteScratch};
+use crate::particles::{ParticleId, ParticleSet, PermuteScratch};
 use crate::walls::PlaneWall;
 use crate::world::RemovedParticle;
 use granmix_contact::ContactHistory;
@@ -73,9 +73,12 @@ pub struct ContactState {
     pub pair_history: Vec<ContactHistory>,
     /// 1 if pair `p` touched at the last force evaluation.
     pub pair_touching: Vec<u8>,
-    /// History of particle `i` against plane wall `w`, at `i * n_planes + w`.
+    /// History of plane-wall candidate `k` (`wall_candidates[k]`), one per candidate; zero
+    /// for a candidate not in contact at the last force evaluation. A particle–plane pair that
+    /// is not a candidate cannot touch before the next rebuild, so it holds no history
+    /// ([`plane_history`](Self::plane_history) reads one by particle and plane).
     pub wall_history: Vec<ContactHistory>,
-    /// Number of plane walls the wall history is laid out for.
+    /// Number of plane walls the candidates and histories are for.
     pub n_planes: usize,
     /// Tool contact histories of particle `i` at `i * MESH_SLOTS ..`; empty until the first
     /// force evaluation with a tool (a world without tools holds none).
@@ -103,8 +106,9 @@ pub struct ContactState {
     order: Vec<u32>,
     #[serde(skip)]
     slot_of_id: Vec<u32>,
+    /// Plane contacts with a history, by id and plane, kept through a rebuild.
     #[serde(skip)]
-    wall_scratch: Vec<ContactHistory>,
+    plane_carried: Vec<(ParticleId, u32, ContactHistory)>,
     #[serde(skip)]
     mesh_scratch: Vec<MeshSlot>,
 }
@@ -131,9 +135,30 @@ impl ContactState {
                     .sum::<usize>()
                 + self.carried.capacity() * size_of::<(Vec<CarriedContact>, Vec<u32>)>()
                 + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
-                + self.wall_scratch.capacity() * history
+                + self.plane_carried.capacity() * size_of::<(ParticleId, u32, ContactHistory)>()
                 + self.mesh_scratch.capacity() * size_of::<MeshSlot>(),
         }
+    }
+
+    /// History of particle `i` against plane wall `w` (zero when they are not in contact).
+    pub fn plane_history(&self, i: usize, w: usize) -> ContactHistory {
+        match self.wall_candidates.binary_search(&(i as u32, w as u32)) {
+            Ok(k) => self.wall_history.get(k).copied().unwrap_or(ContactHistory::ZERO),
+            Err(_) => ContactHistory::ZERO,
+        }
+    }
+
+    /// Converts plane histories laid out by particle and plane (particle `i` against plane `w`
+    /// at `i * n_planes + w`, as checkpoint format 2 stored them) into one per candidate. Does
+    /// nothing when the histories are already one per candidate.
+    pub fn adopt_plane_history_by_particle(&mut self, n_particles: usize) {
+        let np = self.n_planes;
+        if self.wall_history.len() == self.wall_candidates.len() || self.wall_history.len() != n_particles * np {
+            return;
+        }
+        let by_particle = std::mem::take(&mut self.wall_history);
+        self.wall_history =
+            self.wall_candidates.iter().map(|&(i, w)| by_particle[i as usize * np + w as usize]).collect();
     }
 
     /// `true` when the list must be rebuilt (some particle moved more than half the skin).
@@ -185,7 +210,7 @@ impl ContactState {
         sink: Option<(f64, f64)>,
         removed: &mut Vec<RemovedParticle>,
     ) {
-        self.set_plane_count(planes.len(), particles.len());
+        self.set_plane_count(planes.len());
         self.mesh_candidates.invalidate();
         // The tool slots in use are carried through the reorder (and stay valid).
         let mut slots_in_use = std::mem::take(&mut self.mesh_slots_in_use);
@@ -196,11 +221,18 @@ impl ContactState {
         let t1 = Instant::now();
         self.rebuild_times.collect += t1 - t0;
 
+        // Plane contacts by id: the new candidates find them again after the reorder.
+        self.plane_carried.clear();
+        if self.wall_history.len() == self.wall_candidates.len() {
+            for (&(i, w), h) in self.wall_candidates.iter().zip(&self.wall_history) {
+                if *h != ContactHistory::ZERO {
+                    self.plane_carried.push((particles.id[i as usize], w, *h));
+                }
+            }
+        }
+
         let n = particles.len();
         let mut removed_any = false;
-        if self.wall_history.len() != n * self.n_planes {
-            self.wall_history.resize(n * self.n_planes, ContactHistory::ZERO);
-        }
         let cell = 2.0 * particles.max_radius() + skin;
         if n > 0 {
             grid.bin(&particles.position, cell);
@@ -231,9 +263,6 @@ impl ContactState {
             }
             let order = &self.order;
             particles.permute(order, scratch);
-            if self.n_planes > 0 {
-                permute_blocks(&mut self.wall_history, self.n_planes, order, &mut self.wall_scratch);
-            }
             // Particles inserted since the last build sit at the end, with no tool contacts yet.
             // A world without tools holds no tool slots at all.
             if !self.mesh_slots.is_empty() {
@@ -280,29 +309,53 @@ impl ContactState {
             }
         }
 
-        let t4 = Instant::now();
-        self.rebuild_times.walls += t4 - t3;
-        let pairs = self.list.pair_count();
-        // The collection left every history zero (the pair kernel zeroes a pair's history when
-        // it stops touching), so only the new slots need filling.
-        if !histories_cleared {
-            self.pair_history.clear();
-        }
-        self.pair_history.resize(pairs, ContactHistory::ZERO);
-        zero_fill(&mut self.pair_touching, pairs, 0);
-        if carried.iter().any(|(c, _)| !c.is_empty()) {
-            // Slot of every persistent id after the reorder, then each carried contact is found
-            // in the (sorted) row of its lower slot: the searches in parallel, the writes after.
+        let carrying_pairs = carried.iter().any(|(c, _)| !c.is_empty());
+        if carrying_pairs || !self.plane_carried.is_empty() {
+            // Slot of every persistent id after the reorder.
             self.slot_of_id.clear();
             self.slot_of_id.resize(particles.id_capacity(), u32::MAX);
             for (k, id) in particles.id.iter().enumerate() {
                 self.slot_of_id[id.0 as usize] = k as u32;
             }
+        }
+        self.wall_history.clear();
+        self.wall_history.resize(self.wall_candidates.len(), ContactHistory::ZERO);
+        for &(id, w, h) in &self.plane_carried {
+            let slot = self.slot_of_id[id.0 as usize];
+            // A plane contact is closer than R, so it is a candidate again unless it left.
+            if let Ok(k) = self.wall_candidates.binary_search(&(slot, w)) {
+                self.wall_history[k] = h;
+            }
+        }
+
+        let t4 = Instant::now();
+        self.rebuild_times.walls += t4 - t3;
+        let pairs = self.list.pair_count();
+        // The collection left every history zero (the pair kernel zeroes a pair's history when
+        // it stops touching), so only the new slots need filling; a list that outgrew its
+        // histories gets a new allocation with little headroom (doubling would hold up to
+        // twice the pairs for the rest of the run).
+        if !histories_cleared || self.pair_history.capacity() < pairs {
+            self.pair_history = Vec::new();
+            self.pair_history.reserve_exact(pairs + pairs / 16);
+        }
+        self.pair_history.resize(pairs, ContactHistory::ZERO);
+        if self.pair_touching.capacity() < pairs {
+            self.pair_touching = Vec::new();
+            self.pair_touching.reserve_exact(pairs + pairs / 16);
+        }
+        zero_fill(&mut self.pair_touching, pairs, 0);
+        if carrying_pairs {
+            // Each carried contact is found in the (sorted) row of its lower slot: the
+            // searches in parallel, the writes after.
             let offsets = self.list.offsets();
             let neighbors = self.list.neighbors();
             let slot_of_id = &self.slot_of_id;
             carried.par_iter_mut().for_each(|(contacts, at)| {
                 at.clear();
+                if at.capacity() < contacts.len() || at.capacity() > contacts.len() + contacts.len() / 4 {
+                    *at = Vec::with_capacity(contacts.len());
+                }
                 at.extend(contacts.iter().map(|c| {
                     let (sa, sb) = (slot_of_id[c.a.0 as usize], slot_of_id[c.b.0 as usize]);
                     if sa == u32::MAX || sb == u32::MAX {
@@ -327,13 +380,14 @@ impl ContactState {
         self.rebuild_times.carry += t4.elapsed();
     }
 
-    /// Keeps the wall-history layout consistent with the number of planes.
-    pub fn set_plane_count(&mut self, n_planes: usize, n_particles: usize) {
+    /// Keeps the plane candidates and histories consistent with the number of planes: another
+    /// number drops them (the next rebuild finds the candidates of the new planes).
+    pub fn set_plane_count(&mut self, n_planes: usize) {
         if n_planes != self.n_planes {
             self.n_planes = n_planes;
             self.wall_history.clear();
+            self.wall_candidates.clear();
         }
-        self.wall_history.resize(n_particles * n_planes, ContactHistory::ZERO);
     }
 }
 
@@ -389,6 +443,14 @@ fn collect_blocks(
     let Some((block, _)) = out.first_mut() else { return };
     let neighbors = list.neighbors();
     let h0 = offsets[row(first)] as usize;
+    // Room for the block's touching pairs with little to spare: grown by doubling, the buffers
+    // would hold up to twice the touching pairs' histories for the rest of the run.
+    let pairs = offsets[row(first)] as usize..offsets[row(first + 1)] as usize;
+    let count = touching[pairs].iter().filter(|&&t| t != 0).count();
+    if block.capacity() < count || block.capacity() > count + count / 4 {
+        *block = Vec::new();
+        block.reserve_exact(count + count / 16);
+    }
     for i in row(first)..row(first + 1) {
         let idi = particles.id[i];
         for p in offsets[i] as usize..offsets[i + 1] as usize {

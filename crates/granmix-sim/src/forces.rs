@@ -663,9 +663,9 @@ fn accumulate_chunk(inp: &PairInputs<'_>, sums: &RowSums<'_>, k: usize, f: &mut 
 }
 
 /// Adds all particle–plane contact forces and torques, over the candidate pairs of the last
-/// neighbour build. Blocks of particles run in parallel; within a particle the planes are taken
-/// in candidate order, so the result does not depend on the thread count. History is at
-/// `i * planes.len() + w`.
+/// neighbour build (history `k` belongs to candidate `k`). Blocks of particles run in parallel;
+/// within a particle the planes are taken in candidate order, so the result does not depend on
+/// the thread count.
 pub fn plane_forces(
     particles: &mut ParticleSet,
     contacts: &mut ContactState,
@@ -674,47 +674,80 @@ pub fn plane_forces(
     law: &ContactLaw,
     dt: f64,
 ) {
-    const BLOCK: usize = 2048;
-    let np = planes.len();
-    if np == 0 {
+    if planes.is_empty() || contacts.wall_candidates.is_empty() {
         return;
     }
+    // Normally a no-op: every rebuild gives each candidate its history.
+    contacts.wall_history.resize(contacts.wall_candidates.len(), ContactHistory::ZERO);
     let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
-    let candidates = &contacts.wall_candidates;
-    force
-        .par_chunks_mut(BLOCK)
-        .zip(torque.par_chunks_mut(BLOCK))
-        .zip(contacts.wall_history.par_chunks_mut(BLOCK * np))
-        .enumerate()
-        .for_each(|(b, ((f, t), hist))| {
-            let lo = (b * BLOCK) as u32;
-            let hi = lo + f.len() as u32;
-            let start = candidates.partition_point(|c| c.0 < lo);
-            let end = candidates.partition_point(|c| c.0 < hi);
-            for &(i, w) in &candidates[start..end] {
-                let (i, w) = (i as usize, w as usize);
-                let k = i - lo as usize;
-                let plane = &planes[w];
-                let x = position[i];
-                let sphere = SphereState {
-                    position: x,
-                    velocity: velocity[i],
-                    omega: omega[i],
-                    radius: radius[i],
-                    mass: mass[i],
-                };
-                let params = table.get(material[i], plane.material);
-                if let Some(out) = granmix_contact::contact_sphere_wall(
-                    law,
-                    params,
-                    &sphere,
-                    &plane.wall_point(x),
-                    &mut hist[k * np + w],
-                    dt,
-                ) {
-                    f[k] += out.force_on_i;
-                    t[k] += out.torque_on_i;
-                }
-            }
-        });
+    let inp = PlaneInputs { position, velocity, omega, radius, mass, material, planes, table, law, dt };
+    let blocks = force.len().div_ceil(PLANE_BLOCK);
+    plane_blocks(&inp, 0..blocks, force, torque, &contacts.wall_candidates, &mut contacts.wall_history);
+}
+
+/// Particles per block of the parallel plane stage.
+const PLANE_BLOCK: usize = 2048;
+
+/// Read-only inputs of the plane stage.
+struct PlaneInputs<'a> {
+    position: &'a [DVec3],
+    velocity: &'a [DVec3],
+    omega: &'a [DVec3],
+    radius: &'a [f64],
+    mass: &'a [f64],
+    material: &'a [MaterialId],
+    planes: &'a [PlaneWall],
+    table: &'a PairTable,
+    law: &'a ContactLaw,
+    dt: f64,
+}
+
+/// The plane contacts of particle blocks `blocks`, halving the range in parallel: `f` and `t`
+/// start at the first particle of the first block, `candidates` and `history` are the blocks'
+/// candidates.
+fn plane_blocks(
+    inp: &PlaneInputs<'_>,
+    blocks: std::ops::Range<usize>,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    candidates: &[(u32, u32)],
+    history: &mut [ContactHistory],
+) {
+    if candidates.is_empty() {
+        return;
+    }
+    let lo = blocks.start * PLANE_BLOCK;
+    if blocks.len() > 1 {
+        let mid = blocks.start + blocks.len() / 2;
+        let split_p = (mid * PLANE_BLOCK - lo).min(f.len());
+        let split_c = candidates.partition_point(|c| (c.0 as usize) < mid * PLANE_BLOCK);
+        let (fl, fr) = f.split_at_mut(split_p);
+        let (tl, tr) = t.split_at_mut(split_p);
+        let (cl, cr) = candidates.split_at(split_c);
+        let (hl, hr) = history.split_at_mut(split_c);
+        rayon::join(
+            || plane_blocks(inp, blocks.start..mid, fl, tl, cl, hl),
+            || plane_blocks(inp, mid..blocks.end, fr, tr, cr, hr),
+        );
+        return;
+    }
+    for (&(i, w), h) in candidates.iter().zip(history) {
+        let i = i as usize;
+        let plane = &inp.planes[w as usize];
+        let x = inp.position[i];
+        let sphere = SphereState {
+            position: x,
+            velocity: inp.velocity[i],
+            omega: inp.omega[i],
+            radius: inp.radius[i],
+            mass: inp.mass[i],
+        };
+        let params = inp.table.get(inp.material[i], plane.material);
+        if let Some(out) =
+            granmix_contact::contact_sphere_wall(inp.law, params, &sphere, &plane.wall_point(x), h, inp.dt)
+        {
+            f[i - lo] += out.force_on_i;
+            t[i - lo] += out.torque_on_i;
+        }
+    }
 }

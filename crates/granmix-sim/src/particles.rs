@@ -151,23 +151,22 @@ impl PermuteScratch {
 /// `v[k] = old v[order[k]]`, through a reusable buffer (in parallel).
 pub(crate) fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
     use rayon::prelude::*;
+    let n = order.len();
     scratch.clear();
+    if !capacity_fits(scratch.capacity(), n) {
+        // A fresh buffer of the exact size: growth by doubling, or a set that lost particles,
+        // would leave arrays holding up to twice what they use.
+        *scratch = Vec::new();
+        scratch.reserve_exact(n);
+    }
     scratch.par_extend(order.par_iter().map(|&o| v[o as usize]));
     std::mem::swap(v, scratch);
+    if !capacity_fits(scratch.capacity(), n) {
+        *scratch = Vec::new();
+    }
 }
 
-/// Like [`permute_vec`] for `width` consecutive entries per particle.
-pub(crate) fn permute_blocks<T: Copy + Send + Sync>(v: &mut Vec<T>, width: usize, order: &[u32], scratch: &mut Vec<T>) {
-    use rayon::prelude::*;
-    let Some(&fill) = v.first() else {
-        scratch.clear();
-        std::mem::swap(v, scratch);
-        return;
-    };
-    scratch.clear();
-    scratch.resize(order.len() * width, fill);
-    scratch.par_chunks_mut(width).zip(order.par_iter()).with_min_len(1024).for_each(|(out, &o)| {
-        out.copy_from_slice(&v[o as usize * width..(o as usize + 1) * width]);
-    });
-    std::mem::swap(v, scratch);
+/// `true` when a buffer of `capacity` elements holds `len` with at most an eighth to spare.
+fn capacity_fits(capacity: usize, len: usize) -> bool {
+    capacity >= len && capacity <= len + len / 8
 }

@@ -102,9 +102,8 @@ impl World {
 
     /// A world at `t = 0` with standard gravity `(0, 0, -9.81) m/s²`.
     pub fn new(particles: ParticleSet, planes: Vec<PlaneWall>, materials: PairTable, law: ContactLaw) -> Self {
-        let n = particles.len();
         let mut contacts = ContactState::default();
-        contacts.set_plane_count(planes.len(), n);
+        contacts.set_plane_count(planes.len());
         Self {
             particles,
             planes,

@@ -60,6 +60,8 @@ fn main() {
             "zmean": world.mean_height(),
             "phi": settle::packing_fraction(&world, n),
             "contacts": world.coordination_number(),
+            "neighbor_pairs": world.contacts.list.pair_count(),
+            "wall_candidates": world.contacts.wall_candidates.len(),
             "engine_bytes": memory.total(),
             "engine_memory": memory,
             "peak_rss_bytes": peak_rss(),
