@@ -15,7 +15,8 @@ use granmix_contact::lane::Vec3Lane;
 use granmix_contact::{ContactHistory, ContactLaw, MaterialId, PairParams, PairTable, SphereState};
 use rayon::prelude::*;
 
-/// Read-only particle fields the pair kernel needs.
+/// Read-only particle fields the pair kernel needs (the plane stage reads the same fields and
+/// leaves the list's empty).
 struct PairInputs<'a> {
     position: &'a [DVec3],
     velocity: &'a [DVec3],
@@ -680,33 +681,22 @@ pub fn plane_forces(
     // Normally a no-op: every rebuild gives each candidate its history.
     contacts.wall_history.resize(contacts.wall_candidates.len(), ContactHistory::ZERO);
     let ParticleSet { position, velocity, omega, force, torque, radius, mass, material, .. } = particles;
-    let inp = PlaneInputs { position, velocity, omega, radius, mass, material, planes, table, law, dt };
+    let (offsets, neighbors, bounds) = (&[][..], &[][..], &[][..]);
+    let inp =
+        PairInputs { position, velocity, omega, radius, mass, material, offsets, neighbors, bounds, table, law, dt };
     let blocks = force.len().div_ceil(PLANE_BLOCK);
-    plane_blocks(&inp, 0..blocks, force, torque, &contacts.wall_candidates, &mut contacts.wall_history);
+    plane_blocks(&inp, planes, 0..blocks, force, torque, &contacts.wall_candidates, &mut contacts.wall_history);
 }
 
 /// Particles per block of the parallel plane stage.
 const PLANE_BLOCK: usize = 2048;
 
-/// Read-only inputs of the plane stage.
-struct PlaneInputs<'a> {
-    position: &'a [DVec3],
-    velocity: &'a [DVec3],
-    omega: &'a [DVec3],
-    radius: &'a [f64],
-    mass: &'a [f64],
-    material: &'a [MaterialId],
-    planes: &'a [PlaneWall],
-    table: &'a PairTable,
-    law: &'a ContactLaw,
-    dt: f64,
-}
-
 /// The plane contacts of particle blocks `blocks`, halving the range in parallel: `f` and `t`
 /// start at the first particle of the first block, `candidates` and `history` are the blocks'
 /// candidates.
 fn plane_blocks(
-    inp: &PlaneInputs<'_>,
+    inp: &PairInputs<'_>,
+    planes: &[PlaneWall],
     blocks: std::ops::Range<usize>,
     f: &mut [DVec3],
     t: &mut [DVec3],
@@ -726,14 +716,14 @@ fn plane_blocks(
         let (cl, cr) = candidates.split_at(split_c);
         let (hl, hr) = history.split_at_mut(split_c);
         rayon::join(
-            || plane_blocks(inp, blocks.start..mid, fl, tl, cl, hl),
-            || plane_blocks(inp, mid..blocks.end, fr, tr, cr, hr),
+            || plane_blocks(inp, planes, blocks.start..mid, fl, tl, cl, hl),
+            || plane_blocks(inp, planes, mid..blocks.end, fr, tr, cr, hr),
         );
         return;
     }
     for (&(i, w), h) in candidates.iter().zip(history) {
         let i = i as usize;
-        let plane = &inp.planes[w as usize];
+        let plane = &planes[w as usize];
         let x = inp.position[i];
         let sphere = SphereState {
             position: x,
