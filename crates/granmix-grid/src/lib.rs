@@ -10,10 +10,13 @@
 //!   touch chunks `k` and `k + 1`, so even and odd chunks can accumulate forces in parallel with
 //!   no atomics and a summation order that does not depend on the thread count.
 //!
+//! * [`avx2_dispatch!`]: a kernel compiled for AVX2 where the processor has it.
+//!
 //! No I/O, no knowledge of contact physics.
 
 mod cell_grid;
 mod chunks;
+mod dispatch;
 mod verlet;
 
 pub use cell_grid::CellGrid;

@@ -243,113 +243,78 @@ fn pack(packed: &mut [Vec<f64>; 4], positions: &[DVec3], radii: &[f64]) {
     }
 }
 
-/// The search of the particles `rows` when they are in the grid's cell order: each row of
-/// three neighbouring cells along x is one contiguous run of particle indices. Uses AVX2 when
-/// the processor has it; both paths perform the same operations and give the same list.
-fn search_contiguous(
-    grid: &CellGrid,
-    packed: &[Vec<f64>; 4],
-    skin: f64,
-    rows: std::ops::Range<usize>,
-    counts: &mut Vec<u32>,
-    nbrs: &mut Vec<u32>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of
-            // calling a function compiled with `target_feature(enable = "avx2")`.
-            #[allow(unsafe_code)]
-            unsafe {
-                search_contiguous_avx2(grid, packed, skin, rows, counts, nbrs)
+crate::avx2_dispatch!(
+    /// The search of the particles `rows` when they are in the grid's cell order: each row of
+    /// three neighbouring cells along x is one contiguous run of particle indices. Uses AVX2
+    /// when the processor has it; both paths perform the same operations and give the same list.
+    fn search_contiguous(
+        grid: &CellGrid,
+        packed: &[Vec<f64>; 4],
+        skin: f64,
+        rows: std::ops::Range<usize>,
+        counts: &mut Vec<u32>,
+        nbrs: &mut Vec<u32>,
+    ) {
+        let dims = grid.dims();
+        let [xs, ys, zs, rs] = packed;
+        for i in rows {
+            let before = nbrs.len();
+            let own = grid.cell_of(i);
+            let [cx, cy, cz] = grid.cell_coords(own);
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
+            let (xi, yi, zi, ri) = (xs[i], ys[i], zs[i], rs[i]);
+            // The same arithmetic as `(x_i - x_j).length_squared() < (R_i + R_j + skin)²`, four
+            // candidates at a time.
+            let hit = |j: usize| {
+                let (dx, dy, dz) = (xi - xs[j], yi - ys[j], zi - zs[j]);
+                let cut = ri + rs[j] + skin;
+                dx * dx + dy * dy + dz * dz < cut * cut
             };
-            return;
-        }
-    }
-    search_contiguous_body(grid, packed, skin, rows, counts, nbrs);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn search_contiguous_avx2(
-    grid: &CellGrid,
-    packed: &[Vec<f64>; 4],
-    skin: f64,
-    rows: std::ops::Range<usize>,
-    counts: &mut Vec<u32>,
-    nbrs: &mut Vec<u32>,
-) {
-    search_contiguous_body(grid, packed, skin, rows, counts, nbrs);
-}
-
-#[inline(always)]
-fn search_contiguous_body(
-    grid: &CellGrid,
-    packed: &[Vec<f64>; 4],
-    skin: f64,
-    rows: std::ops::Range<usize>,
-    counts: &mut Vec<u32>,
-    nbrs: &mut Vec<u32>,
-) {
-    let dims = grid.dims();
-    let [xs, ys, zs, rs] = packed;
-    for i in rows {
-        let before = nbrs.len();
-        let own = grid.cell_of(i);
-        let [cx, cy, cz] = grid.cell_coords(own);
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(dims[0] - 1));
-        let (xi, yi, zi, ri) = (xs[i], ys[i], zs[i], rs[i]);
-        // The same arithmetic as `(x_i - x_j).length_squared() < (R_i + R_j + skin)²`, four
-        // candidates at a time.
-        let hit = |j: usize| {
-            let (dx, dy, dz) = (xi - xs[j], yi - ys[j], zi - zs[j]);
-            let cut = ri + rs[j] + skin;
-            dx * dx + dy * dy + dz * dz < cut * cut
-        };
-        for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
-            for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
-                let last = grid.cell_index(x1, y, z);
-                // Every j > i lies in the own cell or a later one.
-                if last < own {
-                    continue;
-                }
-                let span = grid.cell_span(grid.cell_index(x0, y, z), last);
-                let (mut j, end) = (span.start.max(i + 1), span.end);
-                while j + 4 <= end {
-                    let x4: &[f64; 4] = xs[j..j + 4].try_into().expect("four lanes");
-                    let y4: &[f64; 4] = ys[j..j + 4].try_into().expect("four lanes");
-                    let z4: &[f64; 4] = zs[j..j + 4].try_into().expect("four lanes");
-                    let r4: &[f64; 4] = rs[j..j + 4].try_into().expect("four lanes");
-                    let mut d2 = [0.0; 4];
-                    let mut c2 = [0.0; 4];
-                    for l in 0..4 {
-                        let (dx, dy, dz) = (xi - x4[l], yi - y4[l], zi - z4[l]);
-                        let cut = ri + r4[l] + skin;
-                        d2[l] = dx * dx + dy * dy + dz * dz;
-                        c2[l] = cut * cut;
+            for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                    let last = grid.cell_index(x1, y, z);
+                    // Every j > i lies in the own cell or a later one.
+                    if last < own {
+                        continue;
                     }
-                    let mut bits = 0u32;
-                    for l in 0..4 {
-                        bits |= ((d2[l] < c2[l]) as u32) << l;
+                    let span = grid.cell_span(grid.cell_index(x0, y, z), last);
+                    let (mut j, end) = (span.start.max(i + 1), span.end);
+                    while j + 4 <= end {
+                        let x4: &[f64; 4] = xs[j..j + 4].try_into().expect("four lanes");
+                        let y4: &[f64; 4] = ys[j..j + 4].try_into().expect("four lanes");
+                        let z4: &[f64; 4] = zs[j..j + 4].try_into().expect("four lanes");
+                        let r4: &[f64; 4] = rs[j..j + 4].try_into().expect("four lanes");
+                        let mut d2 = [0.0; 4];
+                        let mut c2 = [0.0; 4];
+                        for l in 0..4 {
+                            let (dx, dy, dz) = (xi - x4[l], yi - y4[l], zi - z4[l]);
+                            let cut = ri + r4[l] + skin;
+                            d2[l] = dx * dx + dy * dy + dz * dz;
+                            c2[l] = cut * cut;
+                        }
+                        let mut bits = 0u32;
+                        for l in 0..4 {
+                            bits |= ((d2[l] < c2[l]) as u32) << l;
+                        }
+                        while bits != 0 {
+                            nbrs.push((j + bits.trailing_zeros() as usize) as u32);
+                            bits &= bits - 1;
+                        }
+                        j += 4;
                     }
-                    while bits != 0 {
-                        nbrs.push((j + bits.trailing_zeros() as usize) as u32);
-                        bits &= bits - 1;
-                    }
-                    j += 4;
-                }
-                for j in j..end {
-                    if hit(j) {
-                        nbrs.push(j as u32);
+                    for j in j..end {
+                        if hit(j) {
+                            nbrs.push(j as u32);
+                        }
                     }
                 }
             }
+            // Rows come in cell order, so the list is sorted already.
+            debug_assert!(nbrs[before..].windows(2).all(|w| w[0] < w[1]));
+            counts.push((nbrs.len() - before) as u32);
         }
-        // Rows come in cell order, so the list is sorted already.
-        debug_assert!(nbrs[before..].windows(2).all(|w| w[0] < w[1]));
-        counts.push((nbrs.len() - before) as u32);
     }
-}
+);
 
 /// All pairs `(i, j)`, `i < j`, closer than `R_i + R_j + skin`, by testing every pair. For tests.
 pub fn brute_force_pairs(positions: &[DVec3], radii: &[f64], skin: f64) -> Vec<(usize, usize)> {

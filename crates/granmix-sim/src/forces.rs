@@ -128,44 +128,23 @@ fn run_chunks(
     rayon::join(|| run_chunks(inp, first, mid, fl, tl, hl, cl), || run_chunks(inp, mid, end, fr, tr, hr, cr));
 }
 
-/// One chunk, serially. `f`, `t` start at particle `s_k`; `h` and `touching` at the first pair
-/// of `s_k`. Uses AVX2 when the processor has it; both paths perform the same operations and
-/// give the same bits.
-fn run_chunk(
-    inp: &PairInputs<'_>,
-    k: usize,
-    f: &mut [DVec3],
-    t: &mut [DVec3],
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of
-            // calling a function compiled with `target_feature(enable = "avx2")`.
-            #[allow(unsafe_code)]
-            unsafe {
-                run_chunk_avx2(inp, k, f, t, h, touching)
-            };
-            return;
-        }
+granmix_grid::avx2_dispatch!(
+    /// One chunk, serially. `f`, `t` start at particle `s_k`; `h` and `touching` at the first
+    /// pair of `s_k`. Uses AVX2 when the processor has it; both paths perform the same
+    /// operations and give the same bits.
+    fn run_chunk(
+        inp: &PairInputs<'_>,
+        k: usize,
+        f: &mut [DVec3],
+        t: &mut [DVec3],
+        h: &mut [ContactHistory],
+        touching: &mut [u8],
+    ) {
+        let base = inp.bounds[k] as usize;
+        let mut sink = Direct { base, f, t, i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
+        evaluate_rows(inp, base..inp.bounds[k + 1] as usize, h, touching, &mut sink);
     }
-    run_chunk_body(inp, k, f, t, h, touching);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn run_chunk_avx2(
-    inp: &PairInputs<'_>,
-    k: usize,
-    f: &mut [DVec3],
-    t: &mut [DVec3],
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-) {
-    run_chunk_body(inp, k, f, t, h, touching);
-}
+);
 
 /// Pending contacts of a chunk or block: `(i, j, q)` per used lane (particle indices, pair
 /// index in the history slices).
@@ -261,21 +240,6 @@ impl ContactSink for Deferred<'_> {
     }
     #[inline(always)]
     fn finish(&mut self) {}
-}
-
-/// One chunk, directly into the particles.
-#[inline(always)]
-fn run_chunk_body(
-    inp: &PairInputs<'_>,
-    k: usize,
-    f: &mut [DVec3],
-    t: &mut [DVec3],
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-) {
-    let base = inp.bounds[k] as usize;
-    let mut sink = Direct { base, f, t, i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
-    evaluate_rows(inp, base..inp.bounds[k + 1] as usize, h, touching, &mut sink);
 }
 
 /// Evaluates the contacts of `rows` in pair order into `sink`; `h` and `touching` start at the
@@ -568,58 +532,23 @@ fn evaluate_blocks(
     );
 }
 
-/// One block of rows of the deferred evaluation, serially (AVX2 when the processor has it).
-fn evaluate_block(
-    inp: &PairInputs<'_>,
-    b: usize,
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-    rows: RowOut<'_>,
-    reactions: &mut Vec<Reaction>,
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of
-            // calling a function compiled with `target_feature(enable = "avx2")`.
-            #[allow(unsafe_code)]
-            unsafe {
-                evaluate_block_avx2(inp, b, h, touching, rows, reactions)
-            };
-            return;
-        }
+granmix_grid::avx2_dispatch!(
+    /// One block of rows of the deferred evaluation, serially (AVX2 when the processor has it).
+    fn evaluate_block(
+        inp: &PairInputs<'_>,
+        b: usize,
+        h: &mut [ContactHistory],
+        touching: &mut [u8],
+        rows: RowOut<'_>,
+        reactions: &mut Vec<Reaction>,
+    ) {
+        let n = inp.offsets.len() - 1;
+        let base = b * EVAL_BLOCK;
+        reactions.clear();
+        let mut sink = Deferred { base, rows, reactions, first: 0 };
+        evaluate_rows(inp, base..((b + 1) * EVAL_BLOCK).min(n), h, touching, &mut sink);
     }
-    evaluate_block_body(inp, b, h, touching, rows, reactions);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn evaluate_block_avx2(
-    inp: &PairInputs<'_>,
-    b: usize,
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-    rows: RowOut<'_>,
-    reactions: &mut Vec<Reaction>,
-) {
-    evaluate_block_body(inp, b, h, touching, rows, reactions);
-}
-
-#[inline(always)]
-fn evaluate_block_body(
-    inp: &PairInputs<'_>,
-    b: usize,
-    h: &mut [ContactHistory],
-    touching: &mut [u8],
-    rows: RowOut<'_>,
-    reactions: &mut Vec<Reaction>,
-) {
-    let n = inp.offsets.len() - 1;
-    let base = b * EVAL_BLOCK;
-    reactions.clear();
-    let mut sink = Deferred { base, rows, reactions, first: 0 };
-    evaluate_rows(inp, base..((b + 1) * EVAL_BLOCK).min(n), h, touching, &mut sink);
-}
+);
 
 /// Accumulates chunks `first, first + 2, …` below `end` in parallel; `f`, `t` start at
 /// particle `s_first`.
