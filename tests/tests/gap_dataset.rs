@@ -23,6 +23,7 @@ const MANIFEST: &str = r#"(
         (
             name: "slow",
             group: Some("speed"),
+            fill: Some("bed 1"),
             set: [(field: "schedule", value: Constant(100.0))],
             measured: (
                 samples: Some((file: "s.csv", sample_mass: Some(0.001), order: BedLayers, assay_rsd: 0.01)),
@@ -55,6 +56,9 @@ fn a_dataset_reads_with_its_files() {
     assert_eq!(slow.series[0].1[2], (0.2, 3.0, None));
     assert_eq!(slow.snapshots[0].1.api, vec![true, false]);
     assert!(d.conditions[1].rsd.is_some());
+    // A named fill, and a fill of its own by default.
+    assert_eq!(slow.fill, "bed 1");
+    assert_eq!(d.conditions[1].fill, "fast");
 }
 
 #[test]

@@ -327,6 +327,8 @@ fn condition(run: &Path, dir: &Path, name: &str, rpm: f64) -> granmix::Result<Co
     Ok(ConditionSpec {
         name: name.to_string(),
         group: Some(name.to_string()),
+        // Every speed is mixed from the one settled lattice.
+        fill: Some("settled lattice".into()),
         set: vec![AxisSpec::Field {
             field: "schedule".into(),
             values: vec![AxisValue {

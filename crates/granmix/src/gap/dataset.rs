@@ -43,6 +43,11 @@ pub struct ConditionSpec {
     /// together (default: the condition's own name).
     #[serde(default)]
     pub group: Option<String>,
+    /// The fill the condition started from: conditions naming the same fill were mixed from
+    /// one filled and settled bed (one filling, one settle, then each its own schedule), so
+    /// their seed noise is partly shared (default: a fill of its own, as separate batches).
+    #[serde(default)]
+    pub fill: Option<String>,
     /// Fields of the model scenario this condition sets: `[(field: "schedule", value:
     /// Constant(100.0))]`, as a study's extra point.
     #[serde(default)]
@@ -218,6 +223,8 @@ pub struct ConditionData {
     pub name: String,
     /// Group held out together.
     pub group: String,
+    /// The fill it started from (the condition's own name when it had one of its own).
+    pub fill: String,
     /// The fields set on the model.
     pub set: Vec<AxisSpec>,
     /// Samples: their API mass fractions in order, with how they were taken.
@@ -383,6 +390,7 @@ impl Dataset {
             conditions.push(ConditionData {
                 name: c.name.clone(),
                 group: c.group.clone().unwrap_or_else(|| c.name.clone()),
+                fill: c.fill.clone().unwrap_or_else(|| c.name.clone()),
                 set: c.set.clone(),
                 samples,
                 rsd: m.rsd.clone(),
@@ -396,13 +404,12 @@ impl Dataset {
 
     /// The distinct groups, in order of first appearance.
     pub fn groups(&self) -> Vec<String> {
-        let mut out: Vec<String> = Vec::new();
-        for c in &self.conditions {
-            if !out.contains(&c.group) {
-                out.push(c.group.clone());
-            }
-        }
-        out
+        distinct(self.conditions.iter().map(|c| &c.group))
+    }
+
+    /// The fills the conditions were mixed from, in order of first appearance.
+    pub fn fills(&self) -> Vec<String> {
+        distinct(self.conditions.iter().map(|c| &c.fill))
     }
 }
 
@@ -506,6 +513,17 @@ pub fn snapshot_csv(s: &Snapshot) -> String {
             out.push_str(&format!(",{:?}", r[k]));
         }
         out.push('\n');
+    }
+    out
+}
+
+/// The distinct names, in order of first appearance.
+fn distinct<'a>(names: impl Iterator<Item = &'a String>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for n in names {
+        if !out.contains(n) {
+            out.push(n.clone());
+        }
     }
     out
 }

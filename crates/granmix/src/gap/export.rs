@@ -135,7 +135,8 @@ pub fn condition_from_run(
         // The frame's time to the microsecond (a model run compares its frame at that time).
         measured.snapshots.push(SnapshotSpec { file: file.into(), time: (t * 1e6).round() / 1e6 });
     }
-    Ok(ConditionSpec { name: name.to_string(), group, set, measured })
+    // Each run its own fill unless the user says otherwise.
+    Ok(ConditionSpec { name: name.to_string(), group, fill: None, set, measured })
 }
 
 /// The frame of a LIGGGHTS `dump custom` file at time step `step` (the last frame when

@@ -312,6 +312,7 @@ pub fn gap_input(
     let input = GapInput {
         conditions: data.conditions.iter().map(|c| c.name.clone()).collect(),
         groups: data.conditions.iter().map(|c| c.group.clone()).collect(),
+        fills: data.conditions.iter().map(|c| c.fill.clone()).collect(),
         cells,
         base,
         candidates: cand_runs,

@@ -112,9 +112,18 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     if !data.spec.source.is_empty() {
         let _ = writeln!(md, "Source of the data: {}\n", data.spec.source);
     }
+    let fills = data.fills().len();
+    let fills = if fills == data.conditions.len() {
+        "each its own fill".to_string()
+    } else {
+        format!(
+            "mixed from {fills} fill{} (conditions of one fill share their seed noise in the worlds without an effect)",
+            if fills == 1 { "" } else { "s" }
+        )
+    };
     let _ = writeln!(
         md,
-        "Model: `{}`. {} conditions in {} groups.\n",
+        "Model: `{}`. {} conditions in {} groups, {fills}.\n",
         r.model,
         r.input.conditions.len(),
         data.groups().len()
@@ -164,8 +173,9 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             if w.seed_spread.starts_with("the base model's own") {
                 "each cell's seed noise drawn on its own with the spread of its variant"
             } else {
-                "each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
-                 correlation is kept"
+                "each with a whole deviation vector of one replicate as its seed noise, so the cells' correlation \
+                 is kept: a library replicate's for the library, a base-model replicate's for each measured fill, \
+                 since without an effect the data are a base-model run"
             },
             t.threshold,
             t.p
