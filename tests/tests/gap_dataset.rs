@@ -57,8 +57,9 @@ fn a_dataset_reads_with_its_files() {
     assert_eq!(slow.snapshots[0].1.api, vec![true, false]);
     assert!(d.conditions[1].rsd.is_some());
     // A named fill, and a fill of its own by default.
-    assert_eq!(slow.fill, "bed 1");
-    assert_eq!(d.conditions[1].fill, "fast");
+    assert_eq!(slow.fill.as_deref(), Some("bed 1"));
+    assert_eq!(d.conditions[1].fill, None);
+    assert_eq!(d.fill_count(), 2);
 }
 
 #[test]
@@ -89,6 +90,7 @@ fn bad_datasets_name_the_file_the_place_and_the_fix() {
         ("(rsd: Some((value: 0.05,", "(rsd: Some((value: -0.05,"),
         ("field: \"schedule\", value: Constant(100.0)", "field: \"schedul\", value: Constant(100.0)"),
         ("measured: (rsd: Some((value: 0.05, samples: 10, sample_mass: None)))", "measured: ()"),
+        ("fill: Some(\"bed 1\")", "fill: Some(\" \")"),
     ];
     let expect = [
         "format 2 is not one this build reads",
@@ -96,6 +98,7 @@ fn bad_datasets_name_the_file_the_place_and_the_fix() {
         "an RSD is a number",
         "is not a field a study can set",
         "nothing measured",
+        "conditions[0] (slow).fill: an empty fill name",
     ];
     for ((from, to), want) in manifests.iter().zip(expect) {
         let dir = temp("badm");

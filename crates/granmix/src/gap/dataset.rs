@@ -45,7 +45,9 @@ pub struct ConditionSpec {
     pub group: Option<String>,
     /// The fill the condition started from: conditions naming the same fill were mixed from
     /// one filled and settled bed (one filling, one settle, then each its own schedule), so
-    /// their seed noise is partly shared (default: a fill of its own, as separate batches).
+    /// they share its seed noise, and the diagnosis draws one seed deviation for all of them
+    /// (default: a fill of its own, a separate batch). A name of its own, not a scenario field:
+    /// the model's `fill.*` fields are set with `set`.
     #[serde(default)]
     pub fill: Option<String>,
     /// Fields of the model scenario this condition sets: `[(field: "schedule", value:
@@ -223,8 +225,8 @@ pub struct ConditionData {
     pub name: String,
     /// Group held out together.
     pub group: String,
-    /// The fill it started from (the condition's own name when it had one of its own).
-    pub fill: String,
+    /// The fill it started from (`None`: a fill of its own).
+    pub fill: Option<String>,
     /// The fields set on the model.
     pub set: Vec<AxisSpec>,
     /// Samples: their API mass fractions in order, with how they were taken.
@@ -321,6 +323,13 @@ impl Dataset {
             if c.name.trim().is_empty() || !names.insert(c.name.clone()) {
                 return Err(err(file, format!("conditions[{i}].name"), "each condition needs a name of its own"));
             }
+            if c.fill.as_ref().is_some_and(|f| f.trim().is_empty()) {
+                return Err(err(
+                    file,
+                    at("fill"),
+                    "an empty fill name; name the settled bed the condition was mixed from, or leave `fill` out for a batch of its own",
+                ));
+            }
             let m = &c.measured;
             let samples = match &m.samples {
                 Some(s) => {
@@ -390,7 +399,7 @@ impl Dataset {
             conditions.push(ConditionData {
                 name: c.name.clone(),
                 group: c.group.clone().unwrap_or_else(|| c.name.clone()),
-                fill: c.fill.clone().unwrap_or_else(|| c.name.clone()),
+                fill: c.fill.clone(),
                 set: c.set.clone(),
                 samples,
                 rsd: m.rsd.clone(),
@@ -407,9 +416,11 @@ impl Dataset {
         distinct(self.conditions.iter().map(|c| &c.group))
     }
 
-    /// The fills the conditions were mixed from, in order of first appearance.
-    pub fn fills(&self) -> Vec<String> {
-        distinct(self.conditions.iter().map(|c| &c.fill))
+    /// How many fills the conditions were mixed from: each named fill once, and every
+    /// condition without one as a fill of its own.
+    pub fn fill_count(&self) -> usize {
+        let named = distinct(self.conditions.iter().filter_map(|c| c.fill.as_ref())).len();
+        named + self.conditions.iter().filter(|c| c.fill.is_none()).count()
     }
 }
 

@@ -57,11 +57,11 @@ pub struct GapInput {
     pub conditions: Vec<String>,
     /// Group of each condition.
     pub groups: Vec<String>,
-    /// Fill of each condition: the measurements of conditions with one fill share their seed
-    /// noise in the worlds without an effect, as a library seed's conditions do (empty: every
-    /// condition a fill of its own).
+    /// Fill of each condition: the measurements of conditions of one fill share their seed
+    /// deviation in the targeted test's worlds and in the bootstrap, as a library seed's
+    /// conditions do. `None`, or a list shorter than `conditions`: a fill of its own.
     #[serde(default)]
-    pub fills: Vec<String>,
+    pub fills: Vec<Option<String>>,
     /// The measured cells.
     pub cells: Vec<Cell>,
     /// The base model's replicates.
@@ -206,9 +206,8 @@ pub struct Where {
 /// same held-out scoring; the largest ΔG over the candidates in each draw gives the null
 /// distribution, which holds the multiple comparison over the library. The seed noise of each
 /// drawn replicate is a whole deviation vector of one library replicate from its variant's
-/// mean, so it is correlated across cells as real seed noise is; that of each measured fill (a
-/// condition, or the conditions mixed from one bed, [`GapInput::fills`]) is one of the base
-/// model's replicates', since without an effect the data are a base-model run (with
+/// mean, so it is correlated across cells as real seed noise is, and each measured fill (a
+/// condition, or the conditions mixed from one bed, [`GapInput::fills`]) draws one too (with
 /// [`DiagnoseOptions::own_seed_spread`]: each cell drawn on its own, with its variant's
 /// multiple of σ_seed); the measurements add their own noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -334,9 +333,6 @@ struct Surfaces {
     /// correlated across cells (a seed that leaves more API at the top shifts every top-layer
     /// sample, snapshot cell and mixing degree together), and drawn whole it keeps that.
     deviations: Vec<Vec<f64>>,
-    /// How many of `deviations`, from the first, are the base model's replicates': the seed
-    /// noise of a measurement in a world without an effect, which is a base-model run.
-    base_deviations: usize,
     /// Whether `seed_var` is the base model's own.
     own_spread: bool,
     inv_r: f64,
@@ -447,19 +443,7 @@ impl Surfaces {
                 deviations.extend(reps.iter().map(|r| (0..n).map(|c| (r[c] - mean[c]) * scale).collect::<Vec<f64>>()));
             }
         }
-        // The base model's replicates come first (it has at least two).
-        let base_deviations = if deviations.is_empty() { 0 } else { input.base.len() };
-        Ok(Self {
-            base,
-            cand,
-            seed_var,
-            seed_dof,
-            ratio,
-            deviations,
-            base_deviations,
-            own_spread,
-            inv_r: 1.0 / min_r as f64,
-        })
+        Ok(Self { base, cand, seed_var, seed_dof, ratio, deviations, own_spread, inv_r: 1.0 / min_r as f64 })
     }
 
     /// Welch–Satterthwaite degrees of freedom of `sigma`: the measurement's σ is taken as known.
@@ -693,9 +677,8 @@ fn held_out_all(
 /// measurements around the measured values, or around the base model's means when `null` (a
 /// world in which the data have no effect), each with seed noise (a whole deviation vector of
 /// the library, or with the own spread independent normal draws) and the measurements with
-/// their own noise too. A world without an effect measures with the base model's seed noise
-/// (its replicates' deviations); the library's replicates, the base model's included, draw from
-/// every replicate's.
+/// their own noise too. The measured conditions of one fill ([`GapInput::fills`]) share one
+/// seed deviation.
 fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInput {
     let n = input.cells.len();
     let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
@@ -718,26 +701,18 @@ fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInp
             })
             .collect()
     };
-    // A measurement: each condition's seed noise from a deviation vector of its own (the
-    // conditions of an experiment are separate fills), plus the measurement noise. Without an
-    // effect the data are a base-model run, so their seed noise is one of the base model's
-    // replicates' deviations, not the library's, whose variants scatter up to six times as much
-    // (strong cohesion, air drag); with the data's effect kept (the bootstrap) it is the
-    // library's.
-    let pick_base = |rng: &mut Noise| -> &Vec<f64> {
-        let k = s.base_deviations;
-        &s.deviations[((rng.uniform() * k as f64) as usize).min(k - 1)]
-    };
-    // One draw per fill, in the order the fills first appear.
+    // A measurement: the seed noise of each fill from a deviation vector of its own (by default
+    // every condition is a fill of its own, a separate batch; conditions mixed from one settled
+    // bed share theirs, as a library seed's do), plus the measurement noise. With the own spread
+    // every cell is drawn on its own, and fills do not enter.
     let fill_of: Vec<usize> = (0..input.conditions.len())
         .map(|c| match input.fills.get(c) {
-            Some(f) => input.fills.iter().position(|g| g == f).unwrap_or(c),
-            None => c,
+            Some(Some(f)) => input.fills.iter().position(|g| g.as_ref() == Some(f)).unwrap_or(c),
+            _ => c,
         })
         .collect();
-    let per_fill: Vec<Option<&Vec<f64>>> = (0..input.conditions.len())
-        .map(|c| (fill_of[c] == c && !s.deviations.is_empty()).then(|| if null { pick_base(rng) } else { pick(rng) }))
-        .collect();
+    let per_fill: Vec<Option<&Vec<f64>>> =
+        (0..input.conditions.len()).map(|c| (fill_of[c] == c && !s.deviations.is_empty()).then(|| pick(rng))).collect();
     let per_condition: Vec<Option<&Vec<f64>>> = fill_of.iter().map(|&f| per_fill[f]).collect();
     let base = reps(&s.base, &sd, input.base.len(), rng);
     let candidates = input
@@ -1402,71 +1377,46 @@ mod tests {
         assert!(Surfaces::new(&input, true).unwrap().deviations.is_empty());
     }
 
-    /// Conditions mixed from one fill draw one seed deviation in a world without an effect, as
-    /// a library seed's conditions do; conditions of fills of their own draw one each.
+    /// Conditions mixed from one fill draw one seed deviation, in a world without an effect and
+    /// in the bootstrap, as a library seed's conditions do; conditions of fills of their own
+    /// draw one each.
     #[test]
     fn conditions_of_one_fill_share_their_seed_noise_in_the_worlds() {
         let (mut input, _) = widening_library(6, 11);
         let s = Surfaces::new(&input, false).unwrap();
-        // With no measurement noise (σ_meas 0), a world's measured values less the base model's
-        // means are seed deviations: one per condition, or one per fill.
-        let which = |w: &GapInput, cond: usize| -> Option<usize> {
-            (0..s.base_deviations).find(|&k| {
-                (4 * cond..4 * cond + 4).all(|c| (w.cells[c].measured - s.base[c] - s.deviations[k][c]).abs() < 1e-12)
+        // With no measurement noise (σ_meas 0), a drawn measurement less its centre (the base
+        // model's means without an effect, the measured values, here 0, in the bootstrap) is a
+        // seed deviation: one per condition, or one per fill.
+        let which = |w: &GapInput, null: bool, cond: usize| -> Option<usize> {
+            (0..s.deviations.len()).find(|&k| {
+                (4 * cond..4 * cond + 4).all(|c| {
+                    let centre = if null { s.base[c] } else { input.cells[c].measured };
+                    (w.cells[c].measured - centre - s.deviations[k][c]).abs() < 1e-12
+                })
             })
         };
         let mut rng = Noise::new(5);
-        let mut mixed = 0;
-        for _ in 0..50 {
-            let w = redraw(&input, &s, true, &mut rng);
-            let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, c)).collect();
-            assert!(k.iter().all(Option::is_some), "{k:?}");
-            mixed += usize::from(k[0] != k[1] || k[1] != k[2]);
+        for null in [true, false] {
+            let mut mixed = 0;
+            for _ in 0..50 {
+                let w = redraw(&input, &s, null, &mut rng);
+                let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, null, c)).collect();
+                assert!(k.iter().all(Option::is_some), "{k:?}");
+                mixed += usize::from(k[0] != k[1] || k[1] != k[2]);
+            }
+            assert!(mixed > 30, "separate fills drew one deviation for all conditions in {} of 50", 50 - mixed);
         }
-        assert!(mixed > 30, "separate fills drew one deviation for all conditions in {} of 50 worlds", 50 - mixed);
-        input.fills = vec!["bed".into(), "bed".into(), "other".into()];
-        let mut shared_two = 0;
-        for _ in 0..50 {
-            let w = redraw(&input, &s, true, &mut rng);
-            let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, c)).collect();
-            assert_eq!(k[0], k[1], "conditions of one fill drew different deviations");
-            shared_two += usize::from(k[1] != k[2]);
-        }
-        assert!(shared_two > 30, "the third condition's own fill matched the shared one in {} of 50", 50 - shared_two);
-    }
-
-    /// In a world without an effect the data are a base-model run: their seed noise is the base
-    /// model's (σ 0.02 here), not the library's, whose variants scatter ten times as much. The
-    /// library's replicates keep drawing from every replicate, and the bootstrap's data (the
-    /// effect kept) too.
-    #[test]
-    fn a_world_without_an_effect_measures_with_the_base_models_noise() {
-        let (input, _) = widening_library(6, 7);
-        let s = Surfaces::new(&input, false).unwrap();
-        assert_eq!(s.base_deviations, 6);
-        let mut rng = Noise::new(3);
-        let draws = 3000;
-        let (mut null_var, mut boot_var, mut rep_var) = (0.0, 0.0, 0.0);
-        for _ in 0..draws {
-            let w = redraw(&input, &s, true, &mut rng);
-            null_var += w.cells.iter().enumerate().map(|(c, cell)| (cell.measured - s.base[c]).powi(2)).sum::<f64>();
-            let b = redraw(&input, &s, false, &mut rng);
-            boot_var += b
-                .cells
-                .iter()
-                .enumerate()
-                .map(|(c, cell)| (cell.measured - input.cells[c].measured).powi(2))
-                .sum::<f64>();
-            rep_var += w.base[0].iter().enumerate().map(|(c, v)| (v - s.base[c]).powi(2)).sum::<f64>();
-        }
-        let per_cell = |v: f64| v / (draws * 12) as f64;
-        let base_var: f64 = (0..12).map(|c| mean_var(&input.base, c).1 / 5.0).sum::<f64>() / 12.0;
-        let pooled: f64 = s.seed_var.iter().sum::<f64>() / 12.0;
-        assert!(pooled > 10.0 * base_var, "pooled {pooled}, base {base_var}");
-        let null = per_cell(null_var);
-        assert!((null / base_var - 1.0).abs() < 0.1, "null world's measurement variance {null}, base {base_var}");
-        for (what, v) in [("bootstrap data", per_cell(boot_var)), ("base replicate", per_cell(rep_var))] {
-            assert!(v > 5.0 * base_var, "{what} variance {v}, base {base_var}, pooled {pooled}");
+        // The first and the last condition from one bed, the middle one a batch of its own.
+        input.fills = vec![Some("bed".into()), None, Some("bed".into())];
+        for null in [true, false] {
+            let mut own = 0;
+            for _ in 0..50 {
+                let w = redraw(&input, &s, null, &mut rng);
+                let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, null, c)).collect();
+                assert_eq!(k[0], k[2], "conditions of one fill drew different deviations");
+                own += usize::from(k[0] != k[1]);
+            }
+            assert!(own > 30, "the middle condition's own fill matched the shared one in {} of 50", 50 - own);
         }
     }
 }

@@ -112,7 +112,7 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
     if !data.spec.source.is_empty() {
         let _ = writeln!(md, "Source of the data: {}\n", data.spec.source);
     }
-    let fills = data.fills().len();
+    let fills = data.fill_count();
     let fills = if fills == data.conditions.len() {
         "each its own fill".to_string()
     } else {
@@ -173,9 +173,8 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             if w.seed_spread.starts_with("the base model's own") {
                 "each cell's seed noise drawn on its own with the spread of its variant"
             } else {
-                "each with a whole deviation vector of one replicate as its seed noise, so the cells' correlation \
-                 is kept: a library replicate's for the library, a base-model replicate's for each measured fill, \
-                 since without an effect the data are a base-model run"
+                "each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
+                 correlation is kept"
             },
             t.threshold,
             t.p
