@@ -228,3 +228,27 @@ fn the_library_is_a_study_of_conditions_candidates_levels_and_seeds() {
     assert!(effects::select(&["humidity".into()]).unwrap_err().to_string().contains("cohesion"));
     assert!(effects::select(&["none".into()]).unwrap().is_empty());
 }
+
+/// A run whose bed is not the planned fill (fewer than 98 % of its parcels fed in before mixing
+/// began) is refused by the measurement, `granmix gap-export` and the diagnosis's library alike,
+/// naming the run and the field to change; the same run with its whole fill is measured.
+#[test]
+fn a_run_short_of_its_planned_fill_is_not_measured() {
+    let d = granmix_tests::fresh_temp_path("gap", "short-fill");
+    let s = Scenario::parse(granmix_tests::TINY_SCENARIO, Path::new("tiny.ron")).unwrap();
+    granmix::run::run_to_completion(s, Path::new("tiny.ron"), &d, Default::default()).unwrap();
+    let out = temp("short-fill-data");
+    let noise = granmix::gap::export::LabNoise::default();
+    granmix::gap::export::condition_from_run(&d, "whole", None, Vec::new(), &out, &noise)
+        .unwrap_or_else(|e| panic!("the whole fill is measured: {e}"));
+    let path = d.join("manifest.json");
+    let mut manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let planned = manifest["parcels_planned"].as_u64().unwrap();
+    manifest["parcels_inserted"] = serde_json::json!(planned / 2);
+    std::fs::write(&path, serde_json::to_string(&manifest).unwrap()).unwrap();
+    let e = granmix::gap::export::condition_from_run(&d, "short", None, Vec::new(), &out, &noise)
+        .expect_err("a run with half its fill is refused")
+        .to_string();
+    assert!(e.contains(&format!("only {} of {planned} parcels were fed in", planned / 2)), "{e}");
+    assert!(e.contains("lengthen `phases.fill`") && e.contains(&d.display().to_string()), "{e}");
+}

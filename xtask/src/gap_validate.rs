@@ -94,6 +94,14 @@ pub struct Params {
     /// `DiagnoseOptions::own_seed_spread`).
     #[arg(long)]
     pub own_seed_spread: bool,
+    /// The worlds without an effect measure with the seed noise of any library replicate
+    /// (`DiagnoseOptions::null_noise`), instead of the base model's replicates' only.
+    #[arg(long)]
+    pub library_null_noise: bool,
+    /// Null cases beyond the size's own, appended after its shuffled cases (`twin-24` on at the
+    /// full size), so that every other case keeps its name, data seeds and cached runs.
+    #[arg(long, default_value_t = 0)]
+    pub extra_nulls: u32,
 }
 
 /// The most libraries `--libraries` takes: library l's seeds start at the model's + 1000 l,
@@ -160,7 +168,7 @@ fn speed_set(rpm: f64) -> AxisSpec {
 }
 
 /// The hidden cases: (name, effects with magnitudes, strengths).
-fn cases(size: Size, lib: &[Candidate], truth_seed: u64) -> Vec<Truth> {
+fn cases(size: Size, lib: &[Candidate], truth_seed: u64, extra_nulls: u32) -> Vec<Truth> {
     let mut rng = Noise::new(truth_seed);
     let mut out = Vec::new();
     let draw = |rng: &mut Noise, c: &Candidate| {
@@ -197,6 +205,8 @@ fn cases(size: Size, lib: &[Candidate], truth_seed: u64) -> Vec<Truth> {
         let j = (rng.uniform() * (i + 1) as f64) as usize % (i + 1);
         out.swap(i, j);
     }
+    // Extra nulls after the shuffle: the shuffled cases keep their names and data seeds.
+    out.extend((0..extra_nulls).map(|_| Truth { dataset: String::new(), effects: Vec::new(), strength: Vec::new() }));
     for (i, t) in out.iter_mut().enumerate() {
         t.dataset = format!("twin-{i:02}");
     }
@@ -236,7 +246,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     granmix::io::atomic::write(&model_path, model_text)?;
     let model = Scenario::load(&model_path)?;
     let lib = candidates(p.size);
-    let truths = cases(p.size, &lib, p.truth_seed);
+    let truths = cases(p.size, &lib, p.truth_seed, p.extra_nulls);
     let granmix = crate::sweep::granmix_binary(&None)?;
     let jobs = p.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
     let runner = granmix::sweep::RunnerOptions { jobs, threads: 1, force: false, granmix };
@@ -367,6 +377,11 @@ pub fn run(p: &Params) -> granmix::Result<()> {
                 dry_run: false,
                 diagnose: granmix::gap::diagnose::DiagnoseOptions {
                     own_seed_spread: p.own_seed_spread,
+                    null_noise: if p.library_null_noise {
+                        granmix::gap::diagnose::NullNoise::Library
+                    } else {
+                        granmix::gap::diagnose::NullNoise::BaseModel
+                    },
                     ..Default::default()
                 },
             };
@@ -480,6 +495,29 @@ fn write_report(
                  its data (every case scored against one library shares that library's seed error).",
                 p.libraries
             )
+        }
+    );
+    let _ = writeln!(
+        md,
+        "Scoring: σ_seed {}; the targeted test's worlds without an effect measure with {}.{}\n",
+        if p.own_seed_spread {
+            "from the base model's own seeds (`--own-seed-spread`)"
+        } else {
+            "pooled over the library"
+        },
+        if p.library_null_noise {
+            "the seed noise of any library replicate (`--library-null-noise`)"
+        } else {
+            "the base model's replicates' seed noise"
+        },
+        if p.extra_nulls > 0 {
+            format!(
+                " {} null cases beyond the size's own (`--extra-nulls`) follow its shuffled cases, so every other case \
+                 keeps its data seeds.",
+                p.extra_nulls
+            )
+        } else {
+            String::new()
         }
     );
     let _ = writeln!(md, "| measure | reached | target |");
@@ -659,5 +697,28 @@ fn names(t: &Truth) -> String {
         "none".into()
     } else {
         t.effects.iter().map(|(n, m)| format!("{n} {m:.3}")).collect::<Vec<_>>().join(" + ")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Extra nulls come after the shuffled cases, so every shipped case keeps its name, its
+    /// hidden effect and magnitude, and so its data seeds and cached runs.
+    #[test]
+    fn extra_nulls_leave_the_shipped_cases_as_they_were() {
+        let lib = candidates(Size::Full);
+        let shipped = cases(Size::Full, &lib, 20261215, 0);
+        let more = cases(Size::Full, &lib, 20261215, 5);
+        assert_eq!(shipped.len(), 24);
+        assert_eq!(more.len(), 29);
+        for (a, b) in shipped.iter().zip(&more) {
+            assert_eq!(a.dataset, b.dataset);
+            assert_eq!(a.effects, b.effects);
+        }
+        assert!(more[24..].iter().all(|t| t.effects.is_empty()));
+        assert_eq!(more[28].dataset, "twin-28");
+        assert_eq!(shipped.iter().filter(|t| t.effects.is_empty()).count(), 10);
     }
 }

@@ -97,6 +97,14 @@ enum Command {
         /// variant with its own multiple of it, instead of pooling it over the library.
         #[arg(long)]
         own_seed_spread: bool,
+        /// Worlds without an effect drawn for the targeted test (at least 20; 1,000 settles a
+        /// p-value the report calls borderline, at five times the statistics' cost).
+        #[arg(long, default_value_t = 200)]
+        worlds: usize,
+        /// Measure the worlds without an effect with the seed noise of any library replicate
+        /// instead of the base model's replicates' only (a more conservative test).
+        #[arg(long)]
+        library_null_noise: bool,
         /// Library magnitudes per candidate (1 or 2: the first N of each candidate's levels),
         /// to halve a costly library.
         #[arg(long, default_value_t = 2)]
@@ -159,7 +167,14 @@ fn gap(
     data: &Path,
     model: &Path,
     candidates: &[String],
-    (replicates, base_replicates, levels, own_seed_spread): (u32, Option<u32>, usize, bool),
+    (replicates, base_replicates, levels, own_seed_spread, worlds, library_null_noise): (
+        u32,
+        Option<u32>,
+        usize,
+        bool,
+        usize,
+        bool,
+    ),
     cache: &Path,
     out: &Option<PathBuf>,
     (jobs, threads, dry_run): (usize, usize, bool),
@@ -186,6 +201,11 @@ fn gap(
     if jobs == 0 || threads == 0 {
         return Err(granmix::Error::run("--jobs and --threads must be at least 1"));
     }
+    if worlds < 20 {
+        return Err(granmix::Error::run(format!(
+            "--worlds {worlds}: the targeted test's 95 % point needs at least 20 worlds without an effect (default 200)"
+        )));
+    }
     let name = Dataset::load(data)?.spec.name;
     let out = out.clone().unwrap_or_else(|| PathBuf::from("reports").join("gap").join(&name));
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the granmix binary ({e})"))?;
@@ -198,7 +218,16 @@ fn gap(
         out: out.clone(),
         runner: granmix::sweep::RunnerOptions { jobs, threads, force: false, granmix: exe },
         dry_run,
-        diagnose: granmix::gap::diagnose::DiagnoseOptions { own_seed_spread, ..Default::default() },
+        diagnose: granmix::gap::diagnose::DiagnoseOptions {
+            own_seed_spread,
+            null_draws: worlds,
+            null_noise: if library_null_noise {
+                granmix::gap::diagnose::NullNoise::Library
+            } else {
+                granmix::gap::diagnose::NullNoise::BaseModel
+            },
+            ..Default::default()
+        },
     };
     let mut lib = effects::select(candidates)?;
     for c in &mut lib {
@@ -681,6 +710,8 @@ fn main() -> ExitCode {
             base_replicates,
             levels,
             own_seed_spread,
+            worlds,
+            library_null_noise,
             cache,
             out,
             jobs,
@@ -690,7 +721,7 @@ fn main() -> ExitCode {
             data,
             model,
             candidates,
-            (*replicates, *base_replicates, *levels, *own_seed_spread),
+            (*replicates, *base_replicates, *levels, *own_seed_spread, *worlds, *library_null_noise),
             cache,
             out,
             (*jobs, *threads, *dry_run),

@@ -216,17 +216,24 @@ impl RunSummary {
                 let mut w = load_warnings(&mixing_rows);
                 let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
                 if let (Some(inserted), Some(planned)) = (count("parcels_inserted"), count("parcels_planned")) {
-                    if (inserted as f64) < 0.98 * planned as f64 {
-                        w.push(format!(
-                            "only {inserted} of {planned} parcels were fed in before mixing began: the bed is not the \
-                             planned fill; lengthen `phases.fill`"
-                        ));
-                    }
+                    w.extend(fill_shortfall(inserted, planned));
                 }
                 w
             },
         })
     }
+}
+
+/// The warning for a run that fed in fewer than 98 % of its planned parcels before mixing began
+/// (its bed is not the planned fill), or none. A study leaves such a run out of its findings; a
+/// gap diagnosis refuses to measure it.
+pub fn fill_shortfall(inserted: u64, planned: u64) -> Option<String> {
+    ((inserted as f64) < 0.98 * planned as f64).then(|| {
+        format!(
+            "only {inserted} of {planned} parcels were fed in before mixing began: the bed is not the planned fill; \
+             lengthen `phases.fill`"
+        )
+    })
 }
 
 #[cfg(test)]

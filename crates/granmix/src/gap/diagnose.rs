@@ -109,6 +109,31 @@ pub struct DiagnoseOptions {
     /// level miss the data by more than σ, which the pooled spread absorbs (`docs/gap.md`).
     #[serde(default)]
     pub own_seed_spread: bool,
+    /// Whose seed noise the measurements of the targeted test's worlds without an effect carry.
+    /// [`NullNoise::BaseModel`] (the default): one of the base model's replicates' deviations,
+    /// since such a world's data are a base-model run. [`NullNoise::Library`]: a deviation of
+    /// any library replicate, the candidate variants that scatter up to six times as much
+    /// included; the test is then conservative (on 90 null scorings of the twin validation, 1
+    /// p-value below 0.05 against 4 with the base model's noise, where a calibrated test puts
+    /// 4.5; `docs/gap.md`, "Twin datasets").
+    #[serde(default)]
+    pub null_noise: NullNoise,
+}
+
+/// The seed noise of the measurements in the targeted test's worlds without an effect
+/// ([`DiagnoseOptions::null_noise`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NullNoise {
+    /// A whole deviation of any library replicate, the base model's or a candidate variant's.
+    Library,
+    /// A whole deviation of one of the base model's replicates.
+    #[default]
+    BaseModel,
+}
+
+/// What a targeted test read from a file written before [`TargetedTest::noise`] existed used.
+fn library_noise() -> NullNoise {
+    NullNoise::Library
 }
 
 fn default_null_draws() -> usize {
@@ -125,6 +150,7 @@ impl Default for DiagnoseOptions {
             grid: 201,
             null_draws: 200,
             own_seed_spread: false,
+            null_noise: NullNoise::BaseModel,
         }
     }
 }
@@ -207,7 +233,8 @@ pub struct Where {
 /// distribution, which holds the multiple comparison over the library. The seed noise of each
 /// drawn replicate is a whole deviation vector of one library replicate from its variant's
 /// mean, so it is correlated across cells as real seed noise is, and each measured fill (a
-/// condition, or the conditions mixed from one bed, [`GapInput::fills`]) draws one too (with
+/// condition, or the conditions mixed from one bed, [`GapInput::fills`]) draws one of the base
+/// model's replicates' ([`DiagnoseOptions::null_noise`]; with
 /// [`DiagnoseOptions::own_seed_spread`]: each cell drawn on its own, with its variant's
 /// multiple of σ_seed); the measurements add their own noise.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -221,6 +248,24 @@ pub struct TargetedTest {
     pub p: f64,
     /// Draws.
     pub draws: usize,
+    /// Whose seed noise the worlds' measurements carried (a file written before this field
+    /// existed used the library's).
+    #[serde(default = "library_noise")]
+    pub noise: NullNoise,
+}
+
+impl TargetedTest {
+    /// Two Monte Carlo standard errors of a p-value at the 5 % level from this test's draws:
+    /// `2 √(0.05 × 0.95 / B)`, 0.031 with 200 worlds and 0.014 with 1,000.
+    pub fn monte_carlo_margin(&self) -> f64 {
+        2.0 * (0.05 * 0.95 / self.draws.max(1) as f64).sqrt()
+    }
+
+    /// Whether p lies within [`Self::monte_carlo_margin`] of the 5 % level: more worlds could
+    /// put it on the other side, so the verdict says so.
+    pub fn borderline(&self) -> bool {
+        (self.p - 0.05).abs() < self.monte_carlo_margin()
+    }
 }
 
 /// A candidate's score.
@@ -333,6 +378,8 @@ struct Surfaces {
     /// correlated across cells (a seed that leaves more API at the top shifts every top-layer
     /// sample, snapshot cell and mixing degree together), and drawn whole it keeps that.
     deviations: Vec<Vec<f64>>,
+    /// How many of `deviations`, from the first, are the base model's replicates'.
+    base_deviations: usize,
     /// Whether `seed_var` is the base model's own.
     own_spread: bool,
     inv_r: f64,
@@ -443,7 +490,19 @@ impl Surfaces {
                 deviations.extend(reps.iter().map(|r| (0..n).map(|c| (r[c] - mean[c]) * scale).collect::<Vec<f64>>()));
             }
         }
-        Ok(Self { base, cand, seed_var, seed_dof, ratio, deviations, own_spread, inv_r: 1.0 / min_r as f64 })
+        // The base model's replicates come first (it has at least two).
+        let base_deviations = if deviations.is_empty() { 0 } else { input.base.len() };
+        Ok(Self {
+            base,
+            cand,
+            seed_var,
+            seed_dof,
+            ratio,
+            deviations,
+            base_deviations,
+            own_spread,
+            inv_r: 1.0 / min_r as f64,
+        })
     }
 
     /// Welch–Satterthwaite degrees of freedom of `sigma`: the measurement's σ is taken as known.
@@ -679,12 +738,20 @@ fn held_out_all(
 /// the library, or with the own spread independent normal draws) and the measurements with
 /// their own noise too. The measured conditions of one fill ([`GapInput::fills`]) share one
 /// seed deviation.
-fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInput {
+fn redraw(input: &GapInput, s: &Surfaces, null: bool, noise: NullNoise, rng: &mut Noise) -> GapInput {
     let n = input.cells.len();
     let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
-    let pick = |rng: &mut Noise| -> &Vec<f64> {
-        let k = s.deviations.len();
-        &s.deviations[((rng.uniform() * k as f64) as usize).min(k - 1)]
+    let pick_among =
+        |k: usize, rng: &mut Noise| -> &Vec<f64> { &s.deviations[((rng.uniform() * k as f64) as usize).min(k - 1)] };
+    let pick = |rng: &mut Noise| pick_among(s.deviations.len(), rng);
+    // A measurement's seed noise: the base model's replicates' alone in a world without an
+    // effect under `NullNoise::BaseModel`, the whole library's otherwise.
+    let pick_measured = |rng: &mut Noise| {
+        if null && noise == NullNoise::BaseModel {
+            pick_among(s.base_deviations, rng)
+        } else {
+            pick(rng)
+        }
     };
     // A replicate: a whole deviation vector of the library (its cells' correlation kept, and
     // the conditions' too: a library seed fills one bed for every speed), or independent normal
@@ -711,8 +778,9 @@ fn redraw(input: &GapInput, s: &Surfaces, null: bool, rng: &mut Noise) -> GapInp
             _ => c,
         })
         .collect();
-    let per_fill: Vec<Option<&Vec<f64>>> =
-        (0..input.conditions.len()).map(|c| (fill_of[c] == c && !s.deviations.is_empty()).then(|| pick(rng))).collect();
+    let per_fill: Vec<Option<&Vec<f64>>> = (0..input.conditions.len())
+        .map(|c| (fill_of[c] == c && !s.deviations.is_empty()).then(|| pick_measured(rng)))
+        .collect();
     let per_condition: Vec<Option<&Vec<f64>>> = fill_of.iter().map(|&f| per_fill[f]).collect();
     let base = reps(&s.base, &sd, input.base.len(), rng);
     let candidates = input
@@ -861,7 +929,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     let mut boot_scores: Vec<Vec<(f64, f64)>> = Vec::with_capacity(opt.bootstrap);
     if !input.candidates.is_empty() {
         for _ in 0..opt.bootstrap {
-            boot_scores.push(held_out_all(&redraw(input, &s, false, &mut rng), &folds, opt)?);
+            boot_scores.push(held_out_all(&redraw(input, &s, false, opt.null_noise, &mut rng), &folds, opt)?);
         }
     }
     // The signature compares directions cell by cell, each cell weighed as its deviance weighs
@@ -907,14 +975,14 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         let max_delta_g = scores.iter().map(|c| c.delta_g).fold(f64::NEG_INFINITY, f64::max);
         let mut null_max = Vec::with_capacity(opt.null_draws);
         for _ in 0..opt.null_draws {
-            let h = held_out_all(&redraw(input, &s, true, &mut rng), &folds, opt)?;
+            let h = held_out_all(&redraw(input, &s, true, opt.null_noise, &mut rng), &folds, opt)?;
             null_max.push(h.iter().map(|(g0, ge)| g0 - ge).fold(f64::NEG_INFINITY, f64::max));
         }
         let reach = null_max.iter().filter(|x| **x >= max_delta_g).count();
         let threshold = percentile(&mut null_max, 0.95);
         let p = (1 + reach) as f64 / (1 + opt.null_draws) as f64;
         w.gap = w.gap || p < 0.05;
-        w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws });
+        w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws, noise: opt.null_noise });
     }
     let gap = w.gap;
     // The targeted test is the significance test of a candidate's held-out gain, calibrated for
@@ -962,6 +1030,21 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             t.max_delta_g, t.threshold, t.draws, t.p
         )
     });
+    // A p-value within the worlds' Monte Carlo error of the 5 % level decides nothing firmly.
+    let borderline = w.targeted.as_ref().filter(|t| t.borderline()).map_or(String::new(), |t| {
+        let next = if t.draws < 1000 {
+            format!("rerun with more worlds (`granmix gap --worlds {}`) before taking the verdict as established", (5 * t.draws).max(1000))
+        } else {
+            "with this many worlds p itself sits at the level, so more data or replicates, not more worlds, would decide it"
+                .to_string()
+        };
+        format!(
+            " This is borderline: targeted p = {:.3} lies within the Monte Carlo error of {} worlds (±{:.3}) of the 5 % level; {next}.",
+            t.p,
+            t.draws,
+            t.monte_carlo_margin()
+        )
+    });
     let verdict = if !gap {
         format!(
             "No significant gap: Σz² = {chi2:.1} over {n} cells (p = {p:.2}), no cell beyond the Holm-corrected 5 % level{targeted}; the data are consistent with the model within its noise, so no candidate is needed."
@@ -988,6 +1071,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
             "There is a gap (Σz² = {chi2:.1} over {n} cells, p = {p:.3}{targeted}), but no candidate explains it: none removes a significant part of it on withheld conditions."
         )
     };
+    let verdict = verdict + &borderline;
     let held_out_cells = n;
     Ok(Diagnosis { r#where: w, candidates, top, verdict, pairs, held_out_cells })
 }
@@ -1399,7 +1483,7 @@ mod tests {
         for null in [true, false] {
             let mut mixed = 0;
             for _ in 0..50 {
-                let w = redraw(&input, &s, null, &mut rng);
+                let w = redraw(&input, &s, null, NullNoise::Library, &mut rng);
                 let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, null, c)).collect();
                 assert!(k.iter().all(Option::is_some), "{k:?}");
                 mixed += usize::from(k[0] != k[1] || k[1] != k[2]);
@@ -1411,12 +1495,67 @@ mod tests {
         for null in [true, false] {
             let mut own = 0;
             for _ in 0..50 {
-                let w = redraw(&input, &s, null, &mut rng);
+                let w = redraw(&input, &s, null, NullNoise::Library, &mut rng);
                 let k: Vec<Option<usize>> = (0..3).map(|c| which(&w, null, c)).collect();
                 assert_eq!(k[0], k[2], "conditions of one fill drew different deviations");
                 own += usize::from(k[0] != k[1]);
             }
             assert!(own > 30, "the middle condition's own fill matched the shared one in {} of 50", 50 - own);
         }
+    }
+
+    /// With `NullNoise::BaseModel` a world without an effect measures with one of the base
+    /// model's replicates' deviations only, while the bootstrap and the library's replicates
+    /// still draw from all of them; with `NullNoise::Library` the worlds draw from all.
+    #[test]
+    fn base_model_noise_measures_the_worlds_with_the_base_seeds_only() {
+        let (input, _) = widening_library(6, 13);
+        let s = Surfaces::new(&input, false).unwrap();
+        assert_eq!(s.base_deviations, 6);
+        let which = |w: &GapInput, null: bool, cond: usize| -> usize {
+            (0..s.deviations.len())
+                .find(|&k| {
+                    (4 * cond..4 * cond + 4).all(|c| {
+                        let centre = if null { s.base[c] } else { input.cells[c].measured };
+                        (w.cells[c].measured - centre - s.deviations[k][c]).abs() < 1e-12
+                    })
+                })
+                .expect("a measurement's seed noise is one of the library's deviations")
+        };
+        let mut rng = Noise::new(17);
+        let mut beyond = [0usize; 3];
+        for _ in 0..40 {
+            for (slot, (null, noise)) in
+                [(true, NullNoise::BaseModel), (false, NullNoise::BaseModel), (true, NullNoise::Library)]
+                    .into_iter()
+                    .enumerate()
+            {
+                let w = redraw(&input, &s, null, noise, &mut rng);
+                beyond[slot] += (0..3).filter(|&c| which(&w, null, c) >= s.base_deviations).count();
+            }
+        }
+        assert_eq!(beyond[0], 0, "a world without an effect measured with a candidate variant's noise");
+        // 4 of the 10 deviations are the variants': about 48 of 120 draws.
+        assert!(beyond[1] > 20 && beyond[2] > 20, "{beyond:?}");
+    }
+
+    /// A targeted p within two Monte Carlo errors of the 5 % level is borderline: 0.050 of
+    /// 200 worlds is, 0.005 is not, and 1,000 worlds narrow the margin from 0.031 to 0.014.
+    #[test]
+    fn a_p_value_at_the_level_within_the_worlds_error_is_borderline() {
+        let t = |p: f64, draws: usize| TargetedTest {
+            max_delta_g: 1.0,
+            threshold: 1.0,
+            p,
+            draws,
+            noise: NullNoise::Library,
+        };
+        assert!((t(0.05, 200).monte_carlo_margin() - 0.0308).abs() < 1e-3);
+        assert!(t(0.050, 200).borderline());
+        assert!(t(0.070, 200).borderline());
+        assert!(!t(0.005, 200).borderline());
+        assert!(!t(0.55, 200).borderline());
+        assert!(t(0.030, 200).borderline());
+        assert!(!t(0.030, 1000).borderline());
     }
 }

@@ -360,6 +360,19 @@ impl RunRecord {
         let plan = scenario.plan(&scenario_path).map_err(|e| oerr(dir, e))?;
         let summary: RunSummary = read_json(&dir.join(crate::run::SUMMARY)).map_err(|e| oerr(dir, e))?;
         let analysis: RunAnalysis = read_json(&dir.join("analysis.json")).map_err(|e| oerr(dir, e))?;
+        // A bed that is not the planned fill measures a different experiment.
+        let manifest_path = dir.join("manifest.json");
+        let manifest: serde_json::Value = if manifest_path.exists() {
+            read_json(&manifest_path).map_err(|e| oerr(dir, e))?
+        } else {
+            serde_json::Value::Null
+        };
+        let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
+        if let (Some(inserted), Some(planned)) = (count("parcels_inserted"), count("parcels_planned")) {
+            if let Some(w) = crate::summary::fill_shortfall(inserted, planned) {
+                return Err(oerr(dir, format!("{w} in {}", scenario_path.display())));
+            }
+        }
         Ok(RunRecord { scenario, plan, summary, analysis, dir: dir.to_path_buf() })
     }
 

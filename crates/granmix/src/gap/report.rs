@@ -117,7 +117,7 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
         "each its own fill".to_string()
     } else {
         format!(
-            "mixed from {fills} fill{} (conditions of one fill share their seed noise in the worlds without an effect)",
+            "mixed from {fills} fill{} (conditions of one fill share their seed noise in the worlds without an effect and in the bootstrap)",
             if fills == 1 { "" } else { "s" }
         )
     };
@@ -172,6 +172,9 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
             t.draws,
             if w.seed_spread.starts_with("the base model's own") {
                 "each cell's seed noise drawn on its own with the spread of its variant"
+            } else if t.noise == crate::gap::diagnose::NullNoise::BaseModel {
+                "each with a whole deviation vector of one of the base model's replicates as its seed noise, so the \
+                 cells' correlation is kept"
             } else {
                 "each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
                  correlation is kept"
