@@ -660,6 +660,8 @@ fn write_report(
         "median_true_gap_reduction": true_median, "hidden": hidden.len(), "nulls": nulls.len(),
         "wall_s": wall, "cases": scored,
         "libraries": p.libraries, "replicates": p.replicates, "base_replicates": p.base_replicates,
+        "own_seed_spread": p.own_seed_spread, "extra_nulls": p.extra_nulls, "truth_seed": p.truth_seed,
+        "null_noise": if p.library_null_noise { "library" } else { "base model" },
     });
     granmix::io::documents::write_json(&out.join("validation.json"), &json)?;
     println!(

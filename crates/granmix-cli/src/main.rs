@@ -97,8 +97,8 @@ enum Command {
         /// variant with its own multiple of it, instead of pooling it over the library.
         #[arg(long)]
         own_seed_spread: bool,
-        /// Worlds without an effect drawn for the targeted test (at least 20; 1,000 settles a
-        /// p-value the report calls borderline, at five times the statistics' cost).
+        /// Worlds without an effect drawn for the targeted test (at least 20; 1,000 narrow the
+        /// Monte Carlo error of a p-value the report calls borderline from ±0.015 to ±0.007).
         #[arg(long, default_value_t = 200)]
         worlds: usize,
         /// Measure the worlds without an effect with the seed noise of any library replicate

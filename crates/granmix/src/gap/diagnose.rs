@@ -115,7 +115,9 @@ pub struct DiagnoseOptions {
     /// any library replicate, the candidate variants that scatter up to six times as much
     /// included; the test is then conservative (on 90 null scorings of the twin validation, 1
     /// p-value below 0.05 against 4 with the base model's noise, where a calibrated test puts
-    /// 4.5; `docs/gap.md`, "Twin datasets").
+    /// 4.5; `docs/gap.md`, "Twin datasets"). With fewer than [`BASE_NOISE_REPLICATES`] base
+    /// replicates the library's is used: two base seeds give one deviation and its mirror
+    /// image, too few to stand for the seed noise.
     #[serde(default)]
     pub null_noise: NullNoise,
 }
@@ -130,6 +132,10 @@ pub enum NullNoise {
     #[default]
     BaseModel,
 }
+
+/// The fewest base-model replicates whose deviations the worlds' measurements draw from under
+/// [`NullNoise::BaseModel`]; below, they draw from the whole library's.
+pub const BASE_NOISE_REPLICATES: usize = 4;
 
 /// What a targeted test read from a file written before [`TargetedTest::noise`] existed used.
 fn library_noise() -> NullNoise {
@@ -248,8 +254,10 @@ pub struct TargetedTest {
     pub p: f64,
     /// Draws.
     pub draws: usize,
-    /// Whose seed noise the worlds' measurements carried (a file written before this field
-    /// existed used the library's).
+    /// Whose seed noise the worlds' measurements carried: [`DiagnoseOptions::null_noise`], or
+    /// the library's where the base model has fewer than [`BASE_NOISE_REPLICATES`] replicates
+    /// or the own spread draws every cell on its own (a file written before this field existed
+    /// used the library's).
     #[serde(default = "library_noise")]
     pub noise: NullNoise,
 }
@@ -737,7 +745,8 @@ fn held_out_all(
 /// world in which the data have no effect), each with seed noise (a whole deviation vector of
 /// the library, or with the own spread independent normal draws) and the measurements with
 /// their own noise too. The measured conditions of one fill ([`GapInput::fills`]) share one
-/// seed deviation.
+/// seed deviation; in a world without an effect (`null`) under [`NullNoise::BaseModel`] it is
+/// one of the base model's replicates' deviations.
 fn redraw(input: &GapInput, s: &Surfaces, null: bool, noise: NullNoise, rng: &mut Noise) -> GapInput {
     let n = input.cells.len();
     let sd: Vec<f64> = s.seed_var.iter().map(|v| v.sqrt()).collect();
@@ -974,15 +983,20 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
     if !scores.is_empty() && opt.null_draws > 0 {
         let max_delta_g = scores.iter().map(|c| c.delta_g).fold(f64::NEG_INFINITY, f64::max);
         let mut null_max = Vec::with_capacity(opt.null_draws);
+        let noise = if opt.null_noise == NullNoise::BaseModel && s.base_deviations >= BASE_NOISE_REPLICATES {
+            NullNoise::BaseModel
+        } else {
+            NullNoise::Library
+        };
         for _ in 0..opt.null_draws {
-            let h = held_out_all(&redraw(input, &s, true, opt.null_noise, &mut rng), &folds, opt)?;
+            let h = held_out_all(&redraw(input, &s, true, noise, &mut rng), &folds, opt)?;
             null_max.push(h.iter().map(|(g0, ge)| g0 - ge).fold(f64::NEG_INFINITY, f64::max));
         }
         let reach = null_max.iter().filter(|x| **x >= max_delta_g).count();
         let threshold = percentile(&mut null_max, 0.95);
         let p = (1 + reach) as f64 / (1 + opt.null_draws) as f64;
         w.gap = w.gap || p < 0.05;
-        w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws, noise: opt.null_noise });
+        w.targeted = Some(TargetedTest { max_delta_g, threshold, p, draws: opt.null_draws, noise });
     }
     let gap = w.gap;
     // The targeted test is the significance test of a candidate's held-out gain, calibrated for
@@ -1035,7 +1049,7 @@ pub fn diagnose(input: &GapInput, opt: &DiagnoseOptions) -> Result<Diagnosis, Di
         let next = if t.draws < 1000 {
             format!("rerun with more worlds (`granmix gap --worlds {}`) before taking the verdict as established", (5 * t.draws).max(1000))
         } else {
-            "with this many worlds p itself sits at the level, so more data or replicates, not more worlds, would decide it"
+            "with this many worlds p's own error is small, so the evidence itself sits at the level and only more data or replicates can move it"
                 .to_string()
         };
         format!(
@@ -1557,5 +1571,17 @@ mod tests {
         assert!(!t(0.55, 200).borderline());
         assert!(t(0.030, 200).borderline());
         assert!(!t(0.030, 1000).borderline());
+    }
+
+    /// The base model's noise needs [`BASE_NOISE_REPLICATES`] base seeds: with two, the worlds
+    /// measure with the library's noise, and the test says so.
+    #[test]
+    fn two_base_seeds_measure_the_worlds_with_the_librarys_noise() {
+        let opt = DiagnoseOptions { bootstrap: 5, null_draws: 20, ..Default::default() };
+        for (base, noise) in [(2, NullNoise::Library), (6, NullNoise::BaseModel)] {
+            let (input, _) = widening_library(base, 3);
+            let d = diagnose(&input, &opt).unwrap();
+            assert_eq!(d.r#where.targeted.as_ref().map(|t| t.noise), Some(noise), "{base} base seeds");
+        }
     }
 }

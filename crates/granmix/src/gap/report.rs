@@ -164,19 +164,21 @@ pub fn write(r: &GapResult, data: &Dataset, out: &Path) -> Result<(), String> {
         let _ = writeln!(
             md,
             "Targeted test of the candidate library: the best candidate's held-out ΔG is {:.1}; in {} redrawn worlds \
-             without an effect (every library replicate drawn anew around its variant's mean, every measurement around \
-             the base model's, {}, and with the measurement noise) the largest ΔG of any candidate passed {:.1} in 5 % \
-             of them; p = {:.3}. Σz² spends its degrees of freedom on every direction, this test only on the directions \
+             without an effect ({}, and the measurements with their measurement noise) the largest ΔG of any candidate \
+             passed {:.1} in 5 % of them; p = {:.3}. Σz² spends its degrees of freedom on every direction, this test only on the directions \
              the candidates can take, so it finds a weak effect of one of them that Σz² misses.\n",
             t.max_delta_g,
             t.draws,
             if w.seed_spread.starts_with("the base model's own") {
-                "each cell's seed noise drawn on its own with the spread of its variant"
+                "every library replicate drawn anew around its variant's mean and every measurement around the base \
+                 model's, each cell's seed noise drawn on its own with the spread of its variant"
             } else if t.noise == crate::gap::diagnose::NullNoise::BaseModel {
-                "each with a whole deviation vector of one of the base model's replicates as its seed noise, so the \
-                 cells' correlation is kept"
+                "every library replicate drawn anew around its variant's mean with a whole deviation vector of one \
+                 library replicate as its seed noise, and every measurement around the base model's mean with a whole \
+                 deviation vector of one of the base model's replicates, so the cells' correlation is kept"
             } else {
-                "each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
+                "every library replicate drawn anew around its variant's mean and every measurement around the base \
+                 model's, each with a whole deviation vector of one library replicate as its seed noise, so the cells' \
                  correlation is kept"
             },
             t.threshold,
