@@ -214,20 +214,19 @@ impl RunSummary {
             particle_steps_per_s: number("particle_steps_per_s"),
             warnings: {
                 let mut w = load_warnings(&mixing_rows);
-                let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
-                if let (Some(inserted), Some(planned)) = (count("parcels_inserted"), count("parcels_planned")) {
-                    w.extend(fill_shortfall(inserted, planned));
-                }
+                w.extend(fill_shortfall(&manifest));
                 w
             },
         })
     }
 }
 
-/// The warning for a run that fed in fewer than 98 % of its planned parcels before mixing began
-/// (its bed is not the planned fill), or none. A study leaves such a run out of its findings; a
-/// gap diagnosis refuses to measure it.
-pub fn fill_shortfall(inserted: u64, planned: u64) -> Option<String> {
+/// The warning for a run whose `manifest` says it fed in fewer than 98 % of its planned parcels
+/// before mixing began (its bed is not the planned fill), or none. A study leaves such a run out
+/// of its findings; a gap diagnosis refuses to measure it.
+pub fn fill_shortfall(manifest: &serde_json::Value) -> Option<String> {
+    let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
+    let (inserted, planned) = (count("parcels_inserted")?, count("parcels_planned")?);
     ((inserted as f64) < 0.98 * planned as f64).then(|| {
         format!(
             "only {inserted} of {planned} parcels were fed in before mixing began: the bed is not the planned fill; \

@@ -367,11 +367,8 @@ impl RunRecord {
         } else {
             serde_json::Value::Null
         };
-        let count = |k: &str| manifest.get(k).and_then(|v| v.as_u64());
-        if let (Some(inserted), Some(planned)) = (count("parcels_inserted"), count("parcels_planned")) {
-            if let Some(w) = crate::summary::fill_shortfall(inserted, planned) {
-                return Err(oerr(dir, format!("{w} in {}", scenario_path.display())));
-            }
+        if let Some(w) = crate::summary::fill_shortfall(&manifest) {
+            return Err(oerr(dir, format!("{w} in {}", scenario_path.display())));
         }
         Ok(RunRecord { scenario, plan, summary, analysis, dir: dir.to_path_buf() })
     }
