@@ -34,7 +34,8 @@ cat >"$work/tiny.ron" <<'STUDY'
 STUDY
 
 cd "$root"
-cargo build --release --quiet -p granmix-cli
+# The Cargo profile of the granmix the array runs (the xtask builds and finds the same one).
+cargo build --profile "${GRANMIX_CLI_PROFILE:-release}" --quiet -p granmix-cli
 t=$(now)
 "$here/slurm-local.sh" start "$state"
 echo "slurm-study: cluster up in $(took "$t") s"

@@ -85,22 +85,36 @@ pub fn print_plan(study: &Study, cache: &Path, jobs: usize, threads: usize) {
     }
 }
 
-/// The `granmix` binary: the one given, or the workspace's release build (built when stale).
+/// The `granmix` binary: the one given, or the workspace's build in the Cargo profile named by
+/// `GRANMIX_CLI_PROFILE` (default `release`), built when stale. CI names `test`, the profile its
+/// xtask and tests already build in (the same arithmetic, so the same results), so that it does
+/// not build the whole workspace a third time.
 pub fn granmix_binary(given: &Option<PathBuf>) -> granmix::Result<PathBuf> {
     if let Some(p) = given {
         return Ok(p.clone());
     }
+    let profile = std::env::var("GRANMIX_CLI_PROFILE").unwrap_or_else(|_| "release".into());
     let root = crate::project_root();
     let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
-        .args(["build", "--release", "--quiet", "-p", "granmix-cli"])
+        .args(["build", "--profile", &profile, "--quiet", "-p", "granmix-cli"])
         .current_dir(&root)
         .status()
         .map_err(|e| format!("cannot run cargo to build granmix ({e})"))?;
     if !status.success() {
-        return Err("building granmix failed".into());
+        return Err(format!("building granmix in the Cargo profile `{profile}` (GRANMIX_CLI_PROFILE) failed").into());
     }
     let target = std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| root.join("target"));
-    Ok(target.join("release").join("granmix"))
+    Ok(target.join(profile_dir(&profile)).join("granmix"))
+}
+
+/// The folder under `target/` that holds a Cargo profile's build: `dev` and `test` build into
+/// `debug`, `bench` into `release`, a custom profile into its own name.
+fn profile_dir(profile: &str) -> &str {
+    match profile {
+        "dev" | "test" => "debug",
+        "bench" => "release",
+        other => other,
+    }
 }
 
 /// `cargo xtask sweep`.
@@ -133,4 +147,18 @@ pub fn run(p: &SweepParams) -> granmix::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::profile_dir;
+
+    #[test]
+    fn each_cargo_profile_builds_into_its_own_folder() {
+        assert_eq!(profile_dir("release"), "release");
+        assert_eq!(profile_dir("bench"), "release");
+        assert_eq!(profile_dir("test"), "debug");
+        assert_eq!(profile_dir("dev"), "debug");
+        assert_eq!(profile_dir("ci-fast"), "ci-fast");
+    }
 }
