@@ -71,12 +71,12 @@ pub(crate) fn write_case(out: &Path, particles: usize) -> granmix::Result<()> {
     Ok(())
 }
 
-/// Writes the meshes, the lattice and the model, runs LIGGGHTS for both variants and writes the
-/// datasets under `out`; LIGGGHTS works in `work`.
-pub fn run(out: &Path, work: &Path) -> granmix::Result<()> {
+/// Writes the meshes, the lattice of `particles` spheres and the model, runs LIGGGHTS for both
+/// variants and writes the datasets under `out`; LIGGGHTS works in `work`.
+pub fn run(out: &Path, work: &Path, particles: usize) -> granmix::Result<()> {
     let io = |e: std::io::Error| e.to_string();
     std::fs::create_dir_all(work).map_err(io)?;
-    write_case(out, PARTICLES)?;
+    write_case(out, particles)?;
     crate::liggghts::Liggghts::prepare(work)?;
     for (variant, rolling) in [("rolling", ROLLING_EFFECT), ("null", ROLLING_MODEL)] {
         let mut conditions = Vec::new();
@@ -100,13 +100,13 @@ pub fn run(out: &Path, work: &Path) -> granmix::Result<()> {
             name: format!("liggghts-stir-{variant}"),
             description: if variant == "null" {
                 format!(
-                    "LIGGGHTS 3.8 stirring a layered two-species bed ({PARTICLES} spheres of 4 mm) in the reference \
+                    "LIGGGHTS 3.8 stirring a layered two-species bed ({particles} spheres of 4 mm) in the reference \
                      cylinder at 100/250/400 rpm with the model's own contact law (rolling friction {ROLLING_MODEL}): \
                      a null dataset, the same physics in another code."
                 )
             } else {
                 format!(
-                    "LIGGGHTS 3.8 stirring a layered two-species bed ({PARTICLES} spheres of 4 mm) in the reference \
+                    "LIGGGHTS 3.8 stirring a layered two-species bed ({particles} spheres of 4 mm) in the reference \
                      cylinder at 100/250/400 rpm with rolling friction {ROLLING_EFFECT} on every pair, where the model \
                      has {ROLLING_MODEL}: one effect the model leaves out."
                 )

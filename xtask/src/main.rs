@@ -124,6 +124,10 @@ enum Command {
         /// LIGGGHTS working folder.
         #[arg(long, default_value = "target/gap-liggghts")]
         work: PathBuf,
+        /// Spheres in the bed: the first of the reference case's lattice sites, bottom up
+        /// (`data/liggghts-stir-10k` has 10,000, the cost case).
+        #[arg(long, default_value_t = gap_liggghts::PARTICLES)]
+        particles: usize,
     },
     /// Stirred parity with LIGGGHTS as ensembles: both codes from jittered copies of one lattice,
     /// observables compared with Welch's test (`reports/ensemble/`).
@@ -188,9 +192,9 @@ fn main() {
             let p = ensemble::Params { case, members, rpm, out, work, jobs, rolling, liggghts_walls, liggghts_epsd2 };
             ensemble::run(&p)
         }
-        Command::GapLiggghts { out, work } => {
+        Command::GapLiggghts { out, work, particles } => {
             let root = project_root();
-            gap_liggghts::run(&root.join(out), &root.join(work))
+            gap_liggghts::run(&root.join(out), &root.join(work), particles)
         }
         Command::GapValidate(p) => gap_validate::run(&p),
     };

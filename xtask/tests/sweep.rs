@@ -14,11 +14,23 @@ fn xtask() -> Command {
     c
 }
 
-/// The release `granmix` binary: the workspace's when built (CI builds it before the tests), else
-/// one built into a target folder of its own (a nested cargo must not wait for the lock of the
-/// `cargo test` that runs this).
+/// The `granmix` binary the sweeps run. With `GRANMIX_CLI_PROFILE` set (CI sets `test`, and
+/// builds that binary in its quickstart before the tests; `cargo test --workspace` builds it too,
+/// for granmix-cli's own tests), the workspace's build in that profile. Else the workspace's
+/// release build when there is one, else one built into a target folder of its own (a nested
+/// cargo must not wait for the lock of the `cargo test` that runs this).
 fn granmix() -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
+    if let Ok(profile) = std::env::var("GRANMIX_CLI_PROFILE") {
+        let dir = match profile.as_str() {
+            "dev" | "test" => "debug",
+            "bench" => "release",
+            other => other,
+        };
+        let built = root.join("target").join(dir).join("granmix");
+        assert!(built.exists(), "GRANMIX_CLI_PROFILE={profile}, but {} is not built", built.display());
+        return built;
+    }
     let built = root.join("target/release/granmix");
     if built.exists() {
         return built;
