@@ -97,7 +97,11 @@ pub fn run(out: &Path, work: &Path, particles: usize) -> granmix::Result<()> {
         }
         let spec = DatasetSpec {
             format: FORMAT,
-            name: format!("liggghts-stir-{variant}"),
+            name: if particles == PARTICLES {
+                format!("liggghts-stir-{variant}")
+            } else {
+                format!("liggghts-stir-{}k-{variant}", particles / 1000)
+            },
             description: if variant == "null" {
                 format!(
                     "LIGGGHTS 3.8 stirring a layered two-species bed ({particles} spheres of 4 mm) in the reference \
