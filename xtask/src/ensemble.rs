@@ -183,10 +183,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
     }
     // granmix members: the model at the speed, one seed each (the seed draws the jitter).
     let model = Scenario::load(&model_file)?;
-    let exe = root.join("target/release/granmix");
-    if !exe.exists() {
-        return Err(format!("{} is missing: cargo build --release -p granmix-cli", exe.display()).into());
-    }
+    let exe = crate::sweep::granmix_binary(&None)?;
     let mut todo = Vec::new();
     for k in 0..p.members {
         let dir = p.granmix_dir(k);

@@ -10,6 +10,11 @@
 //! particle (0.1 and 0.2 s into mixing), the paddle torque over mixing, and ten thief samples of
 //! the bed as mixing ended (equal-mass layers, bottom up). Run the diagnosis with
 //! `granmix gap data/liggghts-stir/rolling --model data/liggghts-stir/model.ron`.
+//!
+//! `--particles N` takes the first N lattice sites instead of 6000, in whole thousands; the case
+//! then goes to `data/liggghts-stir-{N/1000}k/` (LIGGGHTS working in `target/gap-liggghts-{N}`),
+//! its datasets named `liggghts-stir-{N/1000}k-*`. `data/liggghts-stir-10k/` is the issue's cost
+//! case: a diagnosis of 10,000-particle models.
 
 use granmix::gap::dataset::{
     write_samples, write_series, ConditionSpec, DatasetSpec, MeasuredSpec, Quantity, SampleOrder, SamplesSpec,
@@ -23,6 +28,17 @@ use std::process::Command;
 
 /// Particles of the bed [-].
 pub(crate) const PARTICLES: usize = 6000;
+
+/// The default case folder and LIGGGHTS working folder of a bed of `particles` spheres:
+/// `data/liggghts-stir` and `target/gap-liggghts` for the shipped 6000, else
+/// `data/liggghts-stir-{particles/1000}k` and `target/gap-liggghts-{particles}`.
+pub fn default_folders(particles: usize) -> (PathBuf, PathBuf) {
+    if particles == PARTICLES {
+        ("data/liggghts-stir".into(), "target/gap-liggghts".into())
+    } else {
+        (format!("data/liggghts-stir-{}k", particles / 1000).into(), format!("target/gap-liggghts-{particles}").into())
+    }
+}
 /// Share of them, from the bottom, that is excipient; the rest, on top, is the API [-].
 const EXCIPIENT_SHARE: f64 = 0.6;
 /// Time step of both codes [s].
@@ -74,6 +90,13 @@ pub(crate) fn write_case(out: &Path, particles: usize) -> granmix::Result<()> {
 /// Writes the meshes, the lattice of `particles` spheres and the model, runs LIGGGHTS for both
 /// variants and writes the datasets under `out`; LIGGGHTS works in `work`.
 pub fn run(out: &Path, work: &Path, particles: usize) -> granmix::Result<()> {
+    if particles != PARTICLES && (particles < 1000 || !particles.is_multiple_of(1000)) {
+        return Err(format!(
+            "--particles {particles}: give whole thousands (1000, 2000, ...), which name the datasets \
+             liggghts-stir-Nk-*, or the default {PARTICLES}"
+        )
+        .into());
+    }
     let io = |e: std::io::Error| e.to_string();
     std::fs::create_dir_all(work).map_err(io)?;
     write_case(out, particles)?;
@@ -86,7 +109,10 @@ pub fn run(out: &Path, work: &Path, particles: usize) -> granmix::Result<()> {
             let name = format!("{rpm:.0}rpm");
             let run = work.join(format!("{variant}_{name}"));
             std::fs::create_dir_all(&run).map_err(io)?;
-            let text = input(out, rolling, rpm);
+            // The sphere count heads the input, so that a finished run of another bed in the same
+            // working folder is never taken for this one's.
+            let text =
+                format!("# {particles} spheres from {}\n{}", out.join("bed.data").display(), input(out, rolling, rpm));
             let started = std::time::Instant::now();
             if run_once(&run, "in.gap", &text)? {
                 eprintln!("[gap-liggghts] {variant} {name}: LIGGGHTS {:.0} s", started.elapsed().as_secs_f64());

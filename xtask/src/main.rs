@@ -93,7 +93,8 @@ enum Command {
         /// Report folder (default reports/NAME).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// The granmix binary to run (default: the workspace's release build).
+        /// The granmix binary to run (default: the workspace's build in the Cargo profile named by
+        /// `GRANMIX_CLI_PROFILE`, `release` unless set; built when stale).
         #[arg(long)]
         granmix: Option<PathBuf>,
     },
@@ -118,14 +119,15 @@ enum Command {
     /// Gap datasets from LIGGGHTS (a code granmix did not write): a stirred two-species bed with
     /// and without an effect the model leaves out, and the model scenario (`data/liggghts-stir/`).
     GapLiggghts {
-        /// Output folder.
-        #[arg(long, default_value = "data/liggghts-stir")]
-        out: PathBuf,
-        /// LIGGGHTS working folder.
-        #[arg(long, default_value = "target/gap-liggghts")]
-        work: PathBuf,
-        /// Spheres in the bed: the first of the reference case's lattice sites, bottom up
-        /// (`data/liggghts-stir-10k` has 10,000, the cost case).
+        /// Output folder (default `data/liggghts-stir`, or `data/liggghts-stir-Nk` for another
+        /// `--particles`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// LIGGGHTS working folder (default `target/gap-liggghts`, or `target/gap-liggghts-N`).
+        #[arg(long)]
+        work: Option<PathBuf>,
+        /// Spheres in the bed, in whole thousands: the first of the reference case's lattice
+        /// sites, bottom up (`data/liggghts-stir-10k` has 10,000, the cost case).
         #[arg(long, default_value_t = gap_liggghts::PARTICLES)]
         particles: usize,
     },
@@ -194,6 +196,8 @@ fn main() {
         }
         Command::GapLiggghts { out, work, particles } => {
             let root = project_root();
+            let (default_out, default_work) = gap_liggghts::default_folders(particles);
+            let (out, work) = (out.unwrap_or(default_out), work.unwrap_or(default_work));
             gap_liggghts::run(&root.join(out), &root.join(work), particles)
         }
         Command::GapValidate(p) => gap_validate::run(&p),

@@ -87,8 +87,8 @@ pub fn print_plan(study: &Study, cache: &Path, jobs: usize, threads: usize) {
 
 /// The `granmix` binary: the one given, or the workspace's build in the Cargo profile named by
 /// `GRANMIX_CLI_PROFILE` (default `release`), built when stale. CI names `test`, the profile its
-/// xtask and tests already build in (the same arithmetic, so the same results), so that it does
-/// not build the whole workspace a third time.
+/// xtask and tests already build in (the same arithmetic, so the same results), so that the
+/// workspace is built once, not twice.
 pub fn granmix_binary(given: &Option<PathBuf>) -> granmix::Result<PathBuf> {
     if let Some(p) = given {
         return Ok(p.clone());

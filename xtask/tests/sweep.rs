@@ -14,22 +14,21 @@ fn xtask() -> Command {
     c
 }
 
-/// The `granmix` binary the sweeps run. With `GRANMIX_CLI_PROFILE` set (CI sets `test`, and
-/// builds that binary in its quickstart before the tests; `cargo test --workspace` builds it too,
-/// for granmix-cli's own tests), the workspace's build in that profile. Else the workspace's
-/// release build when there is one, else one built into a target folder of its own (a nested
-/// cargo must not wait for the lock of the `cargo test` that runs this).
+/// The `granmix` binary the sweeps run. With `GRANMIX_CLI_PROFILE=test` (CI), the one beside
+/// this test's xtask: the same target folder and profile, built by the same
+/// `cargo test --workspace` (granmix-cli's own tests need it), so never stale. Else the
+/// workspace's release build when there is one, else one built into a target folder of its own
+/// (a nested cargo must not wait for the lock of the `cargo test` that runs this).
 fn granmix() -> PathBuf {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf();
-    if let Ok(profile) = std::env::var("GRANMIX_CLI_PROFILE") {
-        let dir = match profile.as_str() {
-            "dev" | "test" => "debug",
-            "bench" => "release",
-            other => other,
-        };
-        let built = root.join("target").join(dir).join("granmix");
-        assert!(built.exists(), "GRANMIX_CLI_PROFILE={profile}, but {} is not built", built.display());
-        return built;
+    if std::env::var("GRANMIX_CLI_PROFILE").is_ok_and(|p| p == "test") {
+        let beside = Path::new(env!("CARGO_BIN_EXE_xtask")).with_file_name("granmix");
+        assert!(
+            beside.exists(),
+            "GRANMIX_CLI_PROFILE=test, but {} is not built: run `cargo test --workspace` (or add `-p granmix-cli`)",
+            beside.display()
+        );
+        return beside;
     }
     let built = root.join("target/release/granmix");
     if built.exists() {
