@@ -102,6 +102,11 @@ pub struct Params {
     /// full size), so that every other case keeps its name, data seeds and cached runs.
     #[arg(long, default_value_t = 0)]
     pub extra_nulls: u32,
+    /// Worlds without an effect behind each diagnosis's targeted test (at least 20; default 200,
+    /// as `granmix gap`): 1,000 narrow the Monte Carlo margin of a p-value near 5 % from ±0.031
+    /// to ±0.014, at about five times the scoring time.
+    #[arg(long, default_value_t = 200)]
+    pub worlds: usize,
 }
 
 /// The most libraries `--libraries` takes: library l's seeds start at the model's + 1000 l,
@@ -219,6 +224,12 @@ pub fn run(p: &Params) -> granmix::Result<()> {
         return Err(granmix::Error::run(format!(
             "--libraries {} must lie between 1 and {MAX_LIBRARIES} (library seeds step by 1000 below the twins' data seeds, 5000 on)",
             p.libraries
+        )));
+    }
+    if p.worlds < 20 {
+        return Err(granmix::Error::run(format!(
+            "--worlds {}: the targeted test's 95 % point needs at least 20 worlds without an effect (default 200)",
+            p.worlds
         )));
     }
     if p.own_seed_spread && (p.base_replicates as usize) < granmix::gap::diagnose::OWN_SPREAD_REPLICATES {
@@ -377,6 +388,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
                 dry_run: false,
                 diagnose: granmix::gap::diagnose::DiagnoseOptions {
                     own_seed_spread: p.own_seed_spread,
+                    null_draws: p.worlds,
                     null_noise: if p.library_null_noise {
                         granmix::gap::diagnose::NullNoise::Library
                     } else {
@@ -499,12 +511,13 @@ fn write_report(
     );
     let _ = writeln!(
         md,
-        "Scoring: σ_seed {}; the targeted test's worlds without an effect measure with {}.{}\n",
+        "Scoring: σ_seed {}; the targeted test's {} worlds without an effect measure with {}.{}\n",
         if p.own_seed_spread {
             "from the base model's own seeds (`--own-seed-spread`)"
         } else {
             "pooled over the library"
         },
+        p.worlds,
         if p.library_null_noise {
             "the seed noise of any library replicate (`--library-null-noise`)"
         } else {
@@ -662,6 +675,7 @@ fn write_report(
         "libraries": p.libraries, "replicates": p.replicates, "base_replicates": p.base_replicates,
         "own_seed_spread": p.own_seed_spread, "extra_nulls": p.extra_nulls, "truth_seed": p.truth_seed,
         "null_noise": if p.library_null_noise { "library" } else { "base model" },
+        "worlds": p.worlds,
     });
     granmix::io::documents::write_json(&out.join("validation.json"), &json)?;
     println!(
