@@ -29,15 +29,24 @@ use std::process::Command;
 /// Particles of the bed [-].
 pub(crate) const PARTICLES: usize = 6000;
 
-/// The default case folder and LIGGGHTS working folder of a bed of `particles` spheres:
-/// `data/liggghts-stir` and `target/gap-liggghts` for the shipped 6000, else
-/// `data/liggghts-stir-{particles/1000}k` and `target/gap-liggghts-{particles}`.
-pub fn default_folders(particles: usize) -> (PathBuf, PathBuf) {
+/// The case's name for a bed of `particles` spheres: `liggghts-stir` for the shipped 6000, else
+/// `liggghts-stir-{particles/1000}k`. It names the case folder under `data/` and the datasets
+/// (`{case}-rolling`, `{case}-null`).
+fn case_name(particles: usize) -> String {
     if particles == PARTICLES {
-        ("data/liggghts-stir".into(), "target/gap-liggghts".into())
+        "liggghts-stir".into()
     } else {
-        (format!("data/liggghts-stir-{}k", particles / 1000).into(), format!("target/gap-liggghts-{particles}").into())
+        format!("liggghts-stir-{}k", particles / 1000)
     }
+}
+
+/// The default case folder and LIGGGHTS working folder of a bed of `particles` spheres:
+/// `data/{case_name}`, and `target/gap-liggghts` for the shipped 6000, else
+/// `target/gap-liggghts-{particles}`.
+pub fn default_folders(particles: usize) -> (PathBuf, PathBuf) {
+    let work =
+        if particles == PARTICLES { "target/gap-liggghts".into() } else { format!("target/gap-liggghts-{particles}") };
+    (PathBuf::from("data").join(case_name(particles)), work.into())
 }
 /// Share of them, from the bottom, that is excipient; the rest, on top, is the API [-].
 const EXCIPIENT_SHARE: f64 = 0.6;
@@ -123,11 +132,7 @@ pub fn run(out: &Path, work: &Path, particles: usize) -> granmix::Result<()> {
         }
         let spec = DatasetSpec {
             format: FORMAT,
-            name: if particles == PARTICLES {
-                format!("liggghts-stir-{variant}")
-            } else {
-                format!("liggghts-stir-{}k-{variant}", particles / 1000)
-            },
+            name: format!("{}-{variant}", case_name(particles)),
             description: if variant == "null" {
                 format!(
                     "LIGGGHTS 3.8 stirring a layered two-species bed ({particles} spheres of 4 mm) in the reference \
@@ -399,4 +404,22 @@ fn compact_snapshot_csv(s: &Snapshot) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod folder_tests {
+    use super::*;
+
+    #[test]
+    fn another_sphere_count_gets_folders_and_names_of_its_own() {
+        assert_eq!(
+            default_folders(PARTICLES),
+            (PathBuf::from("data/liggghts-stir"), PathBuf::from("target/gap-liggghts"))
+        );
+        assert_eq!(
+            default_folders(10_000),
+            (PathBuf::from("data/liggghts-stir-10k"), PathBuf::from("target/gap-liggghts-10000"))
+        );
+        assert_eq!(case_name(10_000), "liggghts-stir-10k");
+    }
 }

@@ -104,7 +104,7 @@ pub struct Params {
     pub extra_nulls: u32,
     /// Worlds without an effect behind each diagnosis's targeted test (at least 20; default 200,
     /// as `granmix gap`): 1,000 narrow the Monte Carlo margin of a p-value near 5 % from ±0.031
-    /// to ±0.014, at about five times the scoring time.
+    /// to ±0.014, at about 2.4 times the scoring time (15.8 min against 6.7 for three libraries).
     #[arg(long, default_value_t = 200)]
     pub worlds: usize,
 }
@@ -226,12 +226,7 @@ pub fn run(p: &Params) -> granmix::Result<()> {
             p.libraries
         )));
     }
-    if p.worlds < 20 {
-        return Err(granmix::Error::run(format!(
-            "--worlds {}: the targeted test's 95 % point needs at least 20 worlds without an effect (default 200)",
-            p.worlds
-        )));
-    }
+    granmix::gap::diagnose::check_worlds(p.worlds).map_err(granmix::Error::run)?;
     if p.own_seed_spread && (p.base_replicates as usize) < granmix::gap::diagnose::OWN_SPREAD_REPLICATES {
         return Err(granmix::Error::run(format!(
             "--own-seed-spread needs --base-replicates {} or more",

@@ -201,11 +201,7 @@ fn gap(
     if jobs == 0 || threads == 0 {
         return Err(granmix::Error::run("--jobs and --threads must be at least 1"));
     }
-    if worlds < 20 {
-        return Err(granmix::Error::run(format!(
-            "--worlds {worlds}: the targeted test's 95 % point needs at least 20 worlds without an effect (default 200)"
-        )));
-    }
+    granmix::gap::diagnose::check_worlds(worlds).map_err(granmix::Error::run)?;
     let name = Dataset::load(data)?.spec.name;
     let out = out.clone().unwrap_or_else(|| PathBuf::from("reports").join("gap").join(&name));
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the granmix binary ({e})"))?;

@@ -142,6 +142,21 @@ fn library_noise() -> NullNoise {
     NullNoise::Library
 }
 
+/// The fewest worlds without an effect a targeted test takes: its 95 % point needs 20.
+pub const MIN_WORLDS: usize = 20;
+
+/// Refuses a world count below [`MIN_WORLDS`], in the words of the `--worlds` option.
+pub fn check_worlds(worlds: usize) -> Result<(), String> {
+    if worlds < MIN_WORLDS {
+        return Err(format!(
+            "--worlds {worlds}: the targeted test's 95 % point needs at least {MIN_WORLDS} worlds without an effect \
+             (default {})",
+            default_null_draws()
+        ));
+    }
+    Ok(())
+}
+
 fn default_null_draws() -> usize {
     200
 }
