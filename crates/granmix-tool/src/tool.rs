@@ -88,7 +88,11 @@ impl MeshContact {
 }
 
 /// A rigid tool: body-frame mesh, topology, motion, wall material and triangle grid.
+///
+/// Its `mesh` is read, not changed, once the tool is built: the contact search reads the
+/// triangles from a packed copy made by [`Tool::new`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(from = "ToolFields", into = "ToolFields")]
 pub struct Tool {
     /// Name for reports (e.g. "paddle").
     pub name: String,
@@ -111,6 +115,90 @@ pub struct Tool {
     #[serde(default = "forever")]
     pub active_until: f64,
     grid: TriangleGrid,
+    /// Corners and unit normal of each triangle, in one record (built from `mesh` and
+    /// `topology`, never stored).
+    records: Vec<TriangleRecord>,
+}
+
+/// One triangle as the contact search reads it: its corners [m] and unit normal in the body
+/// frame, 96 bytes together, so that a candidate costs one contiguous load instead of an index
+/// and three scattered vertices (and a candidate whose plane is out of reach costs no more).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct TriangleRecord {
+    corners: [DVec3; 3],
+    normal: DVec3,
+}
+
+impl TriangleRecord {
+    fn of(mesh: &TriMesh, topology: &MeshTopology) -> Vec<TriangleRecord> {
+        (0..mesh.triangles.len())
+            .map(|t| TriangleRecord { corners: mesh.corners(t), normal: topology.normals[t] })
+            .collect()
+    }
+
+    /// `true` when the point `x` [m] lies farther than `reach` [m] from the triangle's plane, so
+    /// also from the triangle: its closest point need not be sought. The test keeps a margin of
+    /// 10⁻⁹ of the reach and of the distance to the first corner over the rounding of the plane
+    /// distance (about 10⁻¹⁶ of those lengths), so it never drops a triangle that the
+    /// closest-point test would keep. A degenerate triangle (zero or NaN normal) is never
+    /// dropped.
+    #[inline]
+    fn plane_out_of_reach(&self, x: DVec3, reach: f64) -> bool {
+        let v = x - self.corners[0];
+        let dp = v.dot(self.normal).abs();
+        dp > reach + 1e-9 * (reach + v.abs().max_element())
+    }
+}
+
+/// A tool's serialised fields (checkpoints): everything but the packed triangle records, which
+/// are rebuilt on reading.
+#[derive(Serialize, Deserialize)]
+struct ToolFields {
+    name: String,
+    mesh: TriMesh,
+    topology: MeshTopology,
+    motion: Motion,
+    material: MaterialId,
+    sidedness: Sidedness,
+    #[serde(default)]
+    active_from: f64,
+    #[serde(default = "forever")]
+    active_until: f64,
+    grid: TriangleGrid,
+}
+
+impl From<ToolFields> for Tool {
+    fn from(f: ToolFields) -> Self {
+        let records = TriangleRecord::of(&f.mesh, &f.topology);
+        Tool {
+            name: f.name,
+            mesh: f.mesh,
+            topology: f.topology,
+            motion: f.motion,
+            material: f.material,
+            sidedness: f.sidedness,
+            active_from: f.active_from,
+            active_until: f.active_until,
+            grid: f.grid,
+            records,
+        }
+    }
+}
+
+impl From<Tool> for ToolFields {
+    fn from(t: Tool) -> Self {
+        ToolFields {
+            name: t.name,
+            mesh: t.mesh,
+            topology: t.topology,
+            motion: t.motion,
+            material: t.material,
+            sidedness: t.sidedness,
+            active_from: t.active_from,
+            active_until: t.active_until,
+            grid: t.grid,
+        }
+    }
 }
 
 /// A world point in the tool's body frame (the point itself for a tool at rest in its body pose).
@@ -173,10 +261,12 @@ impl Tool {
     pub fn new(name: &str, mesh: TriMesh, motion: Motion, material: MaterialId, margin: f64) -> Self {
         let topology = MeshTopology::build(&mesh, DEFAULT_SMOOTH_ANGLE_DEG.to_radians());
         let grid = TriangleGrid::build(&mesh, margin);
+        let records = TriangleRecord::of(&mesh, &topology);
         Self {
             name: name.to_string(),
             mesh,
             topology,
+            records,
             motion,
             material,
             sidedness: Sidedness::OneSided,
@@ -262,7 +352,11 @@ impl Tool {
         let from = out.len();
         let mut add = |cands: &[u32]| {
             for &t in cands {
-                let [a, b, c] = self.mesh.corners(t as usize);
+                let rec = &self.records[t as usize];
+                if rec.plane_out_of_reach(xb, reach) {
+                    continue;
+                }
+                let [a, b, c] = rec.corners;
                 let (q, _) = closest_point_triangle(xb, a, b, c);
                 if (xb - q).length_squared() < reach * reach {
                     out.push(t);
@@ -318,7 +412,11 @@ impl Tool {
         let mut list = [Candidate::NONE; MAX_CANDIDATES];
         let mut nf = 0usize;
         for &t in cands {
-            let [a, b, c] = self.mesh.corners(t as usize);
+            let rec = &self.records[t as usize];
+            if rec.plane_out_of_reach(xb, radius) {
+                continue;
+            }
+            let [a, b, c] = rec.corners;
             let (q, feature) = closest_point_triangle(xb, a, b, c);
             let dvec = xb - q;
             let d2 = dvec.length_squared();
@@ -328,7 +426,7 @@ impl Tool {
             let d = d2.sqrt();
             let tri = self.mesh.triangles[t as usize];
             let (pseudo, key) = match feature {
-                Feature::Face => (self.topology.normals[t as usize], (u32::MAX, t)),
+                Feature::Face => (rec.normal, (u32::MAX, t)),
                 Feature::Edge(k) => {
                     let (va, vb) = (tri[k as usize], tri[(k as usize + 1) % 3]);
                     (self.topology.edge_normals[t as usize][k as usize], (va.min(vb), va.max(vb)))
@@ -338,11 +436,11 @@ impl Tool {
                 }
             };
             let (dist, dir) = match self.sidedness {
-                Sidedness::TwoSided => (d, if d > 0.0 { dvec / d } else { self.topology.normals[t as usize] }),
+                Sidedness::TwoSided => (d, if d > 0.0 { dvec / d } else { rec.normal }),
                 Sidedness::OneSided => {
                     let s = dvec.dot(pseudo);
                     if d <= 1e-14 * radius {
-                        (0.0, self.topology.normals[t as usize])
+                        (0.0, rec.normal)
                     } else if s >= 0.0 {
                         (d, dvec / d)
                     } else {
@@ -512,6 +610,38 @@ mod tests {
             found += near.len();
         }
         assert!(found > 100, "the points came near the blade ({found} triangles found)");
+    }
+
+    /// The packed records' plane test drops only triangles that the closest-point test would
+    /// drop too, also for points a hair inside or outside the reach along the normal, where
+    /// rounding decides; and it does drop most of the far ones, or it would save nothing.
+    #[test]
+    fn the_plane_test_drops_no_triangle_within_reach() {
+        let blade = crate::shapes::paddle(0.05, 0.006, 0.008, 0.028, 0.004, 0.12);
+        let motion =
+            Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: crate::SpeedSchedule::constant(0.0) };
+        let tool = Tool::new("paddle", blade, motion, MaterialId(0), 3.0e-3);
+        let reach = 1.0e-3;
+        let (mut dropped, mut far) = (0, 0);
+        for (t, rec) in tool.records.iter().enumerate() {
+            let [a, b, c] = tool.mesh.corners(t);
+            assert_eq!(rec.corners, [a, b, c]);
+            let centre = (a + b + c) / 3.0;
+            for along in [0.0, 0.5, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.0 + 1e-6, 2.0, -1.0, -1.0 - 1e-12] {
+                for aside in [DVec3::ZERO, b - a, c - a, (a - c) * 1.3] {
+                    let x = centre + rec.normal * (along * reach) + aside * 0.25;
+                    let d2 = (x - closest_point_triangle(x, a, b, c).0).length_squared();
+                    if rec.plane_out_of_reach(x, reach) {
+                        assert!(d2 >= reach * reach, "triangle {t} dropped at {x:?}, {} inside the reach", d2.sqrt());
+                        dropped += 1;
+                    }
+                    if d2 >= 4.0 * reach * reach && (x - centre).dot(rec.normal).abs() > 1.5 * reach {
+                        far += 1;
+                    }
+                }
+            }
+        }
+        assert!(dropped >= far && far > 0, "the plane test dropped {dropped} of {far} points far from the plane");
     }
 
     #[test]
