@@ -108,11 +108,9 @@ pub struct Tool {
     pub sidedness: Sidedness,
     /// Time from which the tool takes part [s] (0: always); e.g. caps closing the feed inlets
     /// after filling.
-    #[serde(default)]
     pub active_from: f64,
     /// Time from which the tool no longer takes part [s] (infinite: never removed); e.g. the
     /// outlet plate, opened to discharge.
-    #[serde(default = "forever")]
     pub active_until: f64,
     grid: TriangleGrid,
     /// Corners and unit normal of each triangle, in one record (built from `mesh` and
@@ -121,32 +119,50 @@ pub struct Tool {
 }
 
 /// One triangle as the contact search reads it: its corners [m] and unit normal in the body
-/// frame, 96 bytes together, so that a candidate costs one contiguous load instead of an index
-/// and three scattered vertices (and a candidate whose plane is out of reach costs no more).
+/// frame and the plane test's margin, 104 bytes together, so that a candidate costs one
+/// contiguous load instead of an index and three scattered vertices (and a candidate whose plane
+/// is out of reach costs no more).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct TriangleRecord {
     corners: [DVec3; 3],
+    /// The topology's unit normal (also the contact direction of a face contact).
     normal: DVec3,
+    /// Relative margin of the plane test [-]: 10⁻⁹, or infinite (never dropped) for a sliver.
+    plane_margin: f64,
 }
+
+/// Sine of a triangle's angle at its first corner below which its normal's direction is not
+/// trusted for the plane test: the normal `(b − a) × (c − a)` normalised carries a direction
+/// error of about 10⁻¹⁶ / sin θ, which stays below 10⁻¹² above this.
+const SLIVER_SINE: f64 = 1e-4;
 
 impl TriangleRecord {
     fn of(mesh: &TriMesh, topology: &MeshTopology) -> Vec<TriangleRecord> {
         (0..mesh.triangles.len())
-            .map(|t| TriangleRecord { corners: mesh.corners(t), normal: topology.normals[t] })
+            .map(|t| {
+                let corners = mesh.corners(t);
+                let [a, b, c] = corners;
+                let (ab, ac) = (b - a, c - a);
+                let sine = ab.cross(ac).length() / (ab.length() * ac.length());
+                // A NaN sine (a corner repeated) marks a sliver too.
+                let plane_margin = if sine.is_nan() || sine < SLIVER_SINE { f64::INFINITY } else { 1e-9 };
+                TriangleRecord { corners, normal: topology.normals[t], plane_margin }
+            })
             .collect()
     }
 
     /// `true` when the point `x` [m] lies farther than `reach` [m] from the triangle's plane, so
     /// also from the triangle: its closest point need not be sought. The test keeps a margin of
     /// 10⁻⁹ of the reach and of the distance to the first corner over the rounding of the plane
-    /// distance (about 10⁻¹⁶ of those lengths), so it never drops a triangle that the
-    /// closest-point test would keep. A degenerate triangle (zero or NaN normal) is never
-    /// dropped.
+    /// distance (below 10⁻¹² of those lengths when the triangle is no sliver), so it never drops
+    /// a triangle that the closest-point test would keep. A sliver (an angle at the first corner
+    /// under 0.006°, or no area), whose normal's direction rounding decides, and a triangle
+    /// with a NaN normal are never dropped.
     #[inline]
     fn plane_out_of_reach(&self, x: DVec3, reach: f64) -> bool {
         let v = x - self.corners[0];
         let dp = v.dot(self.normal).abs();
-        dp > reach + 1e-9 * (reach + v.abs().max_element())
+        dp > reach + self.plane_margin * (reach + v.abs().max_element())
     }
 }
 
@@ -613,8 +629,9 @@ mod tests {
     }
 
     /// The packed records' plane test drops only triangles that the closest-point test would
-    /// drop too, also for points a hair inside or outside the reach along the normal, where
-    /// rounding decides; and it does drop most of the far ones, or it would save nothing.
+    /// drop too, also for points within a few ulps of the reach along the normal; it drops every
+    /// point well beyond the reach, or it would save nothing; and it never drops a sliver, whose
+    /// normal's direction rounding decides.
     #[test]
     fn the_plane_test_drops_no_triangle_within_reach() {
         let blade = crate::shapes::paddle(0.05, 0.006, 0.008, 0.028, 0.004, 0.12);
@@ -622,26 +639,53 @@ mod tests {
             Motion::Rotation { origin: DVec3::ZERO, axis: DVec3::Z, schedule: crate::SpeedSchedule::constant(0.0) };
         let tool = Tool::new("paddle", blade, motion, MaterialId(0), 3.0e-3);
         let reach = 1.0e-3;
-        let (mut dropped, mut far) = (0, 0);
+        let mut dropped = 0;
         for (t, rec) in tool.records.iter().enumerate() {
             let [a, b, c] = tool.mesh.corners(t);
             assert_eq!(rec.corners, [a, b, c]);
+            assert_eq!(rec.plane_margin, 1e-9, "the paddle has no sliver");
             let centre = (a + b + c) / 3.0;
-            for along in [0.0, 0.5, 1.0 - 1e-12, 1.0, 1.0 + 1e-12, 1.0 + 1e-6, 2.0, -1.0, -1.0 - 1e-12] {
+            let ulp = f64::EPSILON;
+            for along in [
+                0.0,
+                0.5,
+                1.0 - 4.0 * ulp,
+                1.0 - ulp,
+                1.0,
+                1.0 + ulp,
+                1.0 + 4.0 * ulp,
+                1.0 + 1e-6,
+                2.0,
+                -1.0,
+                -1.0 - ulp,
+            ] {
                 for aside in [DVec3::ZERO, b - a, c - a, (a - c) * 1.3] {
                     let x = centre + rec.normal * (along * reach) + aside * 0.25;
                     let d2 = (x - closest_point_triangle(x, a, b, c).0).length_squared();
-                    if rec.plane_out_of_reach(x, reach) {
+                    let drop = rec.plane_out_of_reach(x, reach);
+                    if drop {
                         assert!(d2 >= reach * reach, "triangle {t} dropped at {x:?}, {} inside the reach", d2.sqrt());
                         dropped += 1;
                     }
-                    if d2 >= 4.0 * reach * reach && (x - centre).dot(rec.normal).abs() > 1.5 * reach {
-                        far += 1;
+                    let plane = (x - a).dot(rec.normal).abs();
+                    if plane > reach * (1.0 + 1e-6) {
+                        assert!(drop, "triangle {t}: a point {plane} m from the plane was not dropped");
                     }
                 }
             }
         }
-        assert!(dropped >= far && far > 0, "the plane test dropped {dropped} of {far} points far from the plane");
+        assert!(dropped > 0);
+        // A sliver: its angle at the first corner is 10⁻⁷ rad, the tip a micrometre off the line.
+        let sliver = TriMesh {
+            vertices: vec![DVec3::ZERO, DVec3::new(10.0, 0.0, 0.0), DVec3::new(5.0, 5e-7, 0.0)],
+            triangles: vec![[0, 1, 2]],
+        };
+        let topology = MeshTopology::build(&sliver, DEFAULT_SMOOTH_ANGLE_DEG.to_radians());
+        let rec = TriangleRecord::of(&sliver, &topology)[0];
+        assert_eq!(rec.plane_margin, f64::INFINITY);
+        for x in [DVec3::new(5.0, 0.0, 2e-3), DVec3::new(9.0, 0.0, 5e-3), DVec3::new(2.0, 0.0, -1e-3)] {
+            assert!(!rec.plane_out_of_reach(x, 1.0), "the sliver was dropped at {x:?}");
+        }
     }
 
     #[test]
