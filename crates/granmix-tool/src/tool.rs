@@ -113,8 +113,8 @@ pub struct Tool {
     /// outlet plate, opened to discharge.
     pub active_until: f64,
     grid: TriangleGrid,
-    /// Corners and unit normal of each triangle, in one record (built from `mesh` and
-    /// `topology`, never stored).
+    /// One packed record a triangle (corners, unit normal, plane-test margin), built from `mesh`
+    /// and `topology` and never stored.
     records: Vec<TriangleRecord>,
 }
 
