@@ -7,13 +7,16 @@
 //! bit-identical for any thread count.
 
 use crate::contacts::ContactState;
+use crate::mesh_walls::{MeshCandidates, MeshSlot, ToolLoad, BLOCK as MESH_BLOCK, MESH_SLOTS};
 use crate::particles::ParticleSet;
 use crate::walls::PlaneWall;
 use glam::DVec3;
 use granmix_contact::batch::{contact_sphere_sphere_x4, SpherePairBatch, F4, LANES, V4};
 use granmix_contact::lane::Vec3Lane;
 use granmix_contact::{ContactHistory, ContactLaw, MaterialId, PairParams, PairTable, SphereState};
+use granmix_tool::Tool;
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Read-only particle fields the pair kernel needs (the plane stage reads the same fields and
 /// leaves the list's empty).
@@ -403,6 +406,15 @@ pub(crate) struct PairScratch {
 }
 
 impl PairScratch {
+    /// Sizes the buffers for `n` rows.
+    fn size_for(&mut self, n: usize) {
+        self.row_force.resize(n, DVec3::ZERO);
+        self.row_torque.resize(n, DVec3::ZERO);
+        self.row_contacts.resize(n, 0);
+        self.row_first.resize(n, 0);
+        self.reactions.resize_with(n.div_ceil(EVAL_BLOCK), Vec::new);
+    }
+
     /// Heap bytes held (capacities).
     pub(crate) fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
@@ -418,12 +430,17 @@ impl PairScratch {
 /// (a dense layer of fine parcels in cell order) leaves the other threads waiting. Both give
 /// the same bits, so the choice never changes a result.
 fn deferring_pays(inp: &PairInputs<'_>, threads: usize) -> bool {
+    deferring_pays_on(inp.offsets, inp.bounds, threads)
+}
+
+/// [`deferring_pays`] for the list with `offsets` and chunk `bounds`.
+fn deferring_pays_on(offsets: &[u32], bounds: &[u32], threads: usize) -> bool {
     if threads < 2 {
         return false;
     }
-    let b = inp.bounds;
-    let pairs = |k: usize| (inp.offsets[b[k + 1] as usize] - inp.offsets[b[k] as usize]) as f64;
-    let total = inp.offsets[inp.offsets.len() - 1] as f64;
+    let b = bounds;
+    let pairs = |k: usize| (offsets[b[k + 1] as usize] - offsets[b[k] as usize]) as f64;
+    let total = offsets[offsets.len() - 1] as f64;
     // Each phase takes at least its largest chunk, and at least its share per thread.
     let direct: f64 = (0..2)
         .map(|phase| {
@@ -459,11 +476,7 @@ fn deferred_pair_forces(
     torque: &mut [DVec3],
 ) {
     let n = inp.offsets.len() - 1;
-    scratch.row_force.resize(n, DVec3::ZERO);
-    scratch.row_torque.resize(n, DVec3::ZERO);
-    scratch.row_contacts.resize(n, 0);
-    scratch.row_first.resize(n, 0);
-    scratch.reactions.resize_with(n.div_ceil(EVAL_BLOCK), Vec::new);
+    scratch.size_for(n);
     let PairScratch { row_force, row_torque, row_contacts, row_first, reactions } = scratch;
     let rows = RowOut { force: row_force, torque: row_torque, contacts: row_contacts, first: row_first };
     evaluate_blocks(inp, 0..n.div_ceil(EVAL_BLOCK), history, touching, rows, reactions);
@@ -650,6 +663,20 @@ fn plane_blocks(
         );
         return;
     }
+    plane_contacts(inp, planes, lo, f, t, candidates, history);
+}
+
+/// The plane contacts of `candidates` (sorted by particle); `f` and `t` start at particle `lo`.
+#[inline]
+fn plane_contacts(
+    inp: &PairInputs<'_>,
+    planes: &[PlaneWall],
+    lo: usize,
+    f: &mut [DVec3],
+    t: &mut [DVec3],
+    candidates: &[(u32, u32)],
+    history: &mut [ContactHistory],
+) {
     for (&(i, w), h) in candidates.iter().zip(history) {
         let i = i as usize;
         let plane = &planes[w as usize];
@@ -668,5 +695,379 @@ fn plane_blocks(
             f[i - lo] += out.force_on_i;
             t[i - lo] += out.torque_on_i;
         }
+    }
+}
+
+/// The arrays the engine's team ([`crate::team`]) works on during a run of steps between two
+/// neighbour rebuilds, as raw parts: every stage hands each thread disjoint pieces of them
+/// (see [`TeamArrays::drift`], [`team_pair_stage`] and [`team_plane_stage`]).
+pub(crate) struct TeamArrays<'a> {
+    pub(crate) n: usize,
+    pub(crate) position: *mut DVec3,
+    pub(crate) velocity: *mut DVec3,
+    pub(crate) omega: *mut DVec3,
+    pub(crate) force: *mut DVec3,
+    pub(crate) torque: *mut DVec3,
+    pub(crate) radius: &'a [f64],
+    pub(crate) mass: &'a [f64],
+    pub(crate) inv_mass: &'a [f64],
+    pub(crate) inv_inertia: &'a [f64],
+    pub(crate) material: &'a [MaterialId],
+    pub(crate) reference: &'a [DVec3],
+    pub(crate) offsets: &'a [u32],
+    pub(crate) neighbors: &'a [u32],
+    pub(crate) bounds: &'a [u32],
+    pub(crate) history: *mut ContactHistory,
+    pub(crate) touching: *mut u8,
+    pub(crate) wall_candidates: &'a [(u32, u32)],
+    pub(crate) wall_history: *mut ContactHistory,
+    pub(crate) planes: &'a [PlaneWall],
+    pub(crate) table: &'a PairTable,
+    pub(crate) law: &'a ContactLaw,
+    /// The tools, their contact slots, slot masks and candidate lists, and the per-block loads.
+    pub(crate) tools: &'a [Tool],
+    pub(crate) mesh_slots: *mut MeshSlot,
+    pub(crate) mesh_in_use: *mut u8,
+    pub(crate) mesh_candidates: &'a MeshCandidates,
+    pub(crate) block_loads: *mut ToolLoad,
+    /// `true` when the pair stage takes the deferred path ([`deferring_pays`]), with its
+    /// buffers (sized for the particles).
+    pub(crate) deferred: bool,
+    row_force: *mut DVec3,
+    row_torque: *mut DVec3,
+    row_contacts: *mut u32,
+    row_first: *mut u32,
+    reactions: *mut Vec<Reaction>,
+}
+
+// SAFETY: the raw parts are only turned into slices that no other thread of the team holds at
+// the same time: the drift and the plane stage give each thread its own range of particles,
+// the pair stage follows the chunk rule of `scheduled_pair_forces`, and the stages are
+// separated by the team's barrier. The arrays outlive the team's job (they are borrowed from the
+// world for the whole run of steps).
+#[allow(unsafe_code)]
+unsafe impl Sync for TeamArrays<'_> {}
+
+impl<'a> TeamArrays<'a> {
+    /// The raw parts of `particles` and `contacts` (their lengths are checked against each
+    /// other here, once, so that the stages may rely on them).
+    /// `None` when the tools' slots or the block loads are not sized for the particles yet (the
+    /// rayon path sizes them at the first force evaluation).
+    pub(crate) fn new(
+        particles: &'a mut ParticleSet,
+        contacts: &'a mut ContactState,
+        planes: &'a [PlaneWall],
+        table: &'a PairTable,
+        law: &'a ContactLaw,
+        tools: &'a [Tool],
+        block_loads: &'a mut Vec<ToolLoad>,
+        threads: usize,
+    ) -> Option<Self> {
+        let n = particles.len();
+        if !tools.is_empty() {
+            let sized = contacts.mesh_slots.len() == n * MESH_SLOTS
+                && contacts.mesh_slots_in_use.len() == n
+                && block_loads.len() == n.div_ceil(MESH_BLOCK) * tools.len();
+            if !sized {
+                return None;
+            }
+        }
+        let ParticleSet {
+            position, velocity, omega, force, torque, radius, mass, inv_mass, inv_inertia, material, ..
+        } = particles;
+        for len in [velocity.len(), omega.len(), force.len(), torque.len(), radius.len(), mass.len()] {
+            assert_eq!(len, n, "particle arrays of unequal length");
+        }
+        assert!(inv_mass.len() == n && inv_inertia.len() == n && material.len() == n);
+        contacts.wall_history.resize(contacts.wall_candidates.len(), ContactHistory::ZERO);
+        let ContactState {
+            list,
+            pair_history,
+            pair_touching,
+            wall_candidates,
+            wall_history,
+            mesh_slots,
+            mesh_slots_in_use,
+            mesh_candidates,
+            pair_scratch,
+            ..
+        } = contacts;
+        let (offsets, bounds) = (list.offsets(), list.chunks().bounds());
+        let deferred = deferring_pays_on(offsets, bounds, threads);
+        if deferred {
+            pair_scratch.size_for(n);
+        }
+        let PairScratch { row_force, row_torque, row_contacts, row_first, reactions } = pair_scratch;
+        assert!(offsets.len() == n + 1 && bounds.last().is_some_and(|&b| b as usize == n), "list of another size");
+        assert!(pair_history.len() == offsets[n] as usize && pair_touching.len() == pair_history.len());
+        assert!(wall_candidates.iter().all(|&(i, _)| (i as usize) < n));
+        Some(Self {
+            n,
+            position: position.as_mut_ptr(),
+            velocity: velocity.as_mut_ptr(),
+            omega: omega.as_mut_ptr(),
+            force: force.as_mut_ptr(),
+            torque: torque.as_mut_ptr(),
+            radius,
+            mass,
+            inv_mass,
+            inv_inertia,
+            material,
+            reference: list.reference_positions(),
+            offsets,
+            neighbors: list.neighbors(),
+            bounds,
+            history: pair_history.as_mut_ptr(),
+            touching: pair_touching.as_mut_ptr(),
+            wall_candidates,
+            wall_history: wall_history.as_mut_ptr(),
+            planes,
+            table,
+            law,
+            tools,
+            mesh_slots: mesh_slots.as_mut_ptr(),
+            mesh_in_use: mesh_slots_in_use.as_mut_ptr(),
+            mesh_candidates,
+            block_loads: block_loads.as_mut_ptr(),
+            deferred,
+            row_force: row_force.as_mut_ptr(),
+            row_torque: row_torque.as_mut_ptr(),
+            row_contacts: row_contacts.as_mut_ptr(),
+            row_first: row_first.as_mut_ptr(),
+            reactions: reactions.as_mut_ptr(),
+        })
+    }
+
+    /// The blocks of [`MESH_BLOCK`] particles thread `index` of `threads` works on in the drift,
+    /// the plane and the tool stage: each thread only ever touches its own particles there.
+    pub(crate) fn share(&self, index: usize, threads: usize) -> std::ops::Range<usize> {
+        let blocks = self.n.div_ceil(MESH_BLOCK);
+        let block = |k: usize| (blocks * k / threads * MESH_BLOCK).min(self.n);
+        block(index)..block(index + 1)
+    }
+
+    /// The first half kick and drift of the particles `range` (with the previous step's final
+    /// half kick when `pending_kick`); returns their largest squared displacement.
+    pub(crate) fn drift(&self, range: std::ops::Range<usize>, dt: f64, gravity: DVec3, pending_kick: bool) -> f64 {
+        let (lo, len) = (range.start, range.len());
+        assert!(range.end <= self.n);
+        // SAFETY: `range` lies within the arrays (asserted); each thread drifts its own range
+        // (`share`), and no other stage runs during the drift (the team's barrier).
+        #[allow(unsafe_code)]
+        let d = unsafe {
+            crate::integrate::Drift {
+                x: std::slice::from_raw_parts_mut(self.position.add(lo), len),
+                v: std::slice::from_raw_parts_mut(self.velocity.add(lo), len),
+                w: std::slice::from_raw_parts_mut(self.omega.add(lo), len),
+                f: std::slice::from_raw_parts_mut(self.force.add(lo), len),
+                t: std::slice::from_raw_parts_mut(self.torque.add(lo), len),
+            }
+        };
+        let c = crate::integrate::BlockConstants {
+            mass: &self.mass[range.clone()],
+            inv_mass: &self.inv_mass[range.clone()],
+            inv_inertia: &self.inv_inertia[range.clone()],
+        };
+        let reference = if self.reference.len() == self.n { &self.reference[range] } else { &[][..] };
+        crate::integrate::drift_block(d, c, reference, dt, gravity, pending_kick)
+    }
+
+    /// Positions, velocities and spins, read-only (while no thread drifts).
+    pub(crate) fn motion(&self) -> (&[DVec3], &[DVec3], &[DVec3]) {
+        let p = self.inputs(0.0);
+        (p.position, p.velocity, p.omega)
+    }
+
+    /// The read-only inputs of a force stage (while no thread drifts).
+    fn inputs(&self, dt: f64) -> PairInputs<'_> {
+        // SAFETY: called only in the force stages, after the barrier that ends the drift and
+        // before the one that starts the next: nothing writes positions, velocities or spins
+        // while the slices live.
+        #[allow(unsafe_code)]
+        let (position, velocity, omega) = unsafe {
+            (
+                std::slice::from_raw_parts(self.position as *const DVec3, self.n),
+                std::slice::from_raw_parts(self.velocity as *const DVec3, self.n),
+                std::slice::from_raw_parts(self.omega as *const DVec3, self.n),
+            )
+        };
+        PairInputs {
+            position,
+            velocity,
+            omega,
+            radius: self.radius,
+            mass: self.mass,
+            material: self.material,
+            offsets: self.offsets,
+            neighbors: self.neighbors,
+            bounds: self.bounds,
+            table: self.table,
+            law: self.law,
+            dt,
+        }
+    }
+}
+
+/// The chunk order of the team's pair stage ([`chunk_sequence`]).
+pub(crate) fn team_chunk_order(arrays: &TeamArrays<'_>, out: &mut Vec<u32>) {
+    chunk_sequence(arrays.bounds.len() - 1, out);
+}
+
+/// One thread's part of the direct pair stage: takes chunks in `order` from `next` until none
+/// is left, each odd chunk once both its neighbours are `done` (the rule of
+/// [`scheduled_pair_forces`], with the same additions in the same order).
+pub(crate) fn team_pair_stage(
+    arrays: &TeamArrays<'_>,
+    dt: f64,
+    order: &[u32],
+    next: &AtomicUsize,
+    done: &[AtomicBool],
+    barrier: &crate::team::SpinBarrier,
+) {
+    let inp = arrays.inputs(dt);
+    let nchunks = inp.bounds.len() - 1;
+    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+        let k = k as usize;
+        if k % 2 == 1 {
+            for dep in [k - 1, k + 1].into_iter().filter(|&d| d < nchunks) {
+                barrier.spin_until(|| done[dep].load(Ordering::Acquire));
+            }
+        }
+        let (p0, p1, p2) = write_span(&inp, k);
+        let (h0, h1) = (inp.offsets[p0] as usize, inp.offsets[p1] as usize);
+        // SAFETY: within the arrays (`TeamArrays::new` checked the list against them). Chunk
+        // `k` is taken by one thread only; its pairs are its own rows'; its particles
+        // `[s_k, s_{k+2})` overlap only chunks `k - 1` and `k + 1`, and of each such pair the
+        // odd chunk starts after the even one is `done` (release store, acquire load above).
+        #[allow(unsafe_code)]
+        let (f, t, h, c) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(arrays.force.add(p0), p2 - p0),
+                std::slice::from_raw_parts_mut(arrays.torque.add(p0), p2 - p0),
+                std::slice::from_raw_parts_mut(arrays.history.add(h0), h1 - h0),
+                std::slice::from_raw_parts_mut(arrays.touching.add(h0), h1 - h0),
+            )
+        };
+        run_chunk(&inp, k, f, t, h, c);
+        done[k].store(true, Ordering::Release);
+    }
+}
+
+/// One thread's part of the plane stage: the plane contacts of the particles `range`.
+pub(crate) fn team_plane_stage(arrays: &TeamArrays<'_>, dt: f64, range: std::ops::Range<usize>) {
+    let cands = arrays.wall_candidates;
+    let c0 = cands.partition_point(|c| (c.0 as usize) < range.start);
+    let c1 = cands.partition_point(|c| (c.0 as usize) < range.end);
+    if c0 == c1 {
+        return;
+    }
+    let inp = arrays.inputs(dt);
+    let (lo, len) = (range.start, range.len());
+    // SAFETY: each thread takes its own range of particles and the candidates of those
+    // particles (the candidates are sorted by particle), so no two threads hold overlapping
+    // slices; `range` lies within the arrays (`share`).
+    #[allow(unsafe_code)]
+    let (f, t, h) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(arrays.force.add(lo), len),
+            std::slice::from_raw_parts_mut(arrays.torque.add(lo), len),
+            std::slice::from_raw_parts_mut(arrays.wall_history.add(c0), c1 - c0),
+        )
+    };
+    plane_contacts(&inp, arrays.planes, lo, f, t, &cands[c0..c1], h);
+}
+
+/// Order in which the team takes the chunks: the even chunks, then the odd ones, each in list
+/// order. An odd chunk waits only for its two neighbours, taken at least half the chunks before
+/// it, so a thread moves on to the odd chunks while another still runs the last even ones.
+fn chunk_sequence(nchunks: usize, out: &mut Vec<u32>) {
+    out.clear();
+    out.extend((0..nchunks as u32).step_by(2));
+    out.extend((1..nchunks as u32).step_by(2));
+}
+
+/// Chunk `k`'s first particle, the first particle after it and the end of the particles it may
+/// write: `s_k`, `s_{k+1}` and `s_{k+2}` (capped at the list's end).
+fn write_span(inp: &PairInputs<'_>, k: usize) -> (usize, usize, usize) {
+    let b = inp.bounds;
+    (b[k] as usize, b[k + 1] as usize, b[(k + 2).min(b.len() - 1)] as usize)
+}
+
+/// One thread's part of the deferred pair stage on the team: the evaluation of the blocks of
+/// rows it takes from `next_block`, then (after the barrier) the accumulation of the chunks it
+/// takes in `order` from `next`, each odd chunk once both its neighbours are `done` (the
+/// accumulation writes what the direct stage's chunk writes, in the same order).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn team_deferred_stage(
+    arrays: &TeamArrays<'_>,
+    dt: f64,
+    next_block: &AtomicUsize,
+    order: &[u32],
+    next: &AtomicUsize,
+    done: &[AtomicBool],
+    barrier: &crate::team::SpinBarrier,
+) {
+    let inp = arrays.inputs(dt);
+    let n = arrays.n;
+    let nblocks = n.div_ceil(EVAL_BLOCK);
+    loop {
+        let b = next_block.fetch_add(1, Ordering::Relaxed);
+        if b >= nblocks {
+            break;
+        }
+        let (r0, r1) = (b * EVAL_BLOCK, ((b + 1) * EVAL_BLOCK).min(n));
+        let (h0, h1) = (inp.offsets[r0] as usize, inp.offsets[r1] as usize);
+        // SAFETY: block `b` is taken by one thread only (the counter); its rows, their pairs
+        // and its reaction buffer are its own; all lie within the arrays (`TeamArrays::new`
+        // checked the list and sized the buffers for `n` rows).
+        #[allow(unsafe_code)]
+        let (h, c, rows, reactions) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(arrays.history.add(h0), h1 - h0),
+                std::slice::from_raw_parts_mut(arrays.touching.add(h0), h1 - h0),
+                RowOut {
+                    force: std::slice::from_raw_parts_mut(arrays.row_force.add(r0), r1 - r0),
+                    torque: std::slice::from_raw_parts_mut(arrays.row_torque.add(r0), r1 - r0),
+                    contacts: std::slice::from_raw_parts_mut(arrays.row_contacts.add(r0), r1 - r0),
+                    first: std::slice::from_raw_parts_mut(arrays.row_first.add(r0), r1 - r0),
+                },
+                &mut *arrays.reactions.add(b),
+            )
+        };
+        evaluate_block(&inp, b, h, c, rows, reactions);
+    }
+    barrier.wait();
+    // SAFETY: after the barrier nothing writes the row sums or the reactions until the stage
+    // ends; they were sized for `n` rows and `nblocks` blocks.
+    #[allow(unsafe_code)]
+    let sums = unsafe {
+        RowSums {
+            force: std::slice::from_raw_parts(arrays.row_force as *const DVec3, n),
+            torque: std::slice::from_raw_parts(arrays.row_torque as *const DVec3, n),
+            contacts: std::slice::from_raw_parts(arrays.row_contacts as *const u32, n),
+            first: std::slice::from_raw_parts(arrays.row_first as *const u32, n),
+            reactions: std::slice::from_raw_parts(arrays.reactions as *const Vec<Reaction>, nblocks),
+        }
+    };
+    let nchunks = inp.bounds.len() - 1;
+    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+        let k = k as usize;
+        if k % 2 == 1 {
+            for dep in [k - 1, k + 1].into_iter().filter(|&d| d < nchunks) {
+                barrier.spin_until(|| done[dep].load(Ordering::Acquire));
+            }
+        }
+        let (p0, _, p2) = write_span(&inp, k);
+        // SAFETY: as in `team_pair_stage`: chunk `k` is one thread's, and of two chunks whose
+        // particles overlap the odd one starts after the even one is `done`.
+        #[allow(unsafe_code)]
+        let (f, t) = unsafe {
+            (
+                std::slice::from_raw_parts_mut(arrays.force.add(p0), p2 - p0),
+                std::slice::from_raw_parts_mut(arrays.torque.add(p0), p2 - p0),
+            )
+        };
+        accumulate_chunk(&inp, &sums, k, f, t);
+        done[k].store(true, Ordering::Release);
     }
 }

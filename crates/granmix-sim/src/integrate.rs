@@ -22,7 +22,6 @@ const BLOCK: usize = 2048;
 /// squared displacement from `reference` [m²] (`∞` if a position became non-finite; `0` when
 /// `reference` does not match the particle count).
 pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference: &[DVec3], pending_kick: bool) -> f64 {
-    let half = 0.5 * dt;
     let n = p.len();
     let has_ref = reference.len() == n;
     let ParticleSet { position, velocity, omega, force, torque, mass, inv_mass, inv_inertia, .. } = p;
@@ -36,32 +35,64 @@ pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference
         .map(|(b, ((((x, v), w), f), t))| {
             let lo = b * BLOCK;
             let hi = lo + x.len();
-            let m = &mass[lo..hi];
-            let im = &inv_mass[lo..hi];
-            let ii = &inv_inertia[lo..hi];
-            let mut max_d2 = 0.0f64;
-            for k in 0..x.len() {
-                if pending_kick {
-                    v[k] += f[k] * (half * im[k]);
-                    w[k] += t[k] * (half * ii[k]);
-                }
-                v[k] += f[k] * (half * im[k]);
-                w[k] += t[k] * (half * ii[k]);
-                x[k] += v[k] * dt;
-                f[k] = gravity * m[k];
-                t[k] = DVec3::ZERO;
-            }
-            if has_ref {
-                let r = &reference[lo..hi];
-                for k in 0..x.len() {
-                    let d2 = (x[k] - r[k]).length_squared();
-                    // NaN compares false: map it to infinity so that it is never missed.
-                    max_d2 = max_d2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
-                }
-            }
-            max_d2
+            let r = if has_ref { &reference[lo..hi] } else { &[][..] };
+            let consts =
+                BlockConstants { mass: &mass[lo..hi], inv_mass: &inv_mass[lo..hi], inv_inertia: &inv_inertia[lo..hi] };
+            drift_block(Drift { x, v, w, f, t }, consts, r, dt, gravity, pending_kick)
         })
         .reduce(|| 0.0, f64::max)
+}
+
+/// The arrays of one block of particles that the drift writes.
+pub(crate) struct Drift<'a> {
+    pub(crate) x: &'a mut [DVec3],
+    pub(crate) v: &'a mut [DVec3],
+    pub(crate) w: &'a mut [DVec3],
+    pub(crate) f: &'a mut [DVec3],
+    pub(crate) t: &'a mut [DVec3],
+}
+
+/// The constant fields of the same block.
+pub(crate) struct BlockConstants<'a> {
+    pub(crate) mass: &'a [f64],
+    pub(crate) inv_mass: &'a [f64],
+    pub(crate) inv_inertia: &'a [f64],
+}
+
+/// [`initial_integrate`] on one block of particles; `reference` is empty or the block's
+/// reference positions. Returns the block's largest squared displacement.
+#[inline]
+pub(crate) fn drift_block(
+    d: Drift<'_>,
+    c: BlockConstants<'_>,
+    reference: &[DVec3],
+    dt: f64,
+    gravity: DVec3,
+    pending_kick: bool,
+) -> f64 {
+    let half = 0.5 * dt;
+    let Drift { x, v, w, f, t } = d;
+    let (m, im, ii) = (c.mass, c.inv_mass, c.inv_inertia);
+    let mut max_d2 = 0.0f64;
+    for k in 0..x.len() {
+        if pending_kick {
+            v[k] += f[k] * (half * im[k]);
+            w[k] += t[k] * (half * ii[k]);
+        }
+        v[k] += f[k] * (half * im[k]);
+        w[k] += t[k] * (half * ii[k]);
+        x[k] += v[k] * dt;
+        f[k] = gravity * m[k];
+        t[k] = DVec3::ZERO;
+    }
+    if !reference.is_empty() {
+        for k in 0..x.len() {
+            let d2 = (x[k] - reference[k]).length_squared();
+            // NaN compares false: map it to infinity so that it is never missed.
+            max_d2 = max_d2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
+        }
+    }
+    max_d2
 }
 
 /// Second half kick.

@@ -22,6 +22,7 @@ mod mesh_walls;
 mod params;
 mod particles;
 mod pipeline;
+mod team;
 mod walls;
 mod world;
 

@@ -6,11 +6,13 @@ use crate::integrate;
 use crate::mesh_walls::{self, MeshSlot, ToolLoad, MESH_SLOTS};
 use crate::params::{check_time_step, StepParams, TimeStepTooLarge};
 use crate::particles::{ParticleId, PermuteScratch};
+use crate::team::{SpinBarrier, Team};
 use crate::world::World;
 use glam::DVec3;
 use granmix_grid::CellGrid;
 use granmix_tool::Pose;
 use std::fmt;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Wall-clock time spent in each stage, summed over steps.
@@ -58,6 +60,13 @@ pub struct Pipeline {
     poses: Vec<Pose>,
     block_loads: Vec<ToolLoad>,
     air: AirGrid,
+    /// Threads that take the steps between rebuilds of a world without tools or air drag
+    /// ([`crate::team`]); started with the first such run on two threads or more.
+    team: Option<Team>,
+    /// The team's chunk order, chunk flags and per-thread displacements, reused.
+    chunk_order: Vec<u32>,
+    chunk_done: Vec<AtomicBool>,
+    partial_d2: Vec<AtomicU64>,
     /// Stage timers.
     pub timers: StageTimers,
 }
@@ -148,13 +157,16 @@ impl Pipeline {
     }
 
     /// Heap bytes held by the scratch buffers (capacities): the cell grid, the permutation
-    /// buffers, tool poses and block loads, the air grid.
+    /// buffers, tool poses and block loads, the air grid, the team's chunk order and flags.
     pub fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes()
             + self.permute.memory_bytes()
             + self.poses.capacity() * std::mem::size_of::<Pose>()
             + self.block_loads.capacity() * std::mem::size_of::<ToolLoad>()
             + self.air.memory_bytes()
+            + self.chunk_order.capacity() * std::mem::size_of::<u32>()
+            + self.chunk_done.capacity() * std::mem::size_of::<AtomicBool>()
+            + self.partial_d2.capacity() * std::mem::size_of::<AtomicU64>()
     }
 
     /// Validates `params` for `world` (time step against the Rayleigh limit).
@@ -202,11 +214,31 @@ impl Pipeline {
                 self.compute_forces(world, params, 0.0)?;
                 world.forces_valid = true;
             }
-            for s in 0..steps {
+            let mut s = 0;
+            while s < steps {
+                if self.team_fits(world, params) {
+                    let (done, drifted) = self.team_steps(world, params, steps - s, s > 0);
+                    for _ in 0..done {
+                        world.time += params.dt;
+                        world.step += 1;
+                        self.timers.steps += 1;
+                    }
+                    s += done;
+                    if let Some(max_d2) = drifted {
+                        // The team drifted the next step and stopped for its rebuild.
+                        self.after_drift(world, params, max_d2, Instant::now())?;
+                        world.time += params.dt;
+                        world.step += 1;
+                        self.timers.steps += 1;
+                        s += 1;
+                    }
+                    continue;
+                }
                 self.advance(world, params, s > 0)?;
                 world.time += params.dt;
                 world.step += 1;
                 self.timers.steps += 1;
+                s += 1;
             }
             let t = Instant::now();
             integrate::final_integrate(&mut world.particles, params.dt);
@@ -227,6 +259,18 @@ impl Pipeline {
         );
         let t1 = Instant::now();
         self.timers.integrate += t1 - t0;
+        self.after_drift(world, params, max_d2, t1)
+    }
+
+    /// The rest of a step after its drift, which found the largest squared displacement
+    /// `max_d2` [m²] (timed from `t1`): the rebuild if one is due, then the forces.
+    fn after_drift(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        max_d2: f64,
+        t1: Instant,
+    ) -> Result<(), StepError> {
         let half_skin = 0.5 * params.skin;
         if max_d2 == f64::INFINITY {
             if let Some(i) = world.particles.position.iter().position(|x| !x.is_finite()) {
@@ -238,6 +282,138 @@ impl Pipeline {
         }
         self.timers.neighbors += t1.elapsed();
         self.compute_contact_forces(world, params, params.dt, world.time + params.dt)
+    }
+
+    /// `true` when the next steps can be taken by the team: two threads or more, no air drag, a
+    /// list and tool slots that fit the particles, and a direct pair stage that pays.
+    fn team_fits(&mut self, world: &mut World, params: &StepParams) -> bool {
+        let threads = rayon::current_num_threads();
+        if threads < 2
+            || params.air_drag.is_some()
+            || world.contacts.is_stale(&world.particles)
+            || world.contacts.list.chunks().is_empty()
+        {
+            return false;
+        }
+        if self.team.as_ref().is_none_or(|t| t.threads() != threads) {
+            self.team = Some(Team::new(threads));
+        }
+        let World { particles, contacts, planes, materials, law, tools, .. } = world;
+        forces::TeamArrays::new(particles, contacts, planes, materials, law, tools, &mut self.block_loads, threads)
+            .is_some()
+    }
+
+    /// Takes up to `steps` steps on the team, the first with the previous step's final half
+    /// kick when `pending_kick`, stopping at a step whose drift calls for a rebuild of the
+    /// neighbour list or of the tool candidate lists (or found a non-finite position). Returns
+    /// the steps completed and, when it stopped so, that step's largest squared displacement
+    /// [m²]: the step is drifted and the rest of it is left to [`Self::after_drift`]. Each stage
+    /// is the rayon path's, divided among the threads so that every particle and pair gets the
+    /// same operations in the same order: the results are the same bits.
+    fn team_steps(
+        &mut self,
+        world: &mut World,
+        params: &StepParams,
+        steps: u64,
+        pending_kick: bool,
+    ) -> (u64, Option<f64>) {
+        let Pipeline { team, chunk_order, chunk_done, partial_d2, block_loads, timers, .. } = self;
+        let team = team.as_ref().expect("team_fits started the team");
+        let threads = team.threads();
+        let (dt, gravity, start_time) = (params.dt, world.gravity, world.time);
+        let half_skin = 0.5 * params.skin;
+        let World { particles, contacts, planes, materials, law, tools, .. } = world;
+        let Some(arrays) =
+            forces::TeamArrays::new(particles, contacts, planes, materials, law, tools, block_loads, threads)
+        else {
+            return (0, None);
+        };
+        forces::team_chunk_order(&arrays, chunk_order);
+        let order = &chunk_order[..];
+        chunk_done.resize_with(order.len(), || AtomicBool::new(false));
+        partial_d2.resize_with(threads, || AtomicU64::new(0));
+        let (done, partial) = (&chunk_done[..order.len()], &partial_d2[..threads]);
+        let next = AtomicUsize::new(0);
+        let next_block = AtomicUsize::new(0);
+        // Written by thread 0 only: steps completed, the stopping step's displacement, timers.
+        let completed = AtomicU64::new(0);
+        let stopped = AtomicU64::new(u64::MAX);
+        let times: [AtomicU64; 4] = Default::default();
+        let job = |index: usize, barrier: &SpinBarrier| {
+            let share = arrays.share(index, threads);
+            let lead = index == 0;
+            let mut kick = pending_kick;
+            let mut time = start_time;
+            let mut poses = Vec::with_capacity(arrays.tools.len());
+            for _ in 0..steps {
+                let t0 = lead.then(Instant::now);
+                let d2 = arrays.drift(share.clone(), dt, gravity, kick);
+                partial[index].store(d2.to_bits(), Ordering::Relaxed);
+                if lead {
+                    next.store(0, Ordering::Relaxed);
+                    next_block.store(0, Ordering::Relaxed);
+                    for d in done {
+                        d.store(false, Ordering::Relaxed);
+                    }
+                }
+                kick = true;
+                // The forces are those at the end of the step (`compute_contact_forces`).
+                mesh_walls::tool_poses(arrays.tools, time + dt, &mut poses);
+                let lists_hold =
+                    arrays.tools.is_empty() || arrays.mesh_candidates.hold_for(arrays.n, arrays.tools, &poses);
+                barrier.wait();
+                let max_d2 = partial.iter().map(|p| f64::from_bits(p.load(Ordering::Relaxed))).fold(0.0, f64::max);
+                if max_d2 > half_skin * half_skin || !lists_hold {
+                    if lead {
+                        stopped.store(max_d2.to_bits(), Ordering::Relaxed);
+                    }
+                    break;
+                }
+                let t1 = lead.then(Instant::now);
+                if arrays.deferred {
+                    forces::team_deferred_stage(&arrays, dt, &next_block, order, &next, done, barrier);
+                } else {
+                    forces::team_pair_stage(&arrays, dt, order, &next, done, barrier);
+                }
+                barrier.wait();
+                let t2 = lead.then(Instant::now);
+                forces::team_plane_stage(&arrays, dt, share.clone());
+                let t3 = lead.then(Instant::now);
+                mesh_walls::team_mesh_stage(&arrays, &poses, time + dt, dt, share.clone());
+                barrier.wait();
+                time += dt;
+                if let (Some(t0), Some(t1), Some(t2), Some(t3)) = (t0, t1, t2, t3) {
+                    let ns = |d: Duration| d.as_nanos() as u64;
+                    times[0].fetch_add(ns(t1 - t0), Ordering::Relaxed);
+                    times[1].fetch_add(ns(t2 - t1), Ordering::Relaxed);
+                    times[2].fetch_add(ns(t3 - t2), Ordering::Relaxed);
+                    times[3].fetch_add(ns(t3.elapsed()), Ordering::Relaxed);
+                    completed.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        };
+        team.run(&job);
+        let ns = |a: &AtomicU64| Duration::from_nanos(a.load(Ordering::Relaxed));
+        timers.integrate += ns(&times[0]);
+        timers.pair_forces += ns(&times[1]);
+        timers.wall_forces += ns(&times[2]);
+        timers.mesh_forces += ns(&times[3]);
+        let completed = completed.load(Ordering::Relaxed);
+        if arrays.deferred {
+            timers.deferred_pair_stages += completed;
+        }
+        if completed > 0 && !world.tools.is_empty() {
+            // The loads of the last step the team completed, at that step's poses.
+            let mut time = start_time;
+            for _ in 1..completed {
+                time += dt;
+            }
+            let mut poses = Vec::new();
+            mesh_walls::tool_poses(&world.tools, time + dt, &mut poses);
+            mesh_walls::sum_tool_loads(&world.tools, &poses, block_loads, &mut world.tool_loads);
+        }
+        let stop = stopped.load(Ordering::Relaxed);
+        (completed, (stop != u64::MAX).then(|| f64::from_bits(stop)))
     }
 
     fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {
