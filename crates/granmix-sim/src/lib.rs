@@ -12,7 +12,10 @@
 //!   slab profile;
 //! * [`settle`]: the reference settle case and its parameterised builder ([`settle::SettleCase`]).
 //!
-//! Results are bit-identical for any number of rayon threads.
+//! Results are bit-identical for any number of rayon threads. On two threads or more the steps
+//! between two neighbour rebuilds are taken by a team of that many threads that stays awake
+//! from stage to stage (spin barriers, one wake-up per run of steps); rebuilds, the first force
+//! evaluation and air drag run on rayon's pool.
 
 mod contacts;
 mod drag;
