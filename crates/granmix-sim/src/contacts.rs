@@ -92,7 +92,9 @@ pub struct ContactState {
     #[serde(skip)]
     pub rebuild_times: RebuildTimes,
     /// Per particle, a bit per tool slot in use (derived from `mesh_slots`, never saved; empty
-    /// when out of date).
+    /// when out of date). When not empty it must hold exactly the slots whose key is not
+    /// empty: the tool stage reads and chooses slots through it. Clear it after changing
+    /// `mesh_slots` by hand.
     #[serde(skip)]
     pub mesh_slots_in_use: Vec<u8>,
     /// Buffers of the deferred pair stage (derived, never saved).

@@ -748,6 +748,18 @@ pub(crate) struct TeamArrays<'a> {
 #[allow(unsafe_code)]
 unsafe impl Sync for TeamArrays<'_> {}
 
+// The shared references in `TeamArrays` are of types that are `Sync` themselves: the
+// `unsafe impl` above speaks for its raw pointers only.
+const _: fn() = || {
+    fn sync<T: Sync + ?Sized>() {}
+    sync::<[Tool]>();
+    sync::<MeshCandidates>();
+    sync::<PairTable>();
+    sync::<ContactLaw>();
+    sync::<[PlaneWall]>();
+    sync::<[MaterialId]>();
+};
+
 impl<'a> TeamArrays<'a> {
     /// The raw parts of `particles` and `contacts` (their lengths are checked against each
     /// other here, once, so that the stages may rely on them).
@@ -955,6 +967,11 @@ pub(crate) fn team_pair_stage(
 
 /// One thread's part of the plane stage: the plane contacts of the particles `range`.
 pub(crate) fn team_plane_stage(arrays: &TeamArrays<'_>, dt: f64, range: std::ops::Range<usize>) {
+    // As `plane_forces`: no planes, no plane stage (candidates may outlive removed planes until
+    // the next rebuild).
+    if arrays.planes.is_empty() {
+        return;
+    }
     let cands = arrays.wall_candidates;
     let c0 = cands.partition_point(|c| (c.0 as usize) < range.start);
     let c1 = cands.partition_point(|c| (c.0 as usize) < range.end);

@@ -60,7 +60,7 @@ pub struct Pipeline {
     poses: Vec<Pose>,
     block_loads: Vec<ToolLoad>,
     air: AirGrid,
-    /// Threads that take the steps between rebuilds of a world without tools or air drag
+    /// Threads that take the steps between rebuilds of a world without air drag
     /// ([`crate::team`]); started with the first such run on two threads or more.
     team: Option<Team>,
     /// The team's chunk order, chunk flags and per-thread displacements, reused.
@@ -216,8 +216,9 @@ impl Pipeline {
             }
             let mut s = 0;
             while s < steps {
-                if self.team_fits(world, params) {
-                    let (done, drifted) = self.team_steps(world, params, steps - s, s > 0);
+                if let Some((done, drifted)) =
+                    self.team_fits(world, params).then(|| self.team_steps(world, params, steps - s, s > 0)).flatten()
+                {
                     for _ in 0..done {
                         world.time += params.dt;
                         world.step += 1;
@@ -285,7 +286,7 @@ impl Pipeline {
     }
 
     /// `true` when the next steps can be taken by the team: two threads or more, no air drag, a
-    /// list and tool slots that fit the particles, and a direct pair stage that pays.
+    /// list and tool slots that fit the particles.
     fn team_fits(&mut self, world: &mut World, params: &StepParams) -> bool {
         let threads = rayon::current_num_threads();
         if threads < 2
@@ -307,7 +308,8 @@ impl Pipeline {
     /// kick when `pending_kick`, stopping at a step whose drift calls for a rebuild of the
     /// neighbour list or of the tool candidate lists (or found a non-finite position). Returns
     /// the steps completed and, when it stopped so, that step's largest squared displacement
-    /// [m²]: the step is drifted and the rest of it is left to [`Self::after_drift`]. Each stage
+    /// [m²]: the step is drifted and the rest of it is left to [`Self::after_drift`]. `None`
+    /// when the world does not fit the team after all (nothing was done). Each stage
     /// is the rayon path's, divided among the threads so that every particle and pair gets the
     /// same operations in the same order: the results are the same bits.
     fn team_steps(
@@ -316,18 +318,14 @@ impl Pipeline {
         params: &StepParams,
         steps: u64,
         pending_kick: bool,
-    ) -> (u64, Option<f64>) {
+    ) -> Option<(u64, Option<f64>)> {
         let Pipeline { team, chunk_order, chunk_done, partial_d2, block_loads, timers, .. } = self;
         let team = team.as_ref().expect("team_fits started the team");
         let threads = team.threads();
         let (dt, gravity, start_time) = (params.dt, world.gravity, world.time);
         let half_skin = 0.5 * params.skin;
         let World { particles, contacts, planes, materials, law, tools, .. } = world;
-        let Some(arrays) =
-            forces::TeamArrays::new(particles, contacts, planes, materials, law, tools, block_loads, threads)
-        else {
-            return (0, None);
-        };
+        let arrays = forces::TeamArrays::new(particles, contacts, planes, materials, law, tools, block_loads, threads)?;
         forces::team_chunk_order(&arrays, chunk_order);
         let order = &chunk_order[..];
         chunk_done.resize_with(order.len(), || AtomicBool::new(false));
@@ -335,6 +333,9 @@ impl Pipeline {
         let (done, partial) = (&chunk_done[..order.len()], &partial_d2[..threads]);
         let next = AtomicUsize::new(0);
         let next_block = AtomicUsize::new(0);
+        // Set by thread 0 during the drift, read by all after it: the tool candidate lists hold
+        // at the step's poses (one decision, so that every thread stops at the same step).
+        let lists_hold = AtomicBool::new(true);
         // Written by thread 0 only: steps completed, the stopping step's displacement, timers.
         let completed = AtomicU64::new(0);
         let stopped = AtomicU64::new(u64::MAX);
@@ -359,13 +360,17 @@ impl Pipeline {
                 kick = true;
                 // The forces are those at the end of the step (`compute_contact_forces`).
                 mesh_walls::tool_poses(arrays.tools, time + dt, &mut poses);
-                let lists_hold =
-                    arrays.tools.is_empty() || arrays.mesh_candidates.hold_for(arrays.n, arrays.tools, &poses);
+                if lead {
+                    let hold =
+                        arrays.tools.is_empty() || arrays.mesh_candidates.hold_for(arrays.n, arrays.tools, &poses);
+                    lists_hold.store(hold, Ordering::Relaxed);
+                }
                 barrier.wait();
                 let max_d2 = partial.iter().map(|p| f64::from_bits(p.load(Ordering::Relaxed))).fold(0.0, f64::max);
-                if max_d2 > half_skin * half_skin || !lists_hold {
-                    if lead {
+                if max_d2 > half_skin * half_skin || !lists_hold.load(Ordering::Relaxed) {
+                    if let Some(t0) = t0 {
                         stopped.store(max_d2.to_bits(), Ordering::Relaxed);
+                        times[0].fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
                     }
                     break;
                 }
@@ -413,7 +418,7 @@ impl Pipeline {
             mesh_walls::sum_tool_loads(&world.tools, &poses, block_loads, &mut world.tool_loads);
         }
         let stop = stopped.load(Ordering::Relaxed);
-        (completed, (stop != u64::MAX).then(|| f64::from_bits(stop)))
+        Some((completed, (stop != u64::MAX).then(|| f64::from_bits(stop))))
     }
 
     fn rebuild(&mut self, world: &mut World, params: &StepParams) -> Result<(), StepError> {

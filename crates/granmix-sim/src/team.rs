@@ -13,8 +13,30 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 
-/// Spins before a waiting thread starts to yield its core.
+/// Spins before a waiting thread starts to yield its core (about 20 µs).
 const SPINS_BEFORE_YIELD: u32 = 1 << 10;
+
+/// Yields before a waiting thread sleeps between its checks (tens of milliseconds): only a
+/// partner that is off its core for long (far more threads than cores) makes a waiter sleep.
+/// Sleeping any sooner costs the normal runs: a sleep lasts 50 µs or more, and waits of that
+/// length occur between well-balanced stages too (10–13 % slower with 64 yields).
+const YIELDS_BEFORE_SLEEP: u32 = 1 << 14;
+
+/// How long a waiting thread sleeps between two checks once it has yielded enough.
+const SLEEP: std::time::Duration = std::time::Duration::from_micros(50);
+
+/// One pause of a thread that has waited `waited` times so far: a spin, a yield, or a short
+/// sleep, in that order as the wait grows.
+fn pause(waited: &mut u32) {
+    if *waited < SPINS_BEFORE_YIELD {
+        std::hint::spin_loop();
+    } else if *waited < SPINS_BEFORE_YIELD + YIELDS_BEFORE_SLEEP {
+        std::thread::yield_now();
+    } else {
+        std::thread::sleep(SLEEP);
+    }
+    *waited = waited.saturating_add(1);
+}
 
 /// A barrier for a fixed number of threads that waits by spinning (then yielding). A thread
 /// whose job panics poisons it, so that the others panic too instead of waiting for ever.
@@ -45,15 +67,12 @@ impl SpinBarrier {
 
     /// Spins (then yields) until `done()` holds; panics when the team is poisoned.
     pub(crate) fn spin_until(&self, done: impl Fn() -> bool) {
-        let mut spins = 0u32;
+        let mut waited = 0u32;
         while !done() {
-            if spins < SPINS_BEFORE_YIELD {
-                spins += 1;
-                std::hint::spin_loop();
-            } else {
+            if waited >= SPINS_BEFORE_YIELD {
                 self.check();
-                std::thread::yield_now();
             }
+            pause(&mut waited);
         }
     }
 
@@ -152,14 +171,9 @@ impl Team {
             shared.barrier.poisoned.store(true, Ordering::Relaxed);
         }
         // Not `spin_until`: the helpers finish (or panic) even when the team is poisoned.
-        let mut spins = 0u32;
+        let mut waited = 0u32;
         while shared.finished.load(Ordering::Acquire) != shared.threads - 1 {
-            if spins < SPINS_BEFORE_YIELD {
-                spins += 1;
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
+            pause(&mut waited);
         }
         shared.post.lock().expect("team lock").0 = None;
         let helper_panicked = shared.panicked.swap(false, Ordering::Relaxed);
