@@ -742,7 +742,7 @@ pub(crate) struct TeamArrays<'a> {
 
 // SAFETY: the raw parts are only turned into slices that no other thread of the team holds at
 // the same time: the drift and the plane stage give each thread its own range of particles,
-// the pair stage follows the chunk rule of `scheduled_pair_forces`, and the stages are
+// the pair stage follows the chunk rule of `take_chunks`, and the stages are
 // separated by the team's barrier. The arrays outlive the team's job (they are borrowed from the
 // world for the whole run of steps).
 #[allow(unsafe_code)]
@@ -925,9 +925,10 @@ pub(crate) fn team_chunk_order(arrays: &TeamArrays<'_>, out: &mut Vec<u32>) {
     chunk_sequence(arrays.bounds.len() - 1, out);
 }
 
-/// One thread's part of the direct pair stage: takes chunks in `order` from `next` until none
-/// is left, each odd chunk once both its neighbours are `done` (the rule of
-/// [`scheduled_pair_forces`], with the same additions in the same order).
+/// One thread's part of the direct pair stage: runs the chunks it takes ([`take_chunks`]).
+/// Every particle receives the additions of the two-phase rayon stage in the same order: when
+/// it lies in an odd chunk, the chunk below's before its own chunk's; in an even chunk, its own
+/// chunk's before the chunk below's.
 pub(crate) fn team_pair_stage(
     arrays: &TeamArrays<'_>,
     dt: f64,
@@ -937,20 +938,13 @@ pub(crate) fn team_pair_stage(
     barrier: &crate::team::SpinBarrier,
 ) {
     let inp = arrays.inputs(dt);
-    let nchunks = inp.bounds.len() - 1;
-    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
-        let k = k as usize;
-        if k % 2 == 1 {
-            for dep in [k - 1, k + 1].into_iter().filter(|&d| d < nchunks) {
-                barrier.spin_until(|| done[dep].load(Ordering::Acquire));
-            }
-        }
+    take_chunks(inp.bounds.len() - 1, order, next, done, barrier, |k| {
         let (p0, p1, p2) = write_span(&inp, k);
         let (h0, h1) = (inp.offsets[p0] as usize, inp.offsets[p1] as usize);
         // SAFETY: within the arrays (`TeamArrays::new` checked the list against them). Chunk
         // `k` is taken by one thread only; its pairs are its own rows'; its particles
         // `[s_k, s_{k+2})` overlap only chunks `k - 1` and `k + 1`, and of each such pair the
-        // odd chunk starts after the even one is `done` (release store, acquire load above).
+        // odd chunk starts after the even one is `done` (`take_chunks`).
         #[allow(unsafe_code)]
         let (f, t, h, c) = unsafe {
             (
@@ -961,6 +955,28 @@ pub(crate) fn team_pair_stage(
             )
         };
         run_chunk(&inp, k, f, t, h, c);
+    });
+}
+
+/// Takes chunks in `order` from `next` until none is left and runs `work` on each: an odd
+/// chunk once both its neighbours are `done`, and every chunk marked `done` after it (with
+/// release, read with acquire), so that two chunks whose particles overlap never run at once.
+fn take_chunks(
+    nchunks: usize,
+    order: &[u32],
+    next: &AtomicUsize,
+    done: &[AtomicBool],
+    barrier: &crate::team::SpinBarrier,
+    mut work: impl FnMut(usize),
+) {
+    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
+        let k = k as usize;
+        if k % 2 == 1 {
+            for dep in [k - 1, k + 1].into_iter().filter(|&d| d < nchunks) {
+                barrier.spin_until(|| done[dep].load(Ordering::Acquire));
+            }
+        }
+        work(k);
         done[k].store(true, Ordering::Release);
     }
 }
@@ -1012,8 +1028,8 @@ fn write_span(inp: &PairInputs<'_>, k: usize) -> (usize, usize, usize) {
 
 /// One thread's part of the deferred pair stage on the team: the evaluation of the blocks of
 /// rows it takes from `next_block`, then (after the barrier) the accumulation of the chunks it
-/// takes in `order` from `next`, each odd chunk once both its neighbours are `done` (the
-/// accumulation writes what the direct stage's chunk writes, in the same order).
+/// takes ([`take_chunks`]; the accumulation writes what the direct stage's chunk writes, in the
+/// same order).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn team_deferred_stage(
     arrays: &TeamArrays<'_>,
@@ -1066,14 +1082,7 @@ pub(crate) fn team_deferred_stage(
             reactions: std::slice::from_raw_parts(arrays.reactions as *const Vec<Reaction>, nblocks),
         }
     };
-    let nchunks = inp.bounds.len() - 1;
-    while let Some(&k) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
-        let k = k as usize;
-        if k % 2 == 1 {
-            for dep in [k - 1, k + 1].into_iter().filter(|&d| d < nchunks) {
-                barrier.spin_until(|| done[dep].load(Ordering::Acquire));
-            }
-        }
+    take_chunks(inp.bounds.len() - 1, order, next, done, barrier, |k| {
         let (p0, _, p2) = write_span(&inp, k);
         // SAFETY: as in `team_pair_stage`: chunk `k` is one thread's, and of two chunks whose
         // particles overlap the odd one starts after the even one is `done`.
@@ -1085,6 +1094,5 @@ pub(crate) fn team_deferred_stage(
             )
         };
         accumulate_chunk(&inp, &sums, k, f, t);
-        done[k].store(true, Ordering::Release);
-    }
+    });
 }
