@@ -100,10 +100,10 @@ pub struct ContactState {
     /// Buffers of the deferred pair stage (derived, never saved).
     #[serde(skip)]
     pub(crate) pair_scratch: PairScratch,
-    /// Per block of [`COLLECT_BLOCK`] particles, the touching pairs collected at a rebuild and
-    /// the pair index each goes to in the new list (`u32::MAX`: none).
+    /// The touching pairs collected at a rebuild, per block of [`COLLECT_BLOCK`] particles; their
+    /// histories stay in `pair_history` meanwhile ([`CarriedBlock`]).
     #[serde(skip)]
-    carried: Vec<(Vec<CarriedContact>, Vec<u32>)>,
+    carried: Vec<CarriedBlock>,
     #[serde(skip)]
     order: Vec<u32>,
     #[serde(skip)]
@@ -130,12 +130,8 @@ impl ContactState {
                 + self.mesh_candidates.memory_bytes()
                 + self.mesh_slots_in_use.capacity(),
             scratch: self.pair_scratch.memory_bytes()
-                + self
-                    .carried
-                    .iter()
-                    .map(|(c, at)| c.capacity() * size_of::<CarriedContact>() + at.capacity() * size_of::<u32>())
-                    .sum::<usize>()
-                + self.carried.capacity() * size_of::<(Vec<CarriedContact>, Vec<u32>)>()
+                + self.carried.iter().map(CarriedBlock::memory_bytes).sum::<usize>()
+                + self.carried.capacity() * size_of::<CarriedBlock>()
                 + (self.order.capacity() + self.slot_of_id.capacity()) * size_of::<u32>()
                 + self.plane_carried.capacity() * size_of::<(ParticleId, u32, ContactHistory)>()
                 + self.mesh_scratch.capacity() * size_of::<MeshSlot>(),
@@ -311,7 +307,7 @@ impl ContactState {
             }
         }
 
-        let carrying_pairs = carried.iter().any(|(c, _)| !c.is_empty());
+        let carrying_pairs = carried.iter().any(|b| !b.ids.is_empty());
         if carrying_pairs || !self.plane_carried.is_empty() {
             // Slot of every persistent id after the reorder.
             self.slot_of_id.clear();
@@ -333,51 +329,53 @@ impl ContactState {
         let t4 = Instant::now();
         self.rebuild_times.walls += t4 - t3;
         let pairs = self.list.pair_count();
-        // The collection left every history zero (the pair kernel zeroes a pair's history when
-        // it stops touching), so only the new slots need filling; a list that outgrew its
-        // histories gets a new allocation with little headroom (doubling would hold up to
-        // twice the pairs for the rest of the run).
-        if !histories_cleared || self.pair_history.capacity() < pairs {
+        // The collection left every history zero but the touching pairs', which it moved to the
+        // front of their block's range; a list that outgrew its histories gets room with
+        // little headroom (doubling would hold up to twice the pairs for the rest of the run).
+        if !histories_cleared {
             self.pair_history = Vec::new();
-            self.pair_history.reserve_exact(pairs + pairs / 16);
         }
-        self.pair_history.resize(pairs, ContactHistory::ZERO);
+        if self.pair_history.capacity() < pairs {
+            self.pair_history.reserve_exact(pairs + pairs / 16 - self.pair_history.len());
+        }
+        if self.pair_history.len() < pairs {
+            self.pair_history.resize(pairs, ContactHistory::ZERO);
+        }
         if self.pair_touching.capacity() < pairs {
             self.pair_touching = Vec::new();
             self.pair_touching.reserve_exact(pairs + pairs / 16);
         }
         zero_fill(&mut self.pair_touching, pairs, 0);
         if carrying_pairs {
+            assert!(pairs < CarriedBlock::MOVED as usize, "more pairs than a carried contact can address");
             // Each carried contact is found in the (sorted) row of its lower slot: the
-            // searches in parallel, the writes after.
+            // searches in parallel, the moves after.
             let offsets = self.list.offsets();
             let neighbors = self.list.neighbors();
             let slot_of_id = &self.slot_of_id;
-            carried.par_iter_mut().for_each(|(contacts, at)| {
-                at.clear();
-                if at.capacity() < contacts.len() || at.capacity() > contacts.len() + contacts.len() / 4 {
-                    *at = Vec::with_capacity(contacts.len());
+            carried.par_iter_mut().for_each(|block| {
+                block.at.clear();
+                let count = block.ids.len();
+                if block.at.capacity() < count || block.at.capacity() > count + count / 4 {
+                    block.at = Vec::with_capacity(count);
                 }
-                at.extend(contacts.iter().map(|c| {
-                    let (sa, sb) = (slot_of_id[c.a.0 as usize], slot_of_id[c.b.0 as usize]);
+                block.at.extend(block.ids.iter().map(|&(a, b)| {
+                    let (sa, sb) = (slot_of_id[a.0 as usize], slot_of_id[b.0 as usize]);
                     if sa == u32::MAX || sb == u32::MAX {
-                        return u32::MAX; // a partner left the simulation
+                        return CarriedBlock::GONE; // a partner left the simulation
                     }
                     let (lo, hi) = (sa.min(sb), sa.max(sb));
                     let row = offsets[lo as usize] as usize..offsets[lo as usize + 1] as usize;
-                    neighbors[row.clone()].binary_search(&hi).map_or(u32::MAX, |k| (row.start + k) as u32)
+                    // The history was seen from `a`; from the new list's `i` when `a` is first.
+                    let flip = if sa > sb { CarriedBlock::FLIP } else { 0 };
+                    neighbors[row.clone()]
+                        .binary_search(&hi)
+                        .map_or(CarriedBlock::GONE, |k| (row.start + k) as u32 | flip)
                 }));
             });
-            for (contacts, at) in &carried {
-                for (c, &at) in contacts.iter().zip(at) {
-                    if at != u32::MAX {
-                        let flipped = slot_of_id[c.a.0 as usize] > slot_of_id[c.b.0 as usize];
-                        self.pair_history[at as usize] = if flipped { c.history.flipped() } else { c.history };
-                        self.pair_touching[at as usize] = 1;
-                    }
-                }
-            }
+            move_carried(&mut self.pair_history, &mut self.pair_touching, &mut carried);
         }
+        self.pair_history.truncate(pairs);
         self.carried = carried;
         self.rebuild_times.carry += t4.elapsed();
     }
@@ -396,19 +394,48 @@ impl ContactState {
 /// Particles per block of the parallel collection of touching pairs at a rebuild.
 const COLLECT_BLOCK: usize = 2048;
 
-/// Active contacts, using the touching flags to skip the many near-miss pairs: each block of
-/// [`COLLECT_BLOCK`] particles into its own buffer of `out`, the blocks in parallel. Every
-/// history it takes is set to zero, so that all of `history` is zero afterwards (near-miss
-/// pairs hold none); returns `false`, collecting nothing and clearing nothing, when the list
-/// does not match the particles.
+/// The touching pairs of one block of [`COLLECT_BLOCK`] particles, collected at a rebuild. Their
+/// histories are not copied out: they stay in the pair histories, moved to the front of the
+/// block's range of pairs (`start ..`, in the order of `ids`), until the new list's pairs take
+/// them, so that a rebuild holds 12 bytes a touching pair beside the histories, not 60.
+#[derive(Debug, Clone, Default)]
+struct CarriedBlock {
+    /// First pair of the block in the list the contacts were collected from.
+    start: u32,
+    /// Ids of the pair `(i, j)` as that list oriented it: the history is as seen from `i`.
+    ids: Vec<(ParticleId, ParticleId)>,
+    /// Pair index each contact goes to in the new list, [`Self::FLIP`] set when the new list
+    /// orients the pair the other way; [`Self::GONE`] when it holds no such pair.
+    at: Vec<u32>,
+}
+
+impl CarriedBlock {
+    /// No pair in the new list (a partner left the simulation).
+    const GONE: u32 = u32::MAX;
+    /// Set in `at` when the history must be seen from the other partner.
+    const FLIP: u32 = 1 << 31;
+    /// In `at`, a contact already moved (while [`move_carried`] runs).
+    const MOVED: u32 = Self::FLIP - 1;
+
+    fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.ids.capacity() * size_of::<(ParticleId, ParticleId)>() + self.at.capacity() * size_of::<u32>()
+    }
+}
+
+/// Collects the active contacts, using the touching flags to skip the many near-miss pairs: each
+/// block of [`COLLECT_BLOCK`] particles moves its touching pairs' histories to the front of its
+/// own range of `history` and records their ids in its [`CarriedBlock`], the blocks in parallel.
+/// Every other history is zero afterwards (near-miss pairs hold none); returns `false`,
+/// collecting nothing and moving nothing, when the list does not match the particles.
 fn collect_touching(
     list: &NeighborList,
     history: &mut [ContactHistory],
     touching: &[u8],
     particles: &ParticleSet,
-    out: &mut Vec<(Vec<CarriedContact>, Vec<u32>)>,
+    out: &mut Vec<CarriedBlock>,
 ) -> bool {
-    out.iter_mut().for_each(|(c, _)| c.clear());
+    out.iter_mut().for_each(|b| b.ids.clear());
     let n = particles.len();
     if history.len() != list.pair_count() || touching.len() != history.len() || list.offsets().len() != n + 1 {
         return false;
@@ -426,7 +453,7 @@ fn collect_blocks(
     touching: &[u8],
     particles: &ParticleSet,
     first: usize,
-    out: &mut [(Vec<CarriedContact>, Vec<u32>)],
+    out: &mut [CarriedBlock],
 ) {
     let n = particles.len();
     let offsets = list.offsets();
@@ -442,30 +469,83 @@ fn collect_blocks(
         );
         return;
     }
-    let Some((block, _)) = out.first_mut() else { return };
+    let Some(block) = out.first_mut() else { return };
     let neighbors = list.neighbors();
     let h0 = offsets[row(first)] as usize;
+    block.start = h0 as u32;
     // Room for the block's touching pairs with little to spare: grown by doubling, the buffers
-    // would hold up to twice the touching pairs' histories for the rest of the run.
+    // would hold up to twice the touching pairs' ids for the rest of the run.
     let pairs = offsets[row(first)] as usize..offsets[row(first + 1)] as usize;
     let count = touching[pairs].iter().filter(|&&t| t != 0).count();
-    if block.capacity() < count || block.capacity() > count + count / 4 {
-        *block = Vec::new();
-        block.reserve_exact(count + count / 16);
+    if block.ids.capacity() < count || block.ids.capacity() > count + count / 4 {
+        block.ids = Vec::new();
+        block.ids.reserve_exact(count + count / 16);
     }
+    // The k-th contact moves to `h0 + k`, never after where it was.
+    let mut front = 0;
     for i in row(first)..row(first + 1) {
         let idi = particles.id[i];
         for p in offsets[i] as usize..offsets[i + 1] as usize {
             if touching[p] == 0 || history[p - h0] == ContactHistory::ZERO {
                 continue;
             }
-            let (h, idj) =
-                (std::mem::replace(&mut history[p - h0], ContactHistory::ZERO), particles.id[neighbors[p] as usize]);
-            block.push(if idi < idj {
-                CarriedContact { a: idi, b: idj, history: h }
-            } else {
-                CarriedContact { a: idj, b: idi, history: h.flipped() }
-            });
+            history[front] = std::mem::replace(&mut history[p - h0], ContactHistory::ZERO);
+            front += 1;
+            block.ids.push((idi, particles.id[neighbors[p] as usize]));
+        }
+    }
+}
+
+/// Moves every carried history from the front of its block's range, where
+/// [`collect_touching`] left it, to its pair in the new list (`at`), flipped where the new list
+/// orients the pair the other way, and sets that pair's touching flag; a history with no pair is
+/// dropped. Every place a history leaves ends zero unless another arrives there. The moves are in
+/// place: before a history is written over one not yet moved, that one is picked up and moved
+/// next, so that no copy of the histories is needed.
+fn move_carried(history: &mut [ContactHistory], touching: &mut [u8], blocks: &mut [CarriedBlock]) {
+    // Where a pair index holds a history still to move: the block and the contact's index in
+    // it. A history mostly moves within its block or to the next, so `near` is tried first.
+    let pending_at = |blocks: &[CarriedBlock], p: usize, near: usize| -> Option<(usize, usize)> {
+        let within =
+            |b: usize| blocks[b].start as usize <= p && blocks.get(b + 1).is_none_or(|next| p < next.start as usize);
+        let b = if within(near) {
+            near
+        } else if near + 1 < blocks.len() && within(near + 1) {
+            near + 1
+        } else {
+            blocks.partition_point(|b| b.start as usize <= p).checked_sub(1)?
+        };
+        let k = p - blocks[b].start as usize;
+        (k < blocks[b].at.len() && blocks[b].at[k] != MOVED).then_some((b, k))
+    };
+    const MOVED: u32 = CarriedBlock::MOVED;
+    for b in 0..blocks.len() {
+        for k in 0..blocks[b].at.len() {
+            if blocks[b].at[k] == MOVED {
+                continue;
+            }
+            let (mut b, mut k) = (b, k);
+            let src = blocks[b].start as usize + k;
+            let mut value = std::mem::replace(&mut history[src], ContactHistory::ZERO);
+            loop {
+                let at = std::mem::replace(&mut blocks[b].at[k], MOVED);
+                if at == CarriedBlock::GONE {
+                    break;
+                }
+                let dst = (at & !CarriedBlock::FLIP) as usize;
+                let h = if at & CarriedBlock::FLIP != 0 { value.flipped() } else { value };
+                touching[dst] = 1;
+                match pending_at(blocks, dst, b) {
+                    Some((nb, nk)) => {
+                        value = std::mem::replace(&mut history[dst], h);
+                        (b, k) = (nb, nk);
+                    }
+                    None => {
+                        history[dst] = h;
+                        break;
+                    }
+                }
+            }
         }
     }
 }
@@ -533,4 +613,84 @@ fn collect_active(
         }
     }
     out.sort_unstable_by_key(|c| (c.a, c.b));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// A small deterministic generator (xorshift) for the shuffles below.
+    struct Shuffler(u64);
+
+    impl Shuffler {
+        fn below(&mut self, n: usize) -> usize {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 % n as u64) as usize
+        }
+    }
+
+    fn history(k: usize) -> ContactHistory {
+        let x = k as f64 + 1.0;
+        ContactHistory { shear: DVec3::new(x, -x, 0.5 * x), rolling_torque: DVec3::new(0.25 * x, x, -2.0 * x) }
+    }
+
+    /// The in-place moves give what moving every history through a copy gives, whatever the
+    /// chains and cycles of destinations over sources, with flips, contacts that go and a list
+    /// that grows or shrinks.
+    #[test]
+    fn carried_histories_moved_in_place_land_where_a_copy_would_put_them() {
+        let mut rng = Shuffler(0x9e37_79b9_7f4a_7c15);
+        for case in 0..400 {
+            let old_len = 1 + rng.below(300);
+            let new_len = 1 + rng.below(300);
+            let len = old_len.max(new_len);
+            // Blocks of the old list: contiguous ranges, each with its carried contacts at the front.
+            let mut blocks = Vec::new();
+            let mut start = 0;
+            while start < old_len {
+                let size = (1 + rng.below(40)).min(old_len - start);
+                let count = rng.below(size + 1);
+                blocks.push((start, count));
+                start += size;
+            }
+            let total: usize = blocks.iter().map(|b| b.1).sum();
+            // Distinct destinations in the new list for the contacts that stay.
+            let mut free: Vec<usize> = (0..new_len).collect();
+            let mut history_of = vec![ContactHistory::ZERO; len];
+            let mut expected = vec![ContactHistory::ZERO; len];
+            let mut expected_touching = vec![0u8; len];
+            let mut carried = Vec::new();
+            let mut k = 0;
+            for &(start, count) in &blocks {
+                let mut at = Vec::new();
+                for c in 0..count {
+                    let h = history(k);
+                    history_of[start + c] = h;
+                    k += 1;
+                    if free.is_empty() || rng.below(10) == 0 {
+                        at.push(CarriedBlock::GONE);
+                        continue;
+                    }
+                    let dst = free.swap_remove(rng.below(free.len()));
+                    let flip = rng.below(2) == 1;
+                    expected[dst] = if flip { h.flipped() } else { h };
+                    expected_touching[dst] = 1;
+                    at.push(dst as u32 | if flip { CarriedBlock::FLIP } else { 0 });
+                }
+                carried.push(CarriedBlock {
+                    start: start as u32,
+                    ids: vec![(ParticleId(0), ParticleId(1)); count],
+                    at,
+                });
+            }
+            assert_eq!(k, total);
+            let mut touching = vec![0u8; len];
+            move_carried(&mut history_of, &mut touching, &mut carried);
+            assert_eq!(history_of, expected, "case {case}: histories");
+            assert_eq!(touching, expected_touching, "case {case}: touching flags");
+        }
+    }
 }
