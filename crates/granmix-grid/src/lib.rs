@@ -21,4 +21,4 @@ mod verlet;
 
 pub use cell_grid::CellGrid;
 pub use chunks::ForceChunks;
-pub use verlet::{brute_force_pairs, NeighborList, NonFiniteParticle};
+pub use verlet::{brute_force_pairs, NeighborList, NonFiniteParticle, ReferencePositions, ReferenceSlice};

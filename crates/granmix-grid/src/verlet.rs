@@ -32,15 +32,116 @@ pub struct NeighborList {
     offsets: Vec<u32>,
     neighbors: Vec<u32>,
     skin: f64,
-    reference: Vec<DVec3>,
+    /// Positions at the last build, one array per axis: the displacement test's reference and
+    /// the search's input (saved as one position per particle).
+    reference: ReferencePositions,
     #[serde(skip)]
-    blocks: Vec<(Vec<u32>, Vec<u32>)>,
-    /// Positions and radii as four separate arrays (x, y, z, R), so that the search tests four
-    /// candidates at once (rebuilt at every build; never saved).
-    #[serde(skip)]
-    packed: [Vec<f64>; 4],
+    blocks: Vec<Vec<u32>>,
     chunks: ForceChunks,
     builds: u64,
+}
+
+/// Positions at the last build of a [`NeighborList`] [m], one array per axis, so that the
+/// search tests four candidates at once. Serialized as a sequence of positions.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReferencePositions {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+}
+
+/// The reference positions of a range of particles (empty when the list does not match them).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ReferenceSlice<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+    z: &'a [f64],
+}
+
+impl ReferencePositions {
+    /// Number of positions.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// `true` when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Position `i` [m].
+    #[inline]
+    pub fn get(&self, i: usize) -> DVec3 {
+        DVec3::new(self.x[i], self.y[i], self.z[i])
+    }
+
+    /// The positions of `range`.
+    pub fn slice(&self, range: std::ops::Range<usize>) -> ReferenceSlice<'_> {
+        ReferenceSlice { x: &self.x[range.clone()], y: &self.y[range.clone()], z: &self.z[range] }
+    }
+
+    /// Heap bytes held (capacities).
+    pub fn memory_bytes(&self) -> usize {
+        (self.x.capacity() + self.y.capacity() + self.z.capacity()) * std::mem::size_of::<f64>()
+    }
+
+    /// Copies `positions`, in parallel.
+    fn fill(&mut self, positions: &[DVec3]) {
+        let n = positions.len();
+        for (axis, v) in [&mut self.x, &mut self.y, &mut self.z].into_iter().enumerate() {
+            if v.capacity() < n || v.capacity() > n + n / 8 {
+                *v = Vec::new();
+                v.reserve_exact(n);
+            }
+            v.clear();
+            v.resize(n, 0.0);
+            v.par_chunks_mut(4096).zip(positions.par_chunks(4096)).for_each(|(out, x)| {
+                for (o, x) in out.iter_mut().zip(x) {
+                    *o = x[axis];
+                }
+            });
+        }
+    }
+}
+
+impl<'a> ReferenceSlice<'a> {
+    /// Number of positions.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// `true` when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Position `k` of the slice [m].
+    #[inline]
+    pub fn get(&self, k: usize) -> DVec3 {
+        DVec3::new(self.x[k], self.y[k], self.z[k])
+    }
+}
+
+impl Serialize for ReferencePositions {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = serializer.serialize_seq(Some(self.len()))?;
+        for i in 0..self.len() {
+            seq.serialize_element(&self.get(i))?;
+        }
+        seq.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for ReferencePositions {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let positions = Vec::<DVec3>::deserialize(deserializer)?;
+        Ok(Self {
+            x: positions.iter().map(|p| p.x).collect(),
+            y: positions.iter().map(|p| p.y).collect(),
+            z: positions.iter().map(|p| p.z).collect(),
+        })
+    }
 }
 
 impl NeighborList {
@@ -53,12 +154,11 @@ impl NeighborList {
     /// build buffers and the force chunks.
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        let blocks: usize = self.blocks.iter().map(|(c, n)| (c.capacity() + n.capacity()) * size_of::<u32>()).sum();
+        let blocks: usize = self.blocks.iter().map(|b| b.capacity() * size_of::<u32>()).sum();
         (self.offsets.capacity() + self.neighbors.capacity()) * size_of::<u32>()
-            + self.reference.capacity() * size_of::<DVec3>()
-            + self.blocks.capacity() * size_of::<(Vec<u32>, Vec<u32>)>()
+            + self.reference.memory_bytes()
+            + self.blocks.capacity() * size_of::<Vec<u32>>()
             + blocks
-            + self.packed.iter().map(|v| v.capacity() * size_of::<f64>()).sum::<usize>()
             + self.chunks.memory_bytes()
     }
 
@@ -84,69 +184,74 @@ impl NeighborList {
         // Particles in cell order: each row of three neighbouring cells along x is one
         // contiguous run of particle indices, read straight from the arrays.
         let contiguous = sorted_by_cell && grid.in_cell_order();
-        if contiguous {
-            pack(&mut self.packed, positions, radii);
-        }
-        let packed = &self.packed;
-        self.blocks.par_iter_mut().enumerate().for_each(|(b, (counts, nbrs))| {
-            counts.clear();
-            nbrs.clear();
-            if contiguous {
-                search_contiguous(grid, packed, skin, b * BLOCK..((b + 1) * BLOCK).min(n), counts, nbrs);
-                return;
-            }
-            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                let before = nbrs.len();
-                let own = grid.cell_of(i);
-                let [cx, cy, cz] = grid.cell_coords(own);
-                let xi = positions[i];
-                let ri = radii[i];
-                for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
-                    for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
-                        for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
-                            let c = grid.cell_index(x, y, z);
-                            // In cell order every j > i lies in this cell or a later one.
-                            if sorted_by_cell && c < own {
-                                continue;
-                            }
-                            for &j in grid.cell_particles(c) {
-                                if (j as usize) <= i {
+        self.reference.fill(positions);
+        let reference = &self.reference;
+        // Each row's count goes to `offsets[i + 1]`, summed into offsets after the search.
+        self.offsets.clear();
+        self.offsets.resize(n + 1, 0);
+        self.blocks.par_iter_mut().zip(self.offsets[1..].par_chunks_mut(BLOCK)).enumerate().for_each(
+            |(b, (nbrs, counts))| {
+                nbrs.clear();
+                if contiguous {
+                    search_contiguous(grid, reference, radii, skin, b * BLOCK, counts, nbrs);
+                    return;
+                }
+                for (i, count) in (b * BLOCK..).zip(counts.iter_mut()) {
+                    let before = nbrs.len();
+                    let own = grid.cell_of(i);
+                    let [cx, cy, cz] = grid.cell_coords(own);
+                    let xi = positions[i];
+                    let ri = radii[i];
+                    for z in cz.saturating_sub(1)..=(cz + 1).min(dims[2] - 1) {
+                        for y in cy.saturating_sub(1)..=(cy + 1).min(dims[1] - 1) {
+                            for x in cx.saturating_sub(1)..=(cx + 1).min(dims[0] - 1) {
+                                let c = grid.cell_index(x, y, z);
+                                // In cell order every j > i lies in this cell or a later one.
+                                if sorted_by_cell && c < own {
                                     continue;
                                 }
-                                let cut = ri + radii[j as usize] + skin;
-                                if (xi - positions[j as usize]).length_squared() < cut * cut {
-                                    nbrs.push(j);
+                                for &j in grid.cell_particles(c) {
+                                    if (j as usize) <= i {
+                                        continue;
+                                    }
+                                    let cut = ri + radii[j as usize] + skin;
+                                    if (xi - positions[j as usize]).length_squared() < cut * cut {
+                                        nbrs.push(j);
+                                    }
                                 }
                             }
                         }
                     }
+                    // Deterministic, cache-friendly order within a particle's list.
+                    nbrs[before..].sort_unstable();
+                    *count = (nbrs.len() - before) as u32;
                 }
-                // Deterministic, cache-friendly order within a particle's list.
-                nbrs[before..].sort_unstable();
-                counts.push((nbrs.len() - before) as u32);
-            }
-        });
-        self.offsets.clear();
-        self.offsets.reserve(n + 1);
-        self.offsets.push(0);
+            },
+        );
+        let mut total = 0u32;
+        for o in &mut self.offsets[1..] {
+            total += *o;
+            *o = total;
+        }
         self.neighbors.clear();
-        let pairs: usize = self.blocks.iter().map(|(_, nbrs)| nbrs.len()).sum();
+        let pairs = total as usize;
         if self.neighbors.capacity() < pairs || self.neighbors.capacity() > pairs + pairs / 8 {
             // A little headroom, not the doubling of a growing vector (the list is the
             // largest array after the contact histories).
             self.neighbors = Vec::new();
             self.neighbors.reserve_exact(pairs + pairs / 16);
         }
-        let mut total = 0u32;
-        for (counts, nbrs) in &self.blocks {
-            for &c in counts {
-                total += c;
-                self.offsets.push(total);
-            }
+        for nbrs in &mut self.blocks {
             self.neighbors.extend_from_slice(nbrs);
+            // A block's buffer grew by doubling in the search: one with more than a quarter to
+            // spare is given back for one with an eighth (its pages are not touched until the
+            // next search writes them).
+            let len = nbrs.len();
+            if nbrs.capacity() > len + len / 4 {
+                *nbrs = Vec::new();
+                nbrs.reserve_exact(len + len / 8);
+            }
         }
-        self.reference.clear();
-        self.reference.extend_from_slice(positions);
         self.chunks = ForceChunks::from_half_list(&self.offsets, &self.neighbors, 64);
         self.builds += 1;
     }
@@ -157,11 +262,12 @@ impl NeighborList {
         if positions.len() != self.reference.len() {
             return Ok(true);
         }
+        let reference = &self.reference;
         let max_d2 = positions
             .par_iter()
-            .zip(self.reference.par_iter())
-            .map(|(p, r)| {
-                let d2 = (*p - *r).length_squared();
+            .enumerate()
+            .map(|(i, p)| {
+                let d2 = (*p - reference.get(i)).length_squared();
                 if d2.is_nan() {
                     f64::INFINITY
                 } else {
@@ -179,7 +285,7 @@ impl NeighborList {
     }
 
     /// Positions at the last build [m].
-    pub fn reference_positions(&self) -> &[DVec3] {
+    pub fn reference_positions(&self) -> &ReferencePositions {
         &self.reference
     }
 
@@ -225,39 +331,22 @@ impl NeighborList {
     }
 }
 
-/// Fills `packed` with the x, y and z of `positions` and the `radii`, one array each.
-fn pack(packed: &mut [Vec<f64>; 4], positions: &[DVec3], radii: &[f64]) {
-    let n = positions.len();
-    for (axis, v) in packed.iter_mut().enumerate() {
-        v.clear();
-        v.resize(n, 0.0);
-        if axis == 3 {
-            v.copy_from_slice(radii);
-        } else {
-            v.par_chunks_mut(4096).enumerate().for_each(|(c, out)| {
-                for (o, x) in out.iter_mut().zip(&positions[c * 4096..]) {
-                    *o = x[axis];
-                }
-            });
-        }
-    }
-}
-
 crate::avx2_dispatch!(
     /// The search of the particles `rows` when they are in the grid's cell order: each row of
     /// three neighbouring cells along x is one contiguous run of particle indices. Uses AVX2
     /// when the processor has it; both paths perform the same operations and give the same list.
     fn search_contiguous(
         grid: &CellGrid,
-        packed: &[Vec<f64>; 4],
+        reference: &ReferencePositions,
+        radii: &[f64],
         skin: f64,
-        rows: std::ops::Range<usize>,
-        counts: &mut Vec<u32>,
+        first: usize,
+        counts: &mut [u32],
         nbrs: &mut Vec<u32>,
     ) {
         let dims = grid.dims();
-        let [xs, ys, zs, rs] = packed;
-        for i in rows {
+        let (xs, ys, zs, rs) = (&reference.x[..], &reference.y[..], &reference.z[..], radii);
+        for (i, count) in (first..).zip(counts.iter_mut()) {
             let before = nbrs.len();
             let own = grid.cell_of(i);
             let [cx, cy, cz] = grid.cell_coords(own);
@@ -311,7 +400,7 @@ crate::avx2_dispatch!(
             }
             // Rows come in cell order, so the list is sorted already.
             debug_assert!(nbrs[before..].windows(2).all(|w| w[0] < w[1]));
-            counts.push((nbrs.len() - before) as u32);
+            *count = (nbrs.len() - before) as u32;
         }
     }
 );

@@ -126,6 +126,22 @@ mod tests {
     use granmix_contact::ContactHistory;
     use granmix_sim::{settle, Pipeline};
 
+    /// The neighbour list keeps its reference positions one array per axis, but saves them as
+    /// one position per particle, as checkpoints of format 3 always held them: older files
+    /// read the same.
+    #[test]
+    fn reference_positions_are_saved_as_one_position_per_particle() {
+        let (mut world, params) = settle::settle_case(4, true);
+        Pipeline::new().run(&mut world, &params, 50).unwrap();
+        let reference = world.contacts.list.reference_positions();
+        assert_eq!(reference.len(), world.particles.len());
+        let as_positions: Vec<glam::DVec3> = (0..reference.len()).map(|i| reference.get(i)).collect();
+        let bytes = bincode::serialize(reference).unwrap();
+        assert_eq!(bytes, bincode::serialize(&as_positions).unwrap());
+        let back: granmix_grid::ReferencePositions = bincode::deserialize(&bytes).unwrap();
+        assert_eq!(&back, reference);
+    }
+
     /// A state written by format 2 (plane histories by particle and plane) is read into one
     /// history per candidate, and the run goes on from it as from the same state in format 3.
     #[test]

@@ -234,21 +234,13 @@ impl ContactState {
         let cell = 2.0 * particles.max_radius() + skin;
         if n > 0 {
             grid.bin(&particles.position, cell);
-            self.order.clear();
             let order_is_grids = order.is_none();
-            match order {
-                Some(o) => {
-                    assert_eq!(o.len(), n, "an ordering must name every particle once");
-                    self.order.extend_from_slice(o);
-                }
-                None => self.order.extend_from_slice(grid.cell_order()),
-            }
+            let mut leaving = Vec::new();
             if let Some((z, time)) = sink {
                 let p = &*particles;
-                let mut leaving: Vec<usize> = (0..n).filter(|&i| p.position[i].z < z).collect();
+                leaving.extend((0..n).filter(|&i| p.position[i].z < z));
                 if !leaving.is_empty() {
                     removed_any = true;
-                    self.order.retain(|&o| p.position[o as usize].z >= z);
                     leaving.sort_by(|&a, &b| p.position[a].z.total_cmp(&p.position[b].z).then(p.id[a].cmp(&p.id[b])));
                     removed.extend(leaving.iter().map(|&i| RemovedParticle {
                         id: p.id[i],
@@ -259,7 +251,29 @@ impl ContactState {
                     }));
                 }
             }
-            let order = &self.order;
+            // The grid's own cell order is used as it is; an order of the caller's, or one that
+            // drops the leavers, is kept in a buffer of its own for this rebuild.
+            self.order.clear();
+            let order: &[u32] = match order {
+                None if !removed_any => {
+                    self.order = Vec::new();
+                    grid.cell_order()
+                }
+                given => {
+                    let p = &*particles;
+                    match given {
+                        Some(o) => {
+                            assert_eq!(o.len(), n, "an ordering must name every particle once");
+                            self.order.extend_from_slice(o);
+                        }
+                        None => self.order.extend_from_slice(grid.cell_order()),
+                    }
+                    if let Some((z, _)) = sink.filter(|_| removed_any) {
+                        self.order.retain(|&o| p.position[o as usize].z >= z);
+                    }
+                    &self.order
+                }
+            };
             particles.permute(order, scratch);
             // Particles inserted since the last build sit at the end, with no tool contacts yet.
             // A world without tools holds no tool slots at all.
@@ -336,14 +350,14 @@ impl ContactState {
             self.pair_history = Vec::new();
         }
         if self.pair_history.capacity() < pairs {
-            self.pair_history.reserve_exact(pairs + pairs / 16 - self.pair_history.len());
+            self.pair_history.reserve_exact(pairs + pairs / 32 - self.pair_history.len());
         }
         if self.pair_history.len() < pairs {
             self.pair_history.resize(pairs, ContactHistory::ZERO);
         }
         if self.pair_touching.capacity() < pairs {
             self.pair_touching = Vec::new();
-            self.pair_touching.reserve_exact(pairs + pairs / 16);
+            self.pair_touching.reserve_exact(pairs + pairs / 32);
         }
         zero_fill(&mut self.pair_touching, pairs, 0);
         if carrying_pairs {

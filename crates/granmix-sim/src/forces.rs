@@ -713,7 +713,7 @@ pub(crate) struct TeamArrays<'a> {
     pub(crate) inv_mass: &'a [f64],
     pub(crate) inv_inertia: &'a [f64],
     pub(crate) material: &'a [MaterialId],
-    pub(crate) reference: &'a [DVec3],
+    pub(crate) reference: &'a granmix_grid::ReferencePositions,
     pub(crate) offsets: &'a [u32],
     pub(crate) neighbors: &'a [u32],
     pub(crate) bounds: &'a [u32],
@@ -880,7 +880,11 @@ impl<'a> TeamArrays<'a> {
             inv_mass: &self.inv_mass[range.clone()],
             inv_inertia: &self.inv_inertia[range.clone()],
         };
-        let reference = if self.reference.len() == self.n { &self.reference[range] } else { &[][..] };
+        let reference = if self.reference.len() == self.n {
+            self.reference.slice(range)
+        } else {
+            granmix_grid::ReferenceSlice::default()
+        };
         crate::integrate::drift_block(d, c, reference, dt, gravity, pending_kick)
     }
 

@@ -11,6 +11,7 @@
 
 use crate::particles::ParticleSet;
 use glam::DVec3;
+use granmix_grid::{ReferencePositions, ReferenceSlice};
 use rayon::prelude::*;
 
 /// Particles per parallel block.
@@ -21,7 +22,13 @@ const BLOCK: usize = 2048;
 /// in the same order as two passes, so the result is bit-identical). Returns the largest
 /// squared displacement from `reference` [m²] (`∞` if a position became non-finite; `0` when
 /// `reference` does not match the particle count).
-pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference: &[DVec3], pending_kick: bool) -> f64 {
+pub fn initial_integrate(
+    p: &mut ParticleSet,
+    dt: f64,
+    gravity: DVec3,
+    reference: &ReferencePositions,
+    pending_kick: bool,
+) -> f64 {
     let n = p.len();
     let has_ref = reference.len() == n;
     let ParticleSet { position, velocity, omega, force, torque, mass, inv_mass, inv_inertia, .. } = p;
@@ -35,7 +42,7 @@ pub fn initial_integrate(p: &mut ParticleSet, dt: f64, gravity: DVec3, reference
         .map(|(b, ((((x, v), w), f), t))| {
             let lo = b * BLOCK;
             let hi = lo + x.len();
-            let r = if has_ref { &reference[lo..hi] } else { &[][..] };
+            let r = if has_ref { reference.slice(lo..hi) } else { ReferenceSlice::default() };
             let consts =
                 BlockConstants { mass: &mass[lo..hi], inv_mass: &inv_mass[lo..hi], inv_inertia: &inv_inertia[lo..hi] };
             drift_block(Drift { x, v, w, f, t }, consts, r, dt, gravity, pending_kick)
@@ -65,7 +72,7 @@ pub(crate) struct BlockConstants<'a> {
 pub(crate) fn drift_block(
     d: Drift<'_>,
     c: BlockConstants<'_>,
-    reference: &[DVec3],
+    reference: ReferenceSlice<'_>,
     dt: f64,
     gravity: DVec3,
     pending_kick: bool,
@@ -87,7 +94,7 @@ pub(crate) fn drift_block(
     }
     if !reference.is_empty() {
         for k in 0..x.len() {
-            let d2 = (x[k] - reference[k]).length_squared();
+            let d2 = (x[k] - reference.get(k)).length_squared();
             // NaN compares false: map it to infinity so that it is never missed.
             max_d2 = max_d2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
         }

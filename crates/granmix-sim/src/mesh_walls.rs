@@ -8,6 +8,7 @@
 use crate::particles::ParticleSet;
 use glam::DVec3;
 use granmix_contact::{contact_sphere_wall, ContactHistory, ContactLaw, MaterialId, PairTable, SphereState, WallPoint};
+use granmix_grid::ReferencePositions;
 use granmix_tool::{MeshContact, Pose, Tool, MAX_CONTACTS_PER_TOOL};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -118,7 +119,14 @@ impl MeshCandidates {
     /// Brings the lists up to date for the particles at their current positions and the tools
     /// at `poses`, if they do not hold; `skin` [m] is the Verlet skin of the neighbour list whose
     /// reference positions are `reference`.
-    pub fn update(&mut self, particles: &ParticleSet, reference: &[DVec3], tools: &[Tool], poses: &[Pose], skin: f64) {
+    pub fn update(
+        &mut self,
+        particles: &ParticleSet,
+        reference: &ReferencePositions,
+        tools: &[Tool],
+        poses: &[Pose],
+        skin: f64,
+    ) {
         let n = particles.len();
         if self.holds(n, tools, poses) {
             return;
@@ -136,7 +144,7 @@ impl MeshCandidates {
             let hi = (lo + BLOCK).min(n);
             for i in lo..hi {
                 let x = position[i];
-                let moved = reference.get(i).map_or(skin, |r| (x - *r).length());
+                let moved = if i < reference.len() { (x - reference.get(i)).length() } else { skin };
                 let reach = radius[i] + 0.5 * skin + moved + budget;
                 for (tool, pose) in tools.iter().zip(poses) {
                     blk.starts.push(blk.tris.len() as u32);

@@ -92,18 +92,74 @@ impl ParticleSet {
     /// Reorders every field so that new slot `k` holds old slot `order[k]`; slots not named in
     /// `order` are dropped (how particles leave the simulation).
     pub fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
-        debug_assert!(order.len() <= self.len());
-        permute_vec(&mut self.id, order, &mut scratch.ids);
-        permute_vec(&mut self.position, order, &mut scratch.vectors);
-        permute_vec(&mut self.velocity, order, &mut scratch.vectors);
-        permute_vec(&mut self.omega, order, &mut scratch.vectors);
-        permute_vec(&mut self.force, order, &mut scratch.vectors);
-        permute_vec(&mut self.torque, order, &mut scratch.vectors);
-        permute_vec(&mut self.radius, order, &mut scratch.scalars);
-        permute_vec(&mut self.mass, order, &mut scratch.scalars);
-        permute_vec(&mut self.inv_mass, order, &mut scratch.scalars);
-        permute_vec(&mut self.inv_inertia, order, &mut scratch.scalars);
-        permute_vec(&mut self.material, order, &mut scratch.materials);
+        let n = self.len();
+        debug_assert!(order.len() <= n);
+        let keep = order.len();
+        let PermuteScratch { seen, full } = scratch;
+        let words = n.div_ceil(64);
+        let mark = |seen: &mut [u64], k: usize| seen[k / 64] |= 1 << (k % 64);
+        let marked = |seen: &[u64], k: usize| seen[k / 64] & (1 << (k % 64)) != 0;
+        seen.clear();
+        seen.resize(words, 0);
+        // An order that drops slots, completed into a permutation of all the slots.
+        let full = if keep < n {
+            for &o in order {
+                mark(seen, o as usize);
+            }
+            full.clear();
+            full.extend_from_slice(order);
+            full.extend((0..n as u32).filter(|&k| !marked(seen, k as usize)));
+            seen.fill(0);
+            &full[..]
+        } else {
+            *full = Vec::new();
+            order
+        };
+        // Along each cycle of the permutation, every field at once, with no copy of the arrays:
+        // slot `j` takes slot `full[j]`, and the cycle's first slot is kept aside.
+        for s in 0..n {
+            if marked(seen, s) || full[s] as usize == s {
+                continue;
+            }
+            let first = Slot::take(self, s);
+            let mut j = s;
+            loop {
+                mark(seen, j);
+                let o = full[j] as usize;
+                if o == s {
+                    first.put(self, j);
+                    break;
+                }
+                self.move_slot(o, j);
+                j = o;
+            }
+        }
+        let shrink = |capacity: usize| !capacity_fits(capacity, keep);
+        macro_rules! keep_first {
+            ($($field:ident),*) => {$(
+                self.$field.truncate(keep);
+                if shrink(self.$field.capacity()) {
+                    self.$field.shrink_to_fit();
+                }
+            )*};
+        }
+        keep_first!(id, position, velocity, omega, force, torque, radius, mass, inv_mass, inv_inertia, material);
+    }
+
+    /// Copies every field of slot `from` into slot `to`.
+    #[inline]
+    fn move_slot(&mut self, from: usize, to: usize) {
+        self.id[to] = self.id[from];
+        self.position[to] = self.position[from];
+        self.velocity[to] = self.velocity[from];
+        self.omega[to] = self.omega[from];
+        self.force[to] = self.force[from];
+        self.torque[to] = self.torque[from];
+        self.radius[to] = self.radius[from];
+        self.mass[to] = self.mass[from];
+        self.inv_mass[to] = self.inv_mass[from];
+        self.inv_inertia[to] = self.inv_inertia[from];
+        self.material[to] = self.material[from];
     }
 
     /// One more than the largest id ever given out (ids are dense from 0).
@@ -131,42 +187,126 @@ impl ParticleSet {
 /// Reusable buffers for [`ParticleSet::permute`].
 #[derive(Debug, Clone, Default)]
 pub struct PermuteScratch {
-    ids: Vec<ParticleId>,
-    vectors: Vec<DVec3>,
-    scalars: Vec<f64>,
-    materials: Vec<MaterialId>,
+    /// A bit per slot: moved already (or named by an order that drops some).
+    seen: Vec<u64>,
+    /// An order that drops slots, completed into a permutation by the dropped slots.
+    full: Vec<u32>,
 }
 
 impl PermuteScratch {
     /// Heap bytes held (capacities).
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        self.ids.capacity() * size_of::<ParticleId>()
-            + self.vectors.capacity() * size_of::<DVec3>()
-            + self.scalars.capacity() * size_of::<f64>()
-            + self.materials.capacity() * size_of::<MaterialId>()
+        self.full.capacity() * size_of::<u32>() + self.seen.capacity() * size_of::<u64>()
     }
 }
 
-/// `v[k] = old v[order[k]]`, through a reusable buffer (in parallel).
-pub(crate) fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
-    use rayon::prelude::*;
-    let n = order.len();
-    scratch.clear();
-    if !capacity_fits(scratch.capacity(), n) {
-        // A fresh buffer of the exact size: growth by doubling, or a set that lost particles,
-        // would leave arrays holding up to twice what they use.
-        *scratch = Vec::new();
-        scratch.reserve_exact(n);
+/// Every field of one particle slot, kept aside while a cycle of a reorder moves the others.
+struct Slot {
+    id: ParticleId,
+    vectors: [DVec3; 5],
+    scalars: [f64; 4],
+    material: MaterialId,
+}
+
+impl Slot {
+    fn take(p: &ParticleSet, k: usize) -> Self {
+        Self {
+            id: p.id[k],
+            vectors: [p.position[k], p.velocity[k], p.omega[k], p.force[k], p.torque[k]],
+            scalars: [p.radius[k], p.mass[k], p.inv_mass[k], p.inv_inertia[k]],
+            material: p.material[k],
+        }
     }
-    scratch.par_extend(order.par_iter().map(|&o| v[o as usize]));
-    std::mem::swap(v, scratch);
-    if !capacity_fits(scratch.capacity(), n) {
-        *scratch = Vec::new();
+
+    fn put(&self, p: &mut ParticleSet, k: usize) {
+        p.id[k] = self.id;
+        [p.position[k], p.velocity[k], p.omega[k], p.force[k], p.torque[k]] = self.vectors;
+        [p.radius[k], p.mass[k], p.inv_mass[k], p.inv_inertia[k]] = self.scalars;
+        p.material[k] = self.material;
     }
 }
 
 /// `true` when a buffer of `capacity` elements holds `len` with at most an eighth to spare.
 fn capacity_fits(capacity: usize, len: usize) -> bool {
     capacity >= len && capacity <= len + len / 8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn numbered(n: usize) -> ParticleSet {
+        let mut p = ParticleSet::new();
+        for k in 0..n {
+            let x = k as f64;
+            p.push(ParticleInit {
+                position: DVec3::new(x, 2.0 * x, -x),
+                velocity: DVec3::splat(x + 0.5),
+                omega: DVec3::new(-x, 0.0, x),
+                radius: 1e-3 * (1.0 + x),
+                density: 1000.0 + x,
+                material: MaterialId((k % 3) as u16),
+            });
+            p.force[k] = DVec3::new(x, x, 1.0);
+            p.torque[k] = DVec3::new(0.0, x, x);
+        }
+        p
+    }
+
+    /// Reordering in place gives, field by field, what gathering every field through a copy
+    /// gives: for the identity, a reversal, shuffles with long and short cycles, and orders that
+    /// drop slots.
+    #[test]
+    fn a_reorder_in_place_gives_what_a_gather_through_a_copy_gives() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut below = |n: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % n as u64) as usize
+        };
+        let mut scratch = PermuteScratch::default();
+        for case in 0..200 {
+            let n = 1 + below(200);
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            match case % 4 {
+                0 => {}
+                1 => order.reverse(),
+                2 => {
+                    for k in (1..n).rev() {
+                        order.swap(k, below(k + 1));
+                    }
+                }
+                _ => {
+                    // A few local swaps, then some slots dropped.
+                    for _ in 0..n / 4 {
+                        let k = below(n);
+                        order.swap(k, (k + 1).min(n - 1));
+                    }
+                    order.retain(|_| below(5) != 0);
+                }
+            }
+            let before = numbered(n);
+            let gather = |v: &[DVec3]| order.iter().map(|&o| v[o as usize]).collect::<Vec<_>>();
+            let gather_s = |v: &[f64]| order.iter().map(|&o| v[o as usize]).collect::<Vec<_>>();
+            let mut p = before.clone();
+            p.permute(&order, &mut scratch);
+            assert_eq!(p.id, order.iter().map(|&o| before.id[o as usize]).collect::<Vec<_>>(), "case {case}");
+            assert_eq!(p.position, gather(&before.position), "case {case}");
+            assert_eq!(p.velocity, gather(&before.velocity));
+            assert_eq!(p.omega, gather(&before.omega));
+            assert_eq!(p.force, gather(&before.force));
+            assert_eq!(p.torque, gather(&before.torque));
+            assert_eq!(p.radius, gather_s(&before.radius));
+            assert_eq!(p.mass, gather_s(&before.mass));
+            assert_eq!(p.inv_mass, gather_s(&before.inv_mass));
+            assert_eq!(p.inv_inertia, gather_s(&before.inv_inertia));
+            assert_eq!(p.material, order.iter().map(|&o| before.material[o as usize]).collect::<Vec<_>>());
+            assert!(
+                p.position.capacity() <= order.len() + order.len() / 8,
+                "case {case}: a set that lost slots is shrunk"
+            );
+        }
+    }
 }
