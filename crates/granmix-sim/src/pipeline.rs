@@ -285,9 +285,9 @@ impl Pipeline {
         self.compute_contact_forces(world, params, params.dt, world.time + params.dt)
     }
 
-    /// `true` when the next steps can be taken by the team: two threads or more, no air drag, a
-    /// list and tool slots that fit the particles.
-    fn team_fits(&mut self, world: &mut World, params: &StepParams) -> bool {
+    /// `true` when the next steps can be taken by the team: two threads or more, no air drag and
+    /// a list that fits the particles (starts the team when needed).
+    fn team_fits(&mut self, world: &World, params: &StepParams) -> bool {
         let threads = rayon::current_num_threads();
         if threads < 2
             || params.air_drag.is_some()
@@ -299,9 +299,9 @@ impl Pipeline {
         if self.team.as_ref().is_none_or(|t| t.threads() != threads) {
             self.team = Some(Team::new(threads));
         }
-        let World { particles, contacts, planes, materials, law, tools, .. } = world;
-        forces::TeamArrays::new(particles, contacts, planes, materials, law, tools, &mut self.block_loads, threads)
-            .is_some()
+        // Whether the tool slots and block loads fit is left to `team_steps`, which falls back
+        // when they do not.
+        true
     }
 
     /// Takes up to `steps` steps on the team, the first with the previous step's final half

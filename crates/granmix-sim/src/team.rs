@@ -58,10 +58,10 @@ impl SpinBarrier {
         }
     }
 
-    /// Panics when another thread of the team has panicked.
+    /// Panics (with [`Poisoned`]) when another thread of the team has panicked.
     pub(crate) fn check(&self) {
         if self.poisoned.load(Ordering::Relaxed) {
-            panic!("another thread of the engine's team panicked");
+            std::panic::panic_any(Poisoned);
         }
     }
 
@@ -89,6 +89,10 @@ impl SpinBarrier {
     }
 }
 
+/// The panic of a thread that stopped because another one panicked (not the cause).
+#[derive(Debug)]
+pub(crate) struct Poisoned;
+
 /// The job of one [`Team::run`]: called once on every thread with the thread's index.
 type Job<'a> = &'a (dyn Fn(usize, &SpinBarrier) + Sync);
 
@@ -104,6 +108,8 @@ struct Shared {
     finished: AtomicUsize,
     /// A helper's job panicked.
     panicked: AtomicBool,
+    /// The first panic of a helper that was not [`Poisoned`]: the cause, passed on to the caller.
+    cause: Mutex<Option<Box<dyn std::any::Any + Send>>>,
 }
 
 /// A fixed set of threads: the caller of [`Team::run`] and `threads - 1` helpers.
@@ -129,6 +135,7 @@ impl Team {
             wake: Condvar::new(),
             finished: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
+            cause: Mutex::new(None),
         });
         let helpers = (1..threads)
             .map(|index| {
@@ -177,10 +184,14 @@ impl Team {
         }
         shared.post.lock().expect("team lock").0 = None;
         let helper_panicked = shared.panicked.swap(false, Ordering::Relaxed);
-        if let Err(payload) = outcome {
-            std::panic::resume_unwind(payload);
+        let cause = shared.cause.lock().expect("team lock").take();
+        // The caller gets the panic that started it: the lead's own, else a helper's.
+        match (outcome, cause) {
+            (Err(own), _) if !own.is::<Poisoned>() => std::panic::resume_unwind(own),
+            (_, Some(cause)) => std::panic::resume_unwind(cause),
+            (Err(own), None) => std::panic::resume_unwind(own),
+            (Ok(()), None) => assert!(!helper_panicked, "a thread of the engine's team panicked"),
         }
-        assert!(!helper_panicked, "a thread of the engine's team panicked");
     }
 }
 
@@ -209,9 +220,12 @@ fn helper(shared: &Shared, index: usize) {
             seen = post.1;
             post.0.expect("a posted job")
         };
-        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(index, &shared.barrier))).is_err() {
+        if let Err(payload) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(index, &shared.barrier))) {
             shared.panicked.store(true, Ordering::Relaxed);
             shared.barrier.poisoned.store(true, Ordering::Relaxed);
+            if !payload.is::<Poisoned>() {
+                shared.cause.lock().expect("team lock").get_or_insert(payload);
+            }
         }
         shared.finished.fetch_add(1, Ordering::Release);
     }
@@ -232,7 +246,9 @@ mod tests {
                 barrier.wait();
             })
         }));
-        assert!(result.is_err());
+        // The caller gets the helper's own panic, not the lead's "another thread panicked".
+        let payload = result.expect_err("the panic reaches the caller");
+        assert_eq!(payload.downcast_ref::<&str>(), Some(&"a failing stage"));
         // The team still works afterwards.
         let count = AtomicUsize::new(0);
         team.run(&|_, barrier| {
