@@ -208,6 +208,10 @@ impl ContactState {
         sink: Option<(f64, f64)>,
         removed: &mut Vec<RemovedParticle>,
     ) {
+        if let Some(o) = order {
+            // Checked before anything moves: the histories are rearranged in place from here on.
+            assert_eq!(o.len(), particles.len(), "an ordering must name every particle once");
+        }
         self.set_plane_count(planes.len());
         self.mesh_candidates.invalidate();
         // The tool slots in use are carried through the reorder (and stay valid).
@@ -262,10 +266,7 @@ impl ContactState {
                 given => {
                     let p = &*particles;
                     match given {
-                        Some(o) => {
-                            assert_eq!(o.len(), n, "an ordering must name every particle once");
-                            self.order.extend_from_slice(o);
-                        }
+                        Some(o) => self.order.extend_from_slice(o),
                         None => self.order.extend_from_slice(grid.cell_order()),
                     }
                     if let Some((z, _)) = sink.filter(|_| removed_any) {

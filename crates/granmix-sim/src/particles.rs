@@ -130,6 +130,7 @@ impl ParticleSet {
                     first.put(self, j);
                     break;
                 }
+                assert!(!marked(seen, o), "an ordering must name every particle once (slot {o} twice)");
                 self.move_slot(o, j);
                 j = o;
             }
@@ -252,6 +253,13 @@ mod tests {
             p.torque[k] = DVec3::new(0.0, x, x);
         }
         p
+    }
+
+    /// An order that names a slot twice is refused instead of walking a cycle for ever.
+    #[test]
+    #[should_panic(expected = "an ordering must name every particle once")]
+    fn an_order_naming_a_slot_twice_is_refused() {
+        numbered(3).permute(&[1, 1, 2], &mut PermuteScratch::default());
     }
 
     /// Reordering in place gives, field by field, what gathering every field through a copy

@@ -58,10 +58,10 @@ impl SpinBarrier {
         }
     }
 
-    /// Panics (with [`Poisoned`]) when another thread of the team has panicked.
+    /// Panics (with [`POISONED`]) when another thread of the team has panicked.
     pub(crate) fn check(&self) {
         if self.poisoned.load(Ordering::Relaxed) {
-            std::panic::panic_any(Poisoned);
+            std::panic::panic_any(POISONED);
         }
     }
 
@@ -90,8 +90,12 @@ impl SpinBarrier {
 }
 
 /// The panic of a thread that stopped because another one panicked (not the cause).
-#[derive(Debug)]
-pub(crate) struct Poisoned;
+const POISONED: &str = "another thread of the engine's team panicked";
+
+/// `true` for the panic of a thread stopped by another's ([`POISONED`]).
+fn is_poisoned(payload: &(dyn std::any::Any + Send)) -> bool {
+    payload.downcast_ref::<&str>().is_some_and(|m| *m == POISONED)
+}
 
 /// The job of one [`Team::run`]: called once on every thread with the thread's index.
 type Job<'a> = &'a (dyn Fn(usize, &SpinBarrier) + Sync);
@@ -108,7 +112,7 @@ struct Shared {
     finished: AtomicUsize,
     /// A helper's job panicked.
     panicked: AtomicBool,
-    /// The first panic of a helper that was not [`Poisoned`]: the cause, passed on to the caller.
+    /// The first panic of a helper that was not [`POISONED`]: the cause, passed on to the caller.
     cause: Mutex<Option<Box<dyn std::any::Any + Send>>>,
 }
 
@@ -187,7 +191,7 @@ impl Team {
         let cause = shared.cause.lock().expect("team lock").take();
         // The caller gets the panic that started it: the lead's own, else a helper's.
         match (outcome, cause) {
-            (Err(own), _) if !own.is::<Poisoned>() => std::panic::resume_unwind(own),
+            (Err(own), _) if !is_poisoned(&*own) => std::panic::resume_unwind(own),
             (_, Some(cause)) => std::panic::resume_unwind(cause),
             (Err(own), None) => std::panic::resume_unwind(own),
             (Ok(()), None) => assert!(!helper_panicked, "a thread of the engine's team panicked"),
@@ -223,7 +227,7 @@ fn helper(shared: &Shared, index: usize) {
         if let Err(payload) = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| job(index, &shared.barrier))) {
             shared.panicked.store(true, Ordering::Relaxed);
             shared.barrier.poisoned.store(true, Ordering::Relaxed);
-            if !payload.is::<Poisoned>() {
+            if !is_poisoned(&*payload) {
                 shared.cause.lock().expect("team lock").get_or_insert(payload);
             }
         }
