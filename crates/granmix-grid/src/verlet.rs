@@ -115,6 +115,12 @@ impl<'a> ReferenceSlice<'a> {
         self.x.is_empty()
     }
 
+    /// The slice's x, y and z coordinates [m].
+    #[inline]
+    pub fn axes(&self) -> (&'a [f64], &'a [f64], &'a [f64]) {
+        (self.x, self.y, self.z)
+    }
+
     /// Position `k` of the slice [m].
     #[inline]
     pub fn get(&self, k: usize) -> DVec3 {
@@ -367,12 +373,17 @@ crate::avx2_dispatch!(
                         continue;
                     }
                     let span = grid.cell_span(grid.cell_index(x0, y, z), last);
-                    let (mut j, end) = (span.start.max(i + 1), span.end);
-                    while j + 4 <= end {
-                        let x4: &[f64; 4] = xs[j..j + 4].try_into().expect("four lanes");
-                        let y4: &[f64; 4] = ys[j..j + 4].try_into().expect("four lanes");
-                        let z4: &[f64; 4] = zs[j..j + 4].try_into().expect("four lanes");
-                        let r4: &[f64; 4] = rs[j..j + 4].try_into().expect("four lanes");
+                    let j0 = span.start.max(i + 1);
+                    if j0 >= span.end {
+                        continue;
+                    }
+                    // The span's coordinates as slices of one length, walked four at a time:
+                    // one bounds check per span instead of four per group of candidates.
+                    let (sx, sy, sz, sr) = (&xs[j0..span.end], &ys[j0..span.end], &zs[j0..span.end], &rs[j0..span.end]);
+                    let groups =
+                        sx.chunks_exact(4).zip(sy.chunks_exact(4)).zip(sz.chunks_exact(4)).zip(sr.chunks_exact(4));
+                    let mut j = j0;
+                    for (((x4, y4), z4), r4) in groups {
                         let mut d2 = [0.0; 4];
                         let mut c2 = [0.0; 4];
                         for l in 0..4 {
@@ -391,7 +402,7 @@ crate::avx2_dispatch!(
                         }
                         j += 4;
                     }
-                    for j in j..end {
+                    for j in j..span.end {
                         if hit(j) {
                             nbrs.push(j as u32);
                         }

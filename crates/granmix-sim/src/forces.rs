@@ -144,6 +144,9 @@ granmix_grid::avx2_dispatch!(
         touching: &mut [u8],
     ) {
         let base = inp.bounds[k] as usize;
+        // Forces and torques cut to one length: one bounds check covers both writes of a pair.
+        let len = f.len().min(t.len());
+        let (f, t) = (&mut f[..len], &mut t[..len]);
         let mut sink = Direct { base, f, t, i: base, force: DVec3::ZERO, torque: DVec3::ZERO, open: false };
         evaluate_rows(inp, base..inp.bounds[k + 1] as usize, h, touching, &mut sink);
     }
@@ -257,15 +260,20 @@ fn evaluate_rows<S: ContactSink>(
 ) {
     let hbase = inp.offsets[rows.start] as usize;
     let mut lanes = Lanes { slot: [(0, 0, 0); LANES], used: 0 };
+    // Arrays read together cut to one length, so that one bounds check covers each pair.
+    let n = inp.position.len();
+    let (position, radius) = (&inp.position[..n], &inp.radius[..n]);
+    let m = touching.len().min(h.len());
+    let (touching, h) = (&mut touching[..m], &mut h[..m]);
     for i in rows {
-        let xi = inp.position[i];
-        let ri = inp.radius[i];
+        let xi = position[i];
+        let ri = radius[i];
         sink.begin_row(i);
         let mut count = 0u32;
         for p in inp.offsets[i] as usize..inp.offsets[i + 1] as usize {
             let j = inp.neighbors[p] as usize;
-            let d = xi - inp.position[j];
-            let rsum = ri + inp.radius[j];
+            let d = xi - position[j];
+            let rsum = ri + radius[j];
             let q = p - hbase;
             if d.length_squared() >= rsum * rsum {
                 // Only a pair that touched last step has history to clear; the flag byte keeps
@@ -322,23 +330,35 @@ fn flush<S: ContactSink>(inp: &PairInputs<'_>, lanes: &mut Lanes, h: &mut [Conta
     let ii = [sl(0).0, sl(1).0, sl(2).0, sl(3).0];
     let jj = [sl(0).1, sl(1).1, sl(2).1, sl(3).1];
     let qq = [sl(0).2, sl(1).2, sl(2).2, sl(3).2];
-    let xi = gather3(inp.position, ii);
-    let xj = gather3(inp.position, jj);
+    // One check that every lane's particles and history lie within the arrays, and every array
+    // cut to the same length: the gathers below then carry no bounds checks of their own.
+    let n = inp.position.len();
+    let nh = h.len();
+    assert!(
+        ii[0] < n && ii[1] < n && ii[2] < n && ii[3] < n && jj[0] < n && jj[1] < n && jj[2] < n && jj[3] < n,
+        "a listed pair names a particle outside the arrays"
+    );
+    assert!(qq[0] < nh && qq[1] < nh && qq[2] < nh && qq[3] < nh, "a listed pair has no history slot");
+    let (position, velocity, omega) = (&inp.position[..n], &inp.velocity[..n], &inp.omega[..n]);
+    let (radius, mass, material) = (&inp.radius[..n], &inp.mass[..n], &inp.material[..n]);
+    let h = &mut h[..nh];
+    let xi = gather3(position, ii);
+    let xj = gather3(position, jj);
     let d = xi - xj;
-    let params: [&PairParams; LANES] = std::array::from_fn(|l| inp.table.get(inp.material[ii[l]], inp.material[jj[l]]));
+    let params: [&PairParams; LANES] = std::array::from_fn(|l| inp.table.get(material[ii[l]], material[jj[l]]));
     let pf = |g: fn(&PairParams) -> f64| F4(std::array::from_fn(|l| g(params[l])));
     let hs = [h[qq[0]], h[qq[1]], h[qq[2]], h[qq[3]]];
     let mut batch = SpherePairBatch {
         d,
         r2: d.dot(d),
-        radius_i: gather1(inp.radius, ii),
-        radius_j: gather1(inp.radius, jj),
-        mass_i: gather1(inp.mass, ii),
-        mass_j: gather1(inp.mass, jj),
-        velocity_i: gather3(inp.velocity, ii),
-        velocity_j: gather3(inp.velocity, jj),
-        omega_i: gather3(inp.omega, ii),
-        omega_j: gather3(inp.omega, jj),
+        radius_i: gather1(radius, ii),
+        radius_j: gather1(radius, jj),
+        mass_i: gather1(mass, ii),
+        mass_j: gather1(mass, jj),
+        velocity_i: gather3(velocity, ii),
+        velocity_j: gather3(velocity, jj),
+        omega_i: gather3(omega, ii),
+        omega_j: gather3(omega, jj),
         effective_youngs_modulus: pf(|p| p.effective_youngs_modulus),
         effective_shear_modulus: pf(|p| p.effective_shear_modulus),
         damping_prefactor: pf(|p| p.damping_prefactor),

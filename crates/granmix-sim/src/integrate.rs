@@ -79,9 +79,12 @@ pub(crate) fn drift_block(
 ) -> f64 {
     let half = 0.5 * dt;
     let Drift { x, v, w, f, t } = d;
-    let (m, im, ii) = (c.mass, c.inv_mass, c.inv_inertia);
+    // Every array cut to the block's length, so that the loops below carry no bounds checks.
+    let n = x.len();
+    let (v, w, f, t) = (&mut v[..n], &mut w[..n], &mut f[..n], &mut t[..n]);
+    let (m, im, ii) = (&c.mass[..n], &c.inv_mass[..n], &c.inv_inertia[..n]);
     let mut max_d2 = 0.0f64;
-    for k in 0..x.len() {
+    for k in 0..n {
         if pending_kick {
             v[k] += f[k] * (half * im[k]);
             w[k] += t[k] * (half * ii[k]);
@@ -93,8 +96,10 @@ pub(crate) fn drift_block(
         t[k] = DVec3::ZERO;
     }
     if !reference.is_empty() {
-        for k in 0..x.len() {
-            let d2 = (x[k] - reference.get(k)).length_squared();
+        let (rx, ry, rz) = reference.axes();
+        let (rx, ry, rz) = (&rx[..n], &ry[..n], &rz[..n]);
+        for k in 0..n {
+            let d2 = (x[k] - DVec3::new(rx[k], ry[k], rz[k])).length_squared();
             // NaN compares false: map it to infinity so that it is never missed.
             max_d2 = max_d2.max(if d2.is_nan() { f64::INFINITY } else { d2 });
         }

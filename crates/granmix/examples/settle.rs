@@ -1,7 +1,12 @@
 //! Runs the reference settle case and prints the peer observables; used by `cargo xtask bench settle`.
 //!
-//! `cargo run --release -p granmix --example settle -- [n] [steps] [--json] [--no-cohesion] [--liggghts-wall-rolling]`
+//! `cargo run --release -p granmix --example settle -- [n] [steps] [--json] [--window K] [--no-cohesion] [--liggghts-wall-rolling]`
 //! (`n = 25`: 20,000 spheres; `n = 50`: 80,000). The thread count is rayon's (`RAYON_NUM_THREADS`).
+//!
+//! `--window K` times every `K` steps on their own (`window_wall_s` in the JSON; default 1,000, a
+//! divisor of 1,000; the kinetic energy is still recorded every 1,000 steps and at the end). The
+//! result is the same bit for bit whatever `K`. On a shared machine the fastest windows of the
+//! settled bed compare two builds with less noise than the whole run does.
 
 use granmix::contact::{cohesion::CohesionModel, WallRollingRule};
 use granmix::sim::{settle, Pipeline};
@@ -29,10 +34,27 @@ fn main() {
     if args.iter().any(|a| a == "--liggghts-wall-rolling") {
         world.law.wall_rolling = WallRollingRule::Liggghts;
     }
+    let window: u64 = match args.iter().position(|a| a == "--window") {
+        Some(k) => args[k + 1].parse().expect("--window takes a step count"),
+        None => 1000,
+    };
+    assert!(window > 0 && 1000 % window == 0, "--window must divide 1000");
     let mut pipe = Pipeline::new();
     let mut ke = Vec::new();
+    let mut windows = Vec::new();
+    let mut done = 0u64;
     let t = std::time::Instant::now();
-    pipe.run_chunked(&mut world, &params, steps, 1000, |w| ke.push(w.kinetic_energy())).expect("settle case runs");
+    let mut last = t;
+    pipe.run_chunked(&mut world, &params, steps, window, |w| {
+        let now = std::time::Instant::now();
+        windows.push((now - last).as_secs_f64());
+        last = now;
+        done = (done + window).min(steps);
+        if done.is_multiple_of(1000) || done == steps {
+            ke.push(w.kinetic_energy());
+        }
+    })
+    .expect("settle case runs");
     let wall = t.elapsed().as_secs_f64();
     let n_particles = world.particles.len();
     let pss = n_particles as f64 * steps as f64 / wall;
@@ -55,6 +77,8 @@ fn main() {
             "rebuilds": tm.rebuilds,
             "deferred_pair_stages": tm.deferred_pair_stages,
             "ke": ke,
+            "window_steps": window,
+            "window_wall_s": windows,
             "ke_rot": world.rotational_energy(),
             "zmax": world.max_height(),
             "zmean": world.mean_height(),
