@@ -20,7 +20,7 @@ const KERNELS: &[(&str, &[&str])] = &[
 // `statrs` is numerics only (distributions and special functions), no I/O. `parry3d-f64` is
 // geometry (the tool meshes' half-edge topology and pseudo-normals); the workspace builds it
 // without its `wavefront` feature, so it brings no file format.
-const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "statrs", "parry3d-f64", "criterion", "proptest"];
+const ALLOWED_EXTERNAL: &[&str] = &["glam", "rayon", "serde", "statrs", "wide", "parry3d-f64", "criterion", "proptest"];
 
 /// Calls a kernel source must not contain.
 const FORBIDDEN: &[&str] = &["std::fs", "File::", "println!", "eprintln!", "std::env", "std::process", "print!("];

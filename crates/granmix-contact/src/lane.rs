@@ -8,6 +8,13 @@
 //! [`F4`] is the `f64` operation lane by lane, and no operation is fused (no FMA), so both give
 //! the same bits when the model performs its operations in the same order, as one copy does.
 //!
+//! [`F4`]'s operations are written as explicit four-wide vector operations (the `wide` crate's
+//! `f64x4`). Built for AVX (the workspace builds for `x86-64-v3`, see `.cargo/config.toml`) each
+//! is one 256-bit instruction; built for an older processor each is two 128-bit ones. Written
+//! lane by lane instead, the compiler had re-vectorised the kernel only in part: half its
+//! arithmetic ran in 128-bit halves or one lane at a time, and the settle case took 16 % more
+//! instructions.
+//!
 //! A branch that differs between contacts is written [`Lane::branch`]: the scalar type takes one
 //! side, as an `if` does (a sticking contact computes no square root), while the lanes compute
 //! both sides and select lane by lane. Each side is the same expression either way, so the
@@ -156,7 +163,7 @@ impl Vec3Lane for DVec3 {
     }
 }
 
-/// Four `f64` lanes.
+/// Four `f64` lanes. Its arithmetic is IEEE lane by lane: the same bits as four `f64` operations.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct F4(pub [f64; LANES]);
 
@@ -166,7 +173,7 @@ macro_rules! f4_binary {
             type Output = F4;
             #[inline(always)]
             fn $method(self, o: F4) -> F4 {
-                F4(std::array::from_fn(|l| self.0[l] $op o.0[l]))
+                F4((wide::f64x4::new(self.0) $op wide::f64x4::new(o.0)).to_array())
             }
         }
     };
@@ -180,14 +187,28 @@ impl Neg for F4 {
     type Output = F4;
     #[inline(always)]
     fn neg(self) -> F4 {
-        F4(std::array::from_fn(|l| -self.0[l]))
+        F4((wide::f64x4::new(self.0) ^ wide::f64x4::splat(-0.0)).to_array())
     }
 }
 
-impl Select<[bool; LANES]> for F4 {
+/// The result of a comparison of [`F4`] lanes: all bits set in a lane where it holds, none where
+/// it does not (the layout of the processor's vector compares, so that a select is one blend).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct M4([u64; LANES]);
+
+impl M4 {
+    /// Whether the comparison holds in lane `l`.
     #[inline(always)]
-    fn select(mask: [bool; LANES], a: F4, b: F4) -> F4 {
-        F4(std::array::from_fn(|l| if mask[l] { a.0[l] } else { b.0[l] }))
+    pub fn lane(self, l: usize) -> bool {
+        self.0[l] != 0
+    }
+}
+
+impl Select<M4> for F4 {
+    #[inline(always)]
+    fn select(mask: M4, a: F4, b: F4) -> F4 {
+        let m = wide::f64x4::new(mask.0.map(f64::from_bits));
+        F4(m.blend(wide::f64x4::new(a.0), wide::f64x4::new(b.0)).to_array())
     }
 }
 
@@ -200,7 +221,7 @@ impl F4 {
 }
 
 impl Lane for F4 {
-    type Mask = [bool; LANES];
+    type Mask = M4;
     type Vec3 = V4;
 
     #[inline(always)]
@@ -209,30 +230,26 @@ impl Lane for F4 {
     }
     #[inline(always)]
     fn sqrt(self) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l].sqrt()))
+        F4(wide::f64x4::new(self.0).sqrt().to_array())
     }
     #[inline(always)]
     fn abs(self) -> F4 {
-        F4(std::array::from_fn(|l| self.0[l].abs()))
+        F4(wide::f64x4::new(self.0).abs().to_array())
     }
     #[inline(always)]
-    fn gt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] > o.0[l])
+    fn gt(self, o: F4) -> M4 {
+        M4(wide::CmpGt::cmp_gt(wide::f64x4::new(self.0), wide::f64x4::new(o.0)).to_array().map(f64::to_bits))
     }
     #[inline(always)]
-    fn lt(self, o: F4) -> [bool; LANES] {
-        std::array::from_fn(|l| self.0[l] < o.0[l])
+    fn lt(self, o: F4) -> M4 {
+        M4(wide::CmpLt::cmp_lt(wide::f64x4::new(self.0), wide::f64x4::new(o.0)).to_array().map(f64::to_bits))
     }
     #[inline(always)]
-    fn select(mask: [bool; LANES], a: F4, b: F4) -> F4 {
+    fn select(mask: M4, a: F4, b: F4) -> F4 {
         Select::select(mask, a, b)
     }
     #[inline(always)]
-    fn branch<T: Select<[bool; LANES]>>(
-        mask: [bool; LANES],
-        if_true: impl FnOnce() -> T,
-        if_false: impl FnOnce() -> T,
-    ) -> T {
+    fn branch<T: Select<M4>>(mask: M4, if_true: impl FnOnce() -> T, if_false: impl FnOnce() -> T) -> T {
         T::select(mask, if_true(), if_false())
     }
 }
@@ -270,9 +287,9 @@ impl Neg for V4 {
     }
 }
 
-impl Select<[bool; LANES]> for V4 {
+impl Select<M4> for V4 {
     #[inline(always)]
-    fn select(mask: [bool; LANES], a: V4, b: V4) -> V4 {
+    fn select(mask: M4, a: V4, b: V4) -> V4 {
         V4 { x: Select::select(mask, a.x, b.x), y: Select::select(mask, a.y, b.y), z: Select::select(mask, a.z, b.z) }
     }
 }
@@ -311,5 +328,52 @@ impl V4 {
     #[inline(always)]
     pub fn get(&self, l: usize) -> [f64; 3] {
         [self.x.0[l], self.y.0[l], self.z.0[l]]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values whose bits an operation can get wrong: signed zeros, subnormals, infinities, NaN.
+    const AWKWARD: [f64; 12] =
+        [0.0, -0.0, 1.0, -1.5, 1e-310, -1e-310, 3.0e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.1, 7.25];
+
+    fn quads() -> impl Iterator<Item = (F4, F4)> {
+        (0..AWKWARD.len()).map(|k| {
+            let a = F4(std::array::from_fn(|l| AWKWARD[(k + l) % AWKWARD.len()]));
+            let b = F4(std::array::from_fn(|l| AWKWARD[(k * 5 + 3 * l + 1) % AWKWARD.len()]));
+            (a, b)
+        })
+    }
+
+    fn bits(v: F4) -> [u64; LANES] {
+        v.0.map(f64::to_bits)
+    }
+
+    #[test]
+    fn every_lane_operation_has_the_bits_of_the_scalar_operation() {
+        for (a, b) in quads() {
+            let lanes = |f: fn(f64, f64) -> f64| F4(std::array::from_fn(|l| f(a.0[l], b.0[l])));
+            assert_eq!(bits(a + b), bits(lanes(|x, y| x + y)));
+            assert_eq!(bits(a - b), bits(lanes(|x, y| x - y)));
+            assert_eq!(bits(a * b), bits(lanes(|x, y| x * y)));
+            assert_eq!(bits(a / b), bits(lanes(|x, y| x / y)));
+            assert_eq!(bits(-a), bits(lanes(|x, _| -x)));
+            assert_eq!(bits(Lane::sqrt(a)), bits(lanes(|x, _| x.sqrt())));
+            assert_eq!(bits(Lane::abs(a)), bits(lanes(|x, _| x.abs())));
+            let gt = Lane::gt(a, b);
+            let lt = Lane::lt(a, b);
+            let chosen = <F4 as Lane>::select(gt, a, b);
+            let other = <F4 as Lane>::select(lt, a, b);
+            for l in 0..LANES {
+                assert_eq!(gt.lane(l), a.0[l] > b.0[l]);
+                assert_eq!(lt.lane(l), a.0[l] < b.0[l]);
+                let want = if a.0[l] > b.0[l] { a.0[l] } else { b.0[l] };
+                assert_eq!(chosen.0[l].to_bits(), want.to_bits());
+                let want = if a.0[l] < b.0[l] { a.0[l] } else { b.0[l] };
+                assert_eq!(other.0[l].to_bits(), want.to_bits());
+            }
+        }
     }
 }

@@ -17,6 +17,7 @@
 mod cell_grid;
 mod chunks;
 mod dispatch;
+pub use dispatch::{cpu_check, missing_cpu_features};
 mod verlet;
 
 pub use cell_grid::CellGrid;
