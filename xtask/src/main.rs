@@ -175,10 +175,6 @@ pub fn project_root() -> PathBuf {
 }
 
 fn main() {
-    if let Some(message) = granmix::grid::cpu_check() {
-        eprintln!("error: {message}");
-        std::process::exit(1);
-    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bench { case, vs, sizes, threads, steps, repeats, out, meshes, large } => {

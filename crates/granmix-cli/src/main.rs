@@ -684,10 +684,6 @@ fn run(scenario: &Option<PathBuf>, out: &Option<PathBuf>, settled_from: &Option<
 }
 
 fn main() -> ExitCode {
-    if let Some(message) = granmix::grid::cpu_check() {
-        eprintln!("error: {message}");
-        return ExitCode::FAILURE;
-    }
     let cli = Cli::parse();
     if let Command::Run { threads: Some(n), .. } | Command::Resume { threads: Some(n), .. } = &cli.command {
         if *n == 0 {

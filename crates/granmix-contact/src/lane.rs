@@ -13,7 +13,9 @@
 //! is one 256-bit instruction; built for an older processor each is two 128-bit ones. Written
 //! lane by lane instead, the compiler had re-vectorised the kernel only in part: half its
 //! arithmetic ran in 128-bit halves or one lane at a time, and the settle case took 16 % more
-//! instructions.
+//! instructions. Only the operations implemented here may be used: `wide`'s `mul_add` and its
+//! transcendental functions fuse or approximate under FMA, and would break the bit identity
+//! with the scalar law.
 //!
 //! A branch that differs between contacts is written [`Lane::branch`]: the scalar type takes one
 //! side, as an `if` does (a sticking contact computes no square root), while the lanes compute
@@ -193,6 +195,9 @@ impl Neg for F4 {
 
 /// The result of a comparison of [`F4`] lanes: all bits set in a lane where it holds, none where
 /// it does not (the layout of the processor's vector compares, so that a select is one blend).
+/// Every lane is all ones or all zeros: the field is private and only the comparisons make one,
+/// since a blend looks at the top bit of a lane alone and any other pattern would select
+/// differently from [`M4::lane`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct M4([u64; LANES]);
 

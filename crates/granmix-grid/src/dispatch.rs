@@ -1,4 +1,9 @@
 //! Run-time choice of AVX2 code for the engine's kernels.
+//!
+//! The workspace builds for `x86-64-v3` (`.cargo/config.toml`), where AVX2 is known at compile
+//! time and the check below folds away: the choice matters only in a build for the x86-64
+//! baseline (`RUSTFLAGS="-C target-cpu=x86-64"`), where it still runs these kernels as AVX2 on a
+//! processor that has it.
 
 /// Defines a function whose body runs compiled for AVX2 when the processor has it, and as
 /// compiled for the baseline otherwise. The body is inlined into both paths, which perform the
@@ -42,35 +47,4 @@ macro_rules! avx2_dispatch {
             body($($arg),*)
         }
     };
-}
-
-/// The processor features this build was compiled to require and this processor lacks, by name
-/// (empty where it has them all). The workspace builds for `x86-64-v3` (`.cargo/config.toml`);
-/// a program calls this first thing, so that a processor without AVX2 gets an error that says
-/// how to rebuild instead of an illegal-instruction crash.
-pub fn missing_cpu_features() -> Vec<&'static str> {
-    #[allow(unused_mut)]
-    let mut missing = Vec::new();
-    #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
-    if !std::arch::is_x86_feature_detected!("avx2") {
-        missing.push("avx2");
-    }
-    #[cfg(all(target_arch = "x86_64", target_feature = "fma"))]
-    if !std::arch::is_x86_feature_detected!("fma") {
-        missing.push("fma");
-    }
-    missing
-}
-
-/// [`missing_cpu_features`] as an error message that gives the fix, or `None`.
-pub fn cpu_check() -> Option<String> {
-    let missing = missing_cpu_features();
-    (!missing.is_empty()).then(|| {
-        format!(
-            "this build of granmix needs the processor features {} (it was compiled for x86-64-v3, see \
-             .cargo/config.toml), which this processor lacks; rebuild it for the baseline with \
-             RUSTFLAGS=\"-C target-cpu=x86-64\" cargo build --release",
-            missing.join(", ")
-        )
-    })
 }

@@ -10,14 +10,14 @@
 //!   touch chunks `k` and `k + 1`, so even and odd chunks can accumulate forces in parallel with
 //!   no atomics and a summation order that does not depend on the thread count.
 //!
-//! * [`avx2_dispatch!`]: a kernel compiled for AVX2 where the processor has it.
+//! * [`avx2_dispatch!`]: a kernel compiled for AVX2 where the processor has it (a run-time choice
+//!   only in a baseline build; the workspace's own build targets x86-64-v3).
 //!
 //! No I/O, no knowledge of contact physics.
 
 mod cell_grid;
 mod chunks;
 mod dispatch;
-pub use dispatch::{cpu_check, missing_cpu_features};
 mod verlet;
 
 pub use cell_grid::CellGrid;

@@ -38,7 +38,7 @@ fn main() {
         Some(k) => args[k + 1].parse().expect("--window takes a step count"),
         None => 1000,
     };
-    assert!(window > 0 && 1000 % window == 0, "--window must divide 1000");
+    assert!(window > 0 && 1000u64.is_multiple_of(window), "--window must divide 1000");
     let mut pipe = Pipeline::new();
     let mut ke = Vec::new();
     let mut windows = Vec::new();
