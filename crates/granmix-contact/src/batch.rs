@@ -5,8 +5,10 @@
 //! the four-lane type [`F4`]. Every lane performs the floating-point operations of the scalar
 //! kernel in the same order (IEEE arithmetic is exact per lane and no fused multiply-add is
 //! used), so its results are bit-identical to the scalar kernel's; the test below checks this on
-//! random contacts. The lane arrays are plain `[f64; 4]`, which the compiler turns into SSE2 or
-//! AVX instructions; the branches of the Coulomb cap and the rolling limit become lane selects.
+//! random contacts. The lanes' arithmetic is explicit four-wide vector operations (see
+//! [`crate::lane`]: one 256-bit instruction each in the workspace's `x86-64-v3` build, two 128-bit
+//! ones in a baseline build); the branches of the Coulomb cap and the rolling limit become lane
+//! selects.
 
 pub use crate::lane::{F4, LANES, V4};
 use crate::law::{sphere_pair_frame, SpherePair};
