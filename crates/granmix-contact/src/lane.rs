@@ -12,8 +12,8 @@
 //! `f64x4`). Built for AVX (the workspace builds for `x86-64-v3`, see `.cargo/config.toml`) each
 //! is one 256-bit instruction; built for an older processor each is two 128-bit ones. Written
 //! lane by lane instead, the compiler had re-vectorised the kernel only in part: half its
-//! arithmetic ran in 128-bit halves or one lane at a time, and the settle case took 16 % more
-//! instructions. Only the operations implemented here may be used: `wide`'s `mul_add` and its
+//! arithmetic ran in 128-bit halves or one lane at a time, and the settle case took 20 % more
+//! instructions than it does now. Only the operations implemented here may be used: `wide`'s `mul_add` and its
 //! transcendental functions fuse or approximate under FMA, and would break the bit identity
 //! with the scalar law.
 //!
